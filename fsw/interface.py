@@ -183,15 +183,33 @@ class SensorFrames:
 
 # -- Per-tick traffic ------------------------------------------------------------------------
 
-COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset")
+COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission")
 
 
 @dataclass(frozen=True, slots=True)
 class Command:
-    """An operator command (a GCS or a scenario's operator script): one of COMMAND_NAMES."""
+    """An operator command (a GCS or a scenario's operator script): one of COMMAND_NAMES.
+
+    ``hold`` pauses the flight where it is (PX4's AUTO.LOITER); ``mission_start`` resumes.
+    ``set_mission`` replaces the mission with ``waypoints_m`` (ENU m about home; empty clears it).
+    """
 
     name: str
     seq: int = 0
+    waypoints_m: tuple[Vec3, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class FailureRequest:
+    """A failure injection asked for over MAVLink (MAV_CMD_INJECT_FAILURE, allowed by SYS_FAILURE_EN),
+    for the simulator host, which owns the sensors and the plant. PX4's numbering: ``unit``
+    FAILURE_UNIT, ``type`` FAILURE_TYPE, ``instance`` 1-based (0 = every instance); ``t_s`` when
+    the flight software received it (simulated s)."""
+
+    unit: int
+    type: int
+    instance: int
+    t_s: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,6 +245,7 @@ class FswInputs:
     sensors: SensorFrames = SensorFrames()
     radio_rx: tuple[NeighborMsg, ...] = ()
     commands: tuple[Command, ...] = ()
+    gcs_heartbeats: int = 0       # ground-station heartbeats received since the previous tick
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,6 +270,13 @@ class Telemetry:
     battery_remaining: float | None
     primary_fault: str | None
     nis_max_ratio: float          # the Kalman-innovation detector's largest windowed NIS / threshold so far
+    holding: bool = False         # paused in place (hold); a mission_start resumes
+    home_m: np.ndarray | None = None        # where the vehicle armed (ENU m), None before
+    mission_count: int = 0                  # waypoints in the current mission
+    battery_v: float | None = None          # the latest battery voltage (V)
+    gps_fix_type: int = 0                   # the aiding GPS's fix (0 none, 3 3-D, 6 RTK fixed)
+    gps_satellites: int = 0
+    sensors_healthy: tuple[tuple[str, bool], ...] = ()   # ("imu", ok), ("baro", ok), ("gps", ok)
 
 
 @dataclass(frozen=True, slots=True)

@@ -7,10 +7,12 @@ import can
 
 from fsw.bus.can_node import CanNode
 from fsw.interface import VehicleConfig
+from fsw.mavlink.bridge import MavlinkBridge
 from fsw.params import ParamStore
 from fsw.topology import BASE_RATE_HZ, CONTROL_RATE_HZ, FlightSoftware
 
-__all__ = ["launch", "serve_on_bus", "BASE_RATE_HZ", "CONTROL_RATE_HZ", "CanNode", "FlightSoftware"]
+__all__ = ["launch", "serve_on_bus", "BASE_RATE_HZ", "CONTROL_RATE_HZ", "CanNode", "FlightSoftware",
+           "MavlinkBridge", "mavlink_link"]
 
 
 def launch(config: VehicleConfig, param_overrides: Mapping[str, float] | None = None) -> FlightSoftware:
@@ -21,6 +23,14 @@ simulated seconds. ``FlightSoftware.hang_rate_group(rate_hz, hung)`` is the
 software-hang fault hook a test harness may use; nothing else is published.
 """
     return FlightSoftware(config, ParamStore(param_overrides))
+
+
+def mavlink_link(software: FlightSoftware, origin_lla: tuple[float, float, float], gcs_port: int | None = None,
+                 bind_port: int | None = None, tap=None) -> MavlinkBridge:
+    """The vehicle's MAVLink endpoint (PX4-compatible; see fsw.mavlink): call ``before_tick(t)``
+    for the commands and GCS heartbeats to put in the tick's inputs, ``after_tick(t, outputs)``
+    after it. ``origin_lla`` is home (lat deg, lon deg, alt m WGS-84)."""
+    return MavlinkBridge(software.vid, software.params, origin_lla, gcs_port=gcs_port, bind_port=bind_port, tap=tap)
 
 
 def serve_on_bus(software: FlightSoftware, bus: can.BusABC) -> CanNode:

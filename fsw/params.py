@@ -81,6 +81,7 @@ class ParamStore:
 
     def __init__(self, overrides: Mapping[str, float] | None = None) -> None:
         self._values = {name: p.default for name, p in PARAM_TABLE.items()}
+        self.version = 0          # counts accepted sets, so a reader can tell a value changed
         for name, value in (overrides or {}).items():
             self.set(name, value)
 
@@ -99,6 +100,7 @@ class ParamStore:
         if not spec.min <= value <= spec.max:
             raise ParamError(f"{name}: {value} {spec.unit} is outside [{spec.min}, {spec.max}]")
         self._values[name] = value
+        self.version += 1
 
     def as_dict(self) -> dict[str, float]:
         return dict(self._values)

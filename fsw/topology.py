@@ -42,7 +42,7 @@ from fsw.guidance.land import LandDetector
 from fsw.guidance.laws import FollowerApf3d, LeaderApf3d, LeaderView, ObstacleMap, SoloApf2d
 from fsw.guidance.mission import WaypointSequencer
 from fsw.guidance.phase import PhaseGuidance
-from fsw.interface import (ActuatorCmd, Command, CommandAck, FswEvent, FswInputs, FswOutputs,
+from fsw.interface import (ActuatorCmd, Command, CommandAck, FswEvent, FswInputs, FswOutputs, GpsFix,
                            NeighborMsg, SensorFrames, Telemetry, VehicleConfig)
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
@@ -56,6 +56,17 @@ RADIO_PERIOD_S = 1.0 / CONTROL_RATE_HZ
 COMMAND_EVENTS = {"arm": Event.ARM, "disarm": Event.DISARM, "takeoff": Event.TAKEOFF,
                   "mission_start": Event.MISSION_START, "rtl": Event.RTL, "land": Event.LAND,
                   "reset": Event.OPERATOR_RESET}
+# A command whose goal already holds is acknowledged as done (PX4 acks RTL while returning),
+# although the machine's row for it is a "stay".
+COMMAND_GOALS = {
+    "arm": frozenset({State.PRE_ARM, State.ARMED, State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK,
+                      State.RETURN_TO_HOME, State.LAND}),
+    "disarm": frozenset({State.IDLE}), "takeoff": frozenset({State.TAKEOFF}),
+    "rtl": frozenset({State.RETURN_TO_HOME}), "land": frozenset({State.LAND, State.SAFE_MODE}),
+}
+# The phases a hold can pause (airborne, flying toward or along the mission).
+HOLDABLE = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
+_HOLD_ENDS = frozenset({State.IDLE, State.RETURN_TO_HOME, State.LAND, State.EMERGENCY, State.SAFE_MODE})
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
 
 
@@ -130,6 +141,12 @@ class FlightSoftware:
         self._phase_anchor_m: np.ndarray | None = None   # where TAKEOFF or LAND holds x, y
         self._history_seen = 0
         self._radio_links: set[str] = set()
+        self._gcs_registered = False
+        self._last_gps: dict[int, GpsFix] = {}           # latest fix per receiver, for telemetry
+        self.holding = False                              # hold latch: pause in place (AUTO.LOITER)
+        self._landing_at_home = False                     # LAND began at the end of a return home
+        self._hold_point_m: np.ndarray | None = None
+        self._params_seen = p.version
         self.rate_group_telemetry = self.driver.telemetry
 
     @staticmethod
@@ -151,6 +168,8 @@ class FlightSoftware:
         """Run the rate groups due at ``inputs.t_s`` (a multiple of 10 ms)."""
         self._inputs = inputs
         self._events, self._acks, self._radio_tx = [], [], None
+        if self.params.version != self._params_seen:
+            self._reconfigure()
         self.driver.tick(int(round(inputs.t_s * BASE_RATE_HZ)))
         return FswOutputs(self._actuator, self._radio_tx, self._telemetry(), tuple(self._events),
                           tuple(self._acks))
@@ -164,6 +183,20 @@ class FlightSoftware:
     def state(self) -> State:
         return self.fsm.state
 
+    def _reconfigure(self) -> None:
+        """A parameter changed (over MAVLink): rebuild what was derived from the table at launch.
+        Components that read the table at every use (guidance, limits, land detector) need nothing."""
+        p = self.params
+        self._params_seen = p.version
+        self.phases = PhaseConfig.from_params(p)
+        self.battery.config = BatteryMonitorConfig.from_params(p)
+        self.mission.acceptance_m = p["NAV_ACC_RAD"]
+        self.neighbors.timeout_s = p["FORM_NBR_TOUT"]
+        design = design_lqr(p["VEH_MASS"], p["VEH_DRAG"], p["LQR_Q_POS"], p["LQR_Q_VEL"], p["LQR_R"])
+        self.lqr = LqrVelocityController(design, p["LQR_T_MAX"], p["VEH_MASS"], p["MPC_TILTMAX_AIR"])
+        self.hover_thrust_n = p["VEH_MASS"] * GRAVITY_MPS2
+        self.fdir.reconfigure(p)
+
     # -- rg_100hz -----------------------------------------------------------------------------
     def _ingest(self, t_s: float) -> None:
         frames: SensorFrames = self._inputs.sensors
@@ -171,6 +204,7 @@ class FlightSoftware:
             self.fdir.beat(f"imu{f.instance}", t_s, f.counter)
         for f in frames.gps:
             self.fdir.beat(f"gps{f.instance}", t_s, f.counter)
+            self._last_gps[f.instance] = f
         for f in frames.baro:
             self.fdir.beat(f"baro{f.instance}", t_s, f.counter)
         for f in frames.battery:
@@ -183,11 +217,22 @@ class FlightSoftware:
                 self._radio_links.add(source)
             self.fdir.beat(source, t_s)
         self.neighbors.ingest(self._inputs.radio_rx)
+        if self._inputs.gcs_heartbeats > 0:
+            if not self._gcs_registered:
+                self.fdir.register_gcs(t_s)
+                self._gcs_registered = True
+            self.fdir.beat("gcs", t_s)
         self._commands.extend(self._inputs.commands)
 
     def _navigate(self, t_s: float) -> None:
-        self._sol = self.nav.step(t_s, self._inputs.sensors)
-        for innovation in self._sol.innovations:
+        self._sol = sol = self.nav.step(t_s, self._inputs.sensors)
+        if self.home_m is None and sol.initialised and self.fsm.state is State.IDLE \
+                and any(source.startswith("gps") for source in sol.aiding):
+            # As PX4: a home from the first GPS-aided fix on the ground, so a ground station sees
+            # one before arming; arming sets it again where the vehicle is then.
+            self.home_m = sol.pos_m.copy()
+            self._events.append(FswEvent(t_s, "home_set", "first fix", {"home_m": self.home_m.tolist()}))
+        for innovation in sol.innovations:
             self._handle(t_s, self.fdir.nis(innovation.source, t_s, innovation.nis, innovation.dof))
 
     def _fdir(self, t_s: float) -> None:
@@ -195,12 +240,8 @@ class FlightSoftware:
 
     def _mode(self, t_s: float) -> None:
         for cmd in self._commands:
-            event = COMMAND_EVENTS.get(cmd.name)
-            if event is None:   # bad input is refused and changes nothing
-                self._acks.append(CommandAck(cmd.seq, cmd.name, False, f"unknown command {cmd.name!r}"))
-                continue
-            record = self.fsm.handle(event, t_s, self._guards(), f"command {cmd.name}")
-            self._acks.append(CommandAck(cmd.seq, cmd.name, record.accepted, record.reason))
+            accepted, reason = self._command(t_s, cmd)
+            self._acks.append(CommandAck(cmd.seq, cmd.name, accepted, reason))
         self._commands.clear()
         for event, reason in self._pending_events:
             self.fsm.handle(event, t_s, self._guards(), reason)
@@ -234,6 +275,58 @@ class FlightSoftware:
                 self._events.append(FswEvent(t_s, "touchdown", ""))
                 self._pending_events.append((Event.TOUCHDOWN, "land detector: on the ground"))
 
+    def _command(self, t_s: float, cmd: Command) -> tuple[bool, str]:
+        """One operator command: (accepted, reason). Hold and the mission upload are handled
+        here; the rest are events of the flight-phase machine."""
+        state = self.fsm.state
+        if cmd.name == "set_mission":
+            return self._set_mission(cmd.waypoints_m)
+        if cmd.name == "hold":
+            if state not in HOLDABLE:
+                return False, f"rejected: hold pauses TAKEOFF, CRUISE or WAYPOINT_TRACK, not {state.name}"
+            target = np.asarray(cmd.waypoints_m[0], dtype=float) if cmd.waypoints_m else None
+            if target is not None and (target.shape != (3,) or not np.all(np.isfinite(target))):
+                return False, "rejected: the hold point is not a finite ENU point"
+            self._start_hold()
+            if target is not None:      # a reposition: fly to the point and hold there
+                self._hold_point_m = target
+                return True, "flying to the hold point"
+            return True, "holding position"
+        if cmd.name == "mission_start" and self.mission.waypoints.shape[0] == 0:
+            return False, "rejected: no mission loaded"
+        if cmd.name == "mission_start" and self.holding and state in HOLDABLE:
+            self.holding = False
+            return True, "mission resumed"
+        event = COMMAND_EVENTS.get(cmd.name)
+        if event is None:   # bad input is refused and changes nothing
+            return False, f"unknown command {cmd.name!r}"
+        record = self.fsm.handle(event, t_s, self._guards(), f"command {cmd.name}")
+        if record.accepted and cmd.name == "takeoff":
+            self._start_hold()       # as PX4: take off, then hold at MIS_TAKEOFF_ALT
+        if record.accepted and cmd.name == "mission_start":
+            self.holding = False
+        if not record.accepted and state in COMMAND_GOALS.get(cmd.name, ()):
+            return True, f"already {state.name}"
+        if not record.accepted and cmd.name == "rtl" and state is State.LAND and self._landing_at_home:
+            return True, "already landing at home after the return"
+        return record.accepted, record.reason
+
+    def _start_hold(self) -> None:
+        self.holding = True
+        self._hold_point_m = None     # taken where guidance first holds
+
+    def _set_mission(self, waypoints_m: tuple) -> tuple[bool, str]:
+        """Replace the mission; it starts again from its first waypoint. An empty mission while
+        flying one holds the vehicle where it is, so that it does not count as complete."""
+        points = np.asarray(waypoints_m, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(points)):
+            return False, "rejected: a waypoint is not finite"
+        self.mission.waypoints = points
+        self.mission.index = 0
+        if points.shape[0] == 0 and self.fsm.state in HOLDABLE:
+            self._start_hold()
+        return True, f"mission of {points.shape[0]} waypoints loaded"
+
     def _motors_idle(self) -> ActuatorCmd:
         mode = "velocity" if self.config.control == "velocity" else "thrust"
         return ActuatorCmd(mode, np.zeros(3))
@@ -252,6 +345,11 @@ class FlightSoftware:
             v_des, reached = self.phase_guidance.climb(pos, anchor, self._home()[2] + self.phases.takeoff_alt_m)
             if reached:
                 self._raise(Event.TAKEOFF_ALT_REACHED, "takeoff altitude reached")
+        elif directive is GuidanceDirective.FLY_MISSION and self.holding:
+            if self._hold_point_m is None:
+                self._hold_point_m = pos.copy()
+            v_des, _ = self.phase_guidance.climb(pos, self._hold_point_m, float(self._hold_point_m[2]))
+            v_des = v_des + self._repulsion(pos)
         elif directive is GuidanceDirective.FLY_MISSION:
             self._phase_anchor_m = None
             v_des, v_cons, neighbors = self._fly_mission(t_s, pos, sol.vel_mps)
@@ -326,7 +424,7 @@ class FlightSoftware:
             progress = leader.wp_index if leader is not None else 0
         if progress >= 1 and self.fsm.state is State.CRUISE:
             self._raise(Event.FIRST_WAYPOINT_REACHED, "first waypoint reached")
-        if progress >= len(self.config.waypoints_m):
+        if progress >= len(self.mission.waypoints):
             self._raise(Event.MISSION_COMPLETE, "last waypoint reached")
 
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
@@ -448,6 +546,10 @@ class FlightSoftware:
                 self.home_m = self._sol.pos_m.copy() if self._sol is not None and self._sol.initialised else None
                 if self.home_m is not None:
                     self._events.append(FswEvent(rec.t_s, "home_set", "", {"home_m": self.home_m.tolist()}))
+            if rec.dst in _HOLD_ENDS:
+                self.holding = False
+            if rec.dst is State.LAND and rec.src is not State.LAND:
+                self._landing_at_home = rec.src is State.RETURN_TO_HOME
             if rec.dst in (State.TAKEOFF, State.LAND) and rec.src is not rec.dst:
                 self._phase_anchor_m = None
                 if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home_m is not None:
@@ -459,15 +561,32 @@ class FlightSoftware:
         ready = sol is not None and sol.initialised
         g = self._guide
         primary = self.fdir.primary_fault
+        fix = self._last_gps.get(sol.gps) if sol is not None and sol.gps is not None else None
         return Telemetry(
             state=self.fsm.state.name, armed=motors_armed(self.fsm.state, self.land.landed),
             landed=self.land.landed,
             nav_pos_m=sol.pos_m if ready else None, nav_vel_mps=sol.vel_mps if ready else None,
             v_des_mps=g.v_des, v_consensus_mps=g.v_cons, v_cmd_mps=g.v_cmd, wp_index=g.wp_index,
-            mission_complete=g.wp_index >= len(self.config.waypoints_m), neighbor_count=g.neighbors,
+            mission_complete=g.wp_index >= len(self.mission.waypoints), neighbor_count=g.neighbors,
             battery_remaining=self.battery.remaining,
             primary_fault=primary.fault_id if primary is not None else None,
-            nis_max_ratio=self._nis_max_ratio())
+            nis_max_ratio=self._nis_max_ratio(),
+            holding=self.holding, home_m=self.home_m, mission_count=len(self.mission.waypoints),
+            battery_v=self.battery.voltage_v,
+            gps_fix_type=fix.fix_type if fix is not None else 0,
+            gps_satellites=fix.satellites if fix is not None else 0,
+            sensors_healthy=self._sensors_healthy())
+
+    def _sensors_healthy(self) -> tuple[tuple[str, bool], ...]:
+        """Per sensor kind: some instance is enabled in the estimator and not in a heartbeat outage."""
+        sol = self._sol
+        aiding = sol.aiding if sol is not None else ()
+        def alive(kind: str) -> bool:
+            names = [n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind]
+            return any(not self.fdir.heartbeat.in_outage(n) and self.fdir.heartbeat.last_fresh_s(n) is not None
+                       for n in names)
+        gps_ok = alive("gps") and any(a.startswith("gps") for a in aiding)
+        return (("imu", alive("imu")), ("baro", alive("baro")), ("gps", gps_ok))
 
     def _nis_max_ratio(self) -> float:
         return self.fdir.kalman.largest_ratio()

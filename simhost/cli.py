@@ -1,9 +1,14 @@
 """The ``fsil`` command.
 
-``fsil run SCENARIO [--seed N] [--fault SPEC]... [--bus direct|virtual] [--json PATH] [--plot PATH.png] [--quiet]``
-flies a scenario in lockstep and prints its summary. ``--fault`` takes
-``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be repeated. Exit status: 0 when every check of
-the scenario passes, 1 when one fails, 2 on bad input.
+``fsil run SCENARIO [--seed N] [--fault SPEC]... [--bus direct|virtual] [--fsw-process] [--clock lockstep|wall]
+[--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]`` flies a scenario in lockstep and prints its summary.
+``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be repeated.
+``--fsw-process`` runs one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1.
+Exit status: 0 when every check of the scenario passes, 1 when one fails, 2 on bad input.
+
+``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process] [--duration S] [--seed N] [--json PATH]
+[--tlog DIR] [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink
+endpoint open (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
 """
 from __future__ import annotations
 
@@ -49,14 +54,60 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--bus", choices=("direct", "virtual"), default="direct",
                      help="how the flight software meets the simulator: in memory (direct) or over one "
                           "python-can virtual CAN bus per vehicle with the ICD's frames, SYNC and ACK (virtual)")
+    run.add_argument("--fsw-process", action="store_true",
+                     help="one flight-software process per vehicle (python -m fsw), over a socketcand hub")
+    run.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
+                     help="lockstep (SYNC/ACK, simulated time) or wall (free-running, needs --fsw-process)")
     run.add_argument("--json", metavar="PATH", help="write the JSON summary here")
     run.add_argument("--plot", metavar="PATH.png", help="write a figure of the run here")
+    run.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (needs a bus)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
+    srv = sub.add_parser("serve", help="fly a scenario paced to the wall clock for MAVLink ground stations")
+    srv.add_argument("scenario", help="scenario TOML file")
+    srv.add_argument("--speed", type=float, default=1.0, help="simulated seconds per wall second (default 1)")
+    srv.add_argument("--gcs-port", type=int, default=14540, help="ground-station UDP port of vehicle 0 (+N)")
+    srv.add_argument("--bind-port", type=int, default=14580,
+                     help="vehicle 0's own UDP port (+N; default 14580 as PX4 SITL)")
+    srv.add_argument("--fsw-process", action="store_true", help="one flight-software process per vehicle")
+    srv.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
+                     help="lockstep paced to the wall clock (default) or free-running (needs --fsw-process)")
+    srv.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
+    srv.add_argument("--seed", type=int, help="override the scenario's seed")
+    srv.add_argument("--json", metavar="PATH", help="write the JSON summary here when stopped")
+    srv.add_argument("--tlog", metavar="DIR", help="write each vehicle's MAVLink traffic to DIR/vehicleN.tlog")
+    srv.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (--fsw-process)")
     return p
+
+
+def _check_seed(command: str, seed: int | None) -> None:
+    if seed is not None and not 0 <= seed < 2**32:
+        raise _UsageError(f"fsil {command}: --seed {seed} is outside [0, 2^32)")
+
+
+def _write_buses(record, tlog_dir: str | None, candump_path: str | None) -> list[tuple[str, str]]:
+    written = []
+    if tlog_dir:
+        from simhost.sinks.tlog import write_tlogs
+        for path in write_tlogs(record, tlog_dir):
+            written.append(("tlog", str(path)))
+    if candump_path:
+        from simhost.sinks.candump import write_candump
+        frames = write_candump(record, candump_path)
+        written.append(("candump", f"{candump_path} ({frames} frames)"))
+    return written
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
+    if args.clock == "wall":
+        if not args.fsw_process:
+            raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
+                              "keeps its own clock in its own process)")
+        from simhost.freerun import run_free
+        return run_free(args)
+    if args.candump and args.bus == "direct" and not args.fsw_process:
+        raise _UsageError("fsil run: --candump records the CAN bus: add --bus virtual or --fsw-process")
     if args.seed is not None and not 0 <= args.seed < 2**32:
         raise _UsageError(f"fsil run: --seed {args.seed} is outside [0, 2^32)")
     if args.plot is not None and not args.plot.lower().endswith(".png"):
@@ -68,7 +119,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for spec in faults:
         check_vehicle(spec, scenario.n_vehicles)
     show_progress = not args.quiet and sys.stderr.isatty()
-    runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus)
+    runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus,
+                            fsw_process=args.fsw_process, capture_buses=bool(args.candump))
     record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
     if show_progress:
         sys.stderr.write("\n")
@@ -78,18 +130,60 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.plot:
         from simhost.sinks.plot import write_plot  # matplotlib only when asked for
         write_plot(record, args.plot)
+    written = _write_buses(record, None, args.candump)
     if not args.quiet:
         print(format_table(summary))
-        for label, path in (("summary", args.json), ("plot", args.plot)):
+        for label, path in [("summary", args.json), ("plot", args.plot)] + written:
             if path:
                 print(f"{label}: {path}")
     return EXIT_PASS if summary["passed"] else EXIT_FAIL
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from simhost.serve import DEFAULT_SERVE_DURATION_S, ServeOptions, serve
+    scenario = load_scenario(args.scenario)
+    _check_seed("serve", args.seed)
+    if not 0.01 <= args.speed <= 1000.0:
+        raise _UsageError(f"fsil serve: --speed {args.speed} is outside [0.01, 1000]")
+    if not 1024 <= args.gcs_port <= 65535 - scenario.n_vehicles:
+        raise _UsageError(f"fsil serve: --gcs-port {args.gcs_port} is outside [1024, {65535 - scenario.n_vehicles}]")
+    if not 1024 <= args.bind_port <= 65535 - scenario.n_vehicles:
+        raise _UsageError(f"fsil serve: --bind-port {args.bind_port} is outside [1024, {65535 - scenario.n_vehicles}]")
+    if scenario.plant != "point_mass" and args.fsw_process:
+        raise _UsageError(f"fsil serve: --fsw-process: {scenario.path} flies the {scenario.plant} plant, which the "
+                          "CAN ICD cannot carry")
+    if args.candump and not args.fsw_process:
+        raise _UsageError("fsil serve: --candump records the CAN bus between processes: add --fsw-process")
+    if args.clock == "wall":
+        if not args.fsw_process:
+            raise _UsageError("fsil serve: --clock wall needs --fsw-process")
+        from simhost.freerun import run_free
+        return run_free(args)
+    duration = args.duration if args.duration is not None else DEFAULT_SERVE_DURATION_S
+    if not 0 < duration <= 36_000:
+        raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
+    options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
+                           fsw_process=args.fsw_process,
+                           duration_s=duration, seed=args.seed, capture_buses=bool(args.tlog or args.candump))
+    result = serve(scenario, options, announce=lambda line: print(line, flush=True))
+    summary = build_summary(result.record)
+    summary["serve"] = {"stopped_by": result.stopped_by, "ticks": result.ticks, "late_ticks": result.late_ticks,
+                        "max_lateness_s": result.max_lateness_s, "speed": args.speed}
+    if args.json:
+        write_json(summary, args.json)
+    written = _write_buses(result.record, args.tlog, args.candump)
+    print(f"stopped ({result.stopped_by}) at {result.record.sim_time_s:.2f} s simulated; "
+          f"{result.late_ticks} late ticks, max lateness {result.max_lateness_s * 1000:.1f} ms", flush=True)
+    for label, path in [("summary", args.json)] + written:
+        if path:
+            print(f"{label}: {path}", flush=True)
+    return EXIT_PASS
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
-        return _cmd_run(args)
+        return _cmd_serve(args) if args.command == "serve" else _cmd_run(args)
     except (ScenarioError, FaultSpecError, _UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

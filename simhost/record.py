@@ -32,6 +32,41 @@ class RecordEvent:
     data: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass(slots=True)
+class BusLog:
+    """Every MAVLink datagram and CAN frame of a run, by vehicle id, in the order they crossed.
+    Times are simulated seconds. MAVLink entries: (t_s, direction, datagram) with direction "in"
+    (to the vehicle) or "out" (from it). CAN entries: (t_s, direction, arbitration_id, data) with
+    direction "tx" (simulator -> flight computer) or "rx" (flight computer -> simulator); 11-bit ids."""
+
+    mavlink: dict[int, list[tuple[float, str, bytes]]] = field(default_factory=dict)
+    can: dict[int, list[tuple[float, str, int, bytes]]] = field(default_factory=dict)
+
+    # Called ~1000x per simulated second per vehicle: check only the direction here (two compares);
+    # the sinks check ids and lengths once, at the end of the run. bytes() copies a bytearray
+    # (python-can's Message.data) so a later reuse of the sender's buffer cannot rewrite the log.
+    def add_mavlink(self, vehicle_id: int, t_s: float, direction: str, datagram: bytes) -> None:
+        if direction != "in" and direction != "out":
+            raise ValueError(f"BusLog.add_mavlink: direction {direction!r} is not 'in' or 'out'")
+        entries = self.mavlink.get(vehicle_id)
+        if entries is None:
+            entries = self.mavlink[vehicle_id] = []
+        entries.append((t_s, direction, bytes(datagram)))
+
+    def add_can(self, vehicle_id: int, t_s: float, direction: str, arbitration_id: int, data: bytes) -> None:
+        if direction != "tx" and direction != "rx":
+            raise ValueError(f"BusLog.add_can: direction {direction!r} is not 'tx' or 'rx'")
+        entries = self.can.get(vehicle_id)
+        if entries is None:
+            entries = self.can[vehicle_id] = []
+        entries.append((t_s, direction, arbitration_id, bytes(data)))
+
+    @property
+    def empty(self) -> bool:
+        """True when no datagram and no frame was logged."""
+        return not any(self.mavlink.values()) and not any(self.can.values())
+
+
 @dataclass
 class FlightRecord:
     scenario: Scenario
@@ -47,6 +82,7 @@ class FlightRecord:
     state_names: list[str] = field(default_factory=list)     # fsw_state codes index this list
     faults_injected: list[dict[str, Any]] = field(default_factory=list)
     final: dict[int, dict[str, Any]] = field(default_factory=dict)   # per vehicle id, at the end of the run
+    bus_log: BusLog = field(default_factory=BusLog)
 
     def __post_init__(self) -> None:
         n_veh = len(self.vehicle_ids)

@@ -21,15 +21,15 @@ from typing import Callable
 
 import numpy as np
 
-from fsw.interface import Command, Corridor, FswInputs, RecoveryRuleSpec, SphereObstacle, VehicleConfig
-from fsw.launch import BASE_RATE_HZ, launch, serve_on_bus
+from fsw.interface import Command, Corridor, FailureRequest, RecoveryRuleSpec, SphereObstacle, VehicleConfig
+from fsw.launch import BASE_RATE_HZ, launch
 from fsw.params import ParamStore
-from simhost.can.lockstep import CanLockstep
-from simhost.can.transports import BusConfig, open_bus
 from simhost.dynamics.kinematic import KinematicPlant
 from simhost.dynamics.point_mass import GRAVITY_MPS2, PointMassPlant
 from simhost.faults.injectors import FaultInjector
-from simhost.faults.spec import FaultSpec
+from simhost.faults.spec import FaultSpec, Px4Unsupported, from_px4
+from simhost.fleet import DirectFleet, FleetTick, MavlinkOptions, ProcessFleet, VirtualBusFleet
+from simhost.fsw_process import FswProcesses, FswProcessOptions
 from simhost.radio import RadioLink
 from simhost.record import FlightRecord
 from simhost.scenario.model import OperatorCommand, Scenario
@@ -98,10 +98,16 @@ class LockstepRunner:
     """Flies a scenario on simulated time: a 100 Hz base tick, the plant at physics_hz."""
 
     def __init__(self, scenario: Scenario, seed: int | None = None,
-                 extra_faults: tuple[FaultSpec, ...] = (), bus: str = "direct") -> None:
+                 extra_faults: tuple[FaultSpec, ...] = (), bus: str = "direct", fsw_process: bool = False,
+                 mavlink: MavlinkOptions | None = None, capture_buses: bool = False,
+                 process_options: FswProcessOptions | None = None) -> None:
         """``bus``: "direct" hands each vehicle its inputs in memory; "virtual" carries the sensor
         frames, SYNC, the actuator command and ACK over one python-can virtual bus per vehicle,
-        encoded with the CAN ICD (radio frames and operator commands stay in memory)."""
+        encoded with the CAN ICD (radio frames and operator commands stay in memory).
+        ``fsw_process``: one ``python -m fsw`` process per vehicle over a socketcand hub (the bus
+        protocol of "virtual", across processes). ``mavlink``: open every vehicle's MAVLink
+        endpoint. ``capture_buses``: keep every CAN frame and MAVLink datagram in the record's
+        bus log (for the candump and tlog sinks)."""
         self.scenario = scenario
         self.seed = scenario.seed if seed is None else seed
         self.dt_s = 1.0 / BASE_RATE_HZ
@@ -130,21 +136,34 @@ class LockstepRunner:
         faults = tuple(scenario.faults) + tuple(extra_faults)
         self.injectors = [FaultInjector(vid, faults, self.seed) for vid in ids]
         self.operator = Operator(scenario.operator, ids)
-        self.vehicles = [launch(cfg, scenario.params) for cfg in vehicle_configs(scenario)]
-        if bus not in ("direct", "virtual"):
+        if fsw_process:
+            bus = "socketcand"
+        if bus not in ("direct", "virtual", "socketcand"):
             raise ValueError(f"bus {bus!r} is not one of direct, virtual")
+        if bus == "socketcand" and not fsw_process:
+            raise ValueError("bus 'socketcand' carries the lockstep between processes: use fsw_process=True")
         if bus != "direct" and scenario.plant != "point_mass":
             # The kinematic plant changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
             raise ValueError(f"bus {bus!r} needs the point_mass plant; {scenario.plant!r} flies direct only")
         self.bus = bus
-        self._buses: list = []
-        if bus == "virtual":
-            channel = f"fsil-{id(self):x}"
-            sim = [open_bus(BusConfig("virtual", f"{channel}-v{vid}")) for vid in ids]
-            fc = [open_bus(BusConfig("virtual", f"{channel}-v{vid}")) for vid in ids]
-            self._buses = sim + fc
-            self.can = CanLockstep(sim, ids)
-            self.nodes = [serve_on_bus(v, b) for v, b in zip(self.vehicles, fc)]
+        self.capture_buses = capture_buses
+        self.end_conditions = True
+        self._t_now = 0.0
+        can_tap = self._tap_can if capture_buses else None
+        configs = vehicle_configs(scenario)
+        if fsw_process:
+            options = process_options or FswProcessOptions()
+            if mavlink is not None:
+                options = FswProcessOptions(options.clock, True, mavlink.gcs_port_base, mavlink.bind_port_base,
+                                            mavlink.origin_lla, options.startup_timeout_s, options.wait_s)
+            self.vehicles = []
+            self.fleet = ProcessFleet(FswProcesses(configs, dict(scenario.params), options), ids, can_tap)
+        else:
+            self.vehicles = [launch(cfg, scenario.params) for cfg in configs]
+            if bus == "virtual":
+                self.fleet = VirtualBusFleet(self.vehicles, ids, f"fsil-{id(self):x}", mavlink, can_tap)
+            else:
+                self.fleet = DirectFleet(self.vehicles, mavlink)
 
     def _reach_radii(self) -> np.ndarray:
         """Ground-truth reach radius per vehicle: the acceptance radius the vehicles fly with, plus the
@@ -200,6 +219,8 @@ class LockstepRunner:
         """The scenario's end condition: every vehicle past the last waypoint (end_when_complete), or
         every vehicle that flew back on the ground and disarmed (end_when_landed)."""
         sc = self.scenario
+        if not self.end_conditions:       # fsil serve runs until it is stopped
+            return False
         if sc.end_when_complete and self.waypoints.all_complete:
             return True
         if sc.end_when_landed:
@@ -209,18 +230,27 @@ class LockstepRunner:
         return False
 
     def finish(self) -> FlightRecord:
-        for bus in self._buses:
-            bus.shutdown()
-        self._buses = []
+        try:
+            rate_groups = self.fleet.finish()
+        finally:
+            self.fleet.close()
         self.record.wall_time_s = self._wall_s
-        self._finish(self.record, self.telemetry)
+        self._finish(self.record, self.telemetry, rate_groups)
         return self.record
+
+    def close(self) -> None:
+        """Release the fleet (buses, endpoints, processes) without finishing the record."""
+        self.fleet.close()
 
     def run(self, progress: ProgressFn | None = None) -> FlightRecord:
         self.start()
-        while self.step():
-            if progress is not None and self.k % 500 == 0:
-                progress(self.t_s, self.scenario.duration_s)
+        try:
+            while self.step():
+                if progress is not None and self.k % 500 == 0:
+                    progress(self.t_s, self.scenario.duration_s)
+        except BaseException:
+            self.close()
+            raise
         record = self.finish()
         if progress is not None:
             progress(record.sim_time_s, record.sim_time_s)
@@ -239,12 +269,19 @@ class LockstepRunner:
         self._prev_vel = vel.copy()
         thrust = self._thrust_magnitudes(command)
         commands = self.operator.due(t)
-        frames = [self._apply_faults(record, i, t, self.sensors[i].sample(
-            t, pos[i], vel[i], accel[i], float(thrust[i]), self.dt_s)) for i in range(len(ids))]
-        outputs = self._fly(t, frames, [tuple(commands.get(vid, ())) for vid in ids])
+        self._t_now = t
+        hangs: list[tuple] = []
+        frames = []
+        for i in range(len(ids)):
+            sample = self.sensors[i].sample(t, pos[i], vel[i], accel[i], float(thrust[i]), self.dt_s)
+            filtered, hung = self._apply_faults(record, i, t, sample)
+            frames.append(filtered)
+            hangs.append(hung)
+        answer = self.fleet.fly(self.k, frames, self._rx, [tuple(commands.get(vid, ())) for vid in ids], hangs)
+        command[:] = answer.actuators
+        self._take_answers(record, t, answer)
         sent = []
-        for i, out in enumerate(outputs):
-            command[i] = out.actuator.value
+        for i, out in enumerate(answer.outputs):
             self.telemetry[i] = out.telemetry
             self._record_fsw(record, ids[i], out)
             if out.radio_tx is not None:
@@ -263,21 +300,40 @@ class LockstepRunner:
                     record.event(t + self.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
                                  {"speed_mps": float(impact[i])})
 
-    def _fly(self, t: float, frames: list, commands: list) -> list:
-        """Every vehicle's flight software for this tick, in id order, directly or over its bus."""
-        if self.bus == "direct":
-            return [fsw.tick(FswInputs(t, frames[i], self._rx[i], commands[i]))
-                    for i, fsw in enumerate(self.vehicles)]
-        self.can.exchange_inprocess(self.k, frames, self.nodes, self._rx, commands)
-        return [node.last_outputs for node in self.nodes]
-
     def _apply_faults(self, record: FlightRecord, i: int, t: float, frames):
+        """The injector's filtered frames and the rate-group hangs due (applied by the fleet)."""
         injector = self.injectors[i]
         for fault in injector.plant_faults(t):
             self.sensors[i].battery.apply_capacity_loss(fault.capacity_loss_fraction)
-        for fault in injector.task_faults(t):
-            self.vehicles[i].hang_rate_group(fault.rate_hz, fault.action == "hang")
-        return injector.filter(t, frames)
+        hangs = tuple((float(f.rate_hz), f.action == "hang") for f in injector.task_faults(t))
+        return injector.filter(t, frames), hangs
+
+    def _take_answers(self, record: FlightRecord, t: float, answer: FleetTick) -> None:
+        """INJECT_FAILURE requests go to the vehicle's injector from the next tick; MAVLink traffic
+        to the bus log."""
+        ids = self.scenario.vehicle_ids
+        for i, requests in enumerate(answer.failure_requests):
+            for request in requests:
+                self._inject_requested(record, i, t, request)
+        if self.capture_buses:
+            for i, datagrams in enumerate(answer.mavlink):
+                for t_s, direction, data in datagrams:
+                    record.bus_log.add_mavlink(ids[i], t_s, direction, data)
+
+    def _inject_requested(self, record: FlightRecord, i: int, t: float, request: FailureRequest) -> None:
+        vid = self.scenario.vehicle_ids[i]
+        spec = from_px4(request.unit, request.type, request.instance, t + self.dt_s, vehicle=vid)
+        data = {"unit": request.unit, "type": request.type, "instance": request.instance}
+        if isinstance(spec, Px4Unsupported):
+            record.event(t, vid, "harness", "failure_refused", spec.reason, data)
+            return
+        self.injectors[i].add(spec)
+        record.faults_injected.append(spec.to_dict())
+        record.event(t, vid, "harness", "failure_requested", f"{spec.unit}:{spec.type}:{spec.instance}", data)
+
+    def _tap_can(self, index: int, direction: str, msg) -> None:
+        self.record.bus_log.add_can(self.scenario.vehicle_ids[index], self._t_now, direction,
+                                    msg.arbitration_id, bytes(msg.data))
 
     @staticmethod
     def _record_fsw(record: FlightRecord, vid: int, out) -> None:
@@ -304,15 +360,15 @@ class LockstepRunner:
             "armed": np.array([int(tm.armed) for tm in telemetry]),
         }
 
-    def _finish(self, record: FlightRecord, telemetry: list) -> None:
+    def _finish(self, record: FlightRecord, telemetry: list, rate_groups: list[list[dict]]) -> None:
         for i, vid in enumerate(self.scenario.vehicle_ids):
             tm = telemetry[i]
-            groups = self.vehicles[i].rate_group_telemetry
+            groups = rate_groups[i]
             record.final[vid] = {
                 "state": tm.state if tm is not None else None,
                 "armed": tm.armed if tm is not None else None,
-                "scheduler": {g.name: {"cycles": g.cycles, "slips": g.cycle_slips} for g in groups},
-                "rate_group_max_time_s": {g.name: g.max_time_s for g in groups},
+                "scheduler": {g["name"]: {"cycles": g["cycles"], "slips": g["slips"]} for g in groups},
+                "rate_group_max_time_s": {g["name"]: g["max_time_s"] for g in groups},
                 "battery_soc_true": self.sensors[i].battery.soc_true,
                 "nis_max_ratio": tm.nis_max_ratio if tm is not None else None,
             }

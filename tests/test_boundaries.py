@@ -3,7 +3,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PUBLISHED = {"fsw.interface", "fsw.params", "fsw.paramdef", "fsw.launch", "fsw.icd", "fsw.icd.codec"}  # the ICD is published
+PUBLISHED = {"fsw.interface", "fsw.params", "fsw.paramdef", "fsw.launch", "fsw.icd", "fsw.icd.codec",
+             "fsw.rig"}  # the ICD and the rig link are published
 
 
 def imports(package: str) -> dict[str, set[str]]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import socket
+import time
 from dataclasses import replace
 from typing import Any
 
@@ -16,7 +17,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.mavlink import modes
-from fsw.mavlink.endpoint import MavlinkEndpoint, VehicleSnapshot
+from fsw.mavlink.endpoint import KEEPALIVE_S, MavlinkEndpoint, VehicleSnapshot
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
 from fsw.params import ParamStore
 
@@ -55,6 +56,8 @@ class FakePort:
             gps_fix_type=3, gps_sats=12, mission_seq=0, mission_count=0, mission_items_reached=(),
             sensors_healthy={"gps": True, "imu": True, "baro": True})
         self.commands: list[str] = []
+        self.targets: list[Any] = []
+        self.gcs_heartbeats = 0
         self.refusals: dict[str, str] = {}
         self.missions: list[tuple] = []
         self.injections: list[tuple[int, int, int]] = []
@@ -64,8 +67,9 @@ class FakePort:
         self.snap = replace(snap, statustexts=())
         return snap
 
-    def command(self, name: str) -> tuple[bool, str]:
+    def command(self, name: str, target_enu_m: Any = None) -> tuple[bool, str]:
         self.commands.append(name)
+        self.targets.append(target_enu_m)
         if name in self.refusals:
             return False, self.refusals[name]
         return True, ""
@@ -76,6 +80,9 @@ class FakePort:
     def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]:
         self.injections.append((unit, type, instance))
         return 0, "injected"
+
+    def gcs_heartbeat(self) -> None:
+        self.gcs_heartbeats += 1
 
 
 class Client:
@@ -261,25 +268,84 @@ def test_statustexts_from_the_snapshot_are_sent_once(rig):
 
 # ---- commands ---------------------------------------------------------------------------------
 def test_every_command_is_acked_once_to_the_sender_and_unknown_ones_unsupported(rig):
-    """Each command gets exactly one COMMAND_ACK addressed to 245/190; unknown ids and
-    DO_REPOSITION get UNSUPPORTED."""
+    """Each command gets exactly one COMMAND_ACK addressed to 245/190; unknown ids get UNSUPPORTED."""
     client, _port, endpoint = rig
     cases = [(400, (1,)), (22, (math.nan,) * 7), (21, ()), (20, ()), (176, (129, 4, 4)), (512, (148,)),
-             (520, (1,)), (511, (245, 1e6)), (420, (4, 1, 0)), (192, ()), (31010, ()), (183, ())]
+             (520, (1,)), (511, (245, 1e6)), (420, (4, 1, 0)), (192, (math.nan,) * 7), (31010, ()), (183, ())]
     for cmd, params in cases:
         msgs = exchange(client, endpoint, command(client, cmd, *params))
         (ack,) = acks(msgs)
         assert ack.command == cmd and (ack.target_system, ack.target_component) == (245, 190)
-        if cmd in (192, 31010, 183):
+        if cmd in (31010, 183):
             assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED
 
 
-def test_command_int_is_handled_like_command_long(rig):
-    """DO_REPOSITION arriving as COMMAND_INT (as MAVSDK goto_location sends it) is acked UNSUPPORTED."""
-    client, _port, endpoint = rig
-    msg = client.mav.command_int_encode(1, 1, 5, 192, 0, 0, -1, 0, 0, math.nan, 473977420, 85455940, 500.0)
+def test_reposition_as_command_int_becomes_a_goto_in_enu(rig):
+    """DO_REPOSITION as COMMAND_INT (MAVSDK goto_location: degE7, altitude AMSL) reaches the port as
+    goto to the ENU point: 100 m north and 20 m above an origin at 488 m AMSL is (0, 100, 20) to 1 mm."""
+    client, port, endpoint = rig
+    lat_deg, lon_deg, alt_m = enu_to_lla(ORIGIN, 0.0, 100.0, 20.0)
+    msg = client.mav.command_int_encode(1, 1, 5, 192, 0, 0, -1, 0, 0, math.nan,
+                                        round(lat_deg * 1e7), round(lon_deg * 1e7), alt_m)
     (ack,) = acks(exchange(client, endpoint, msg))
-    assert (ack.command, ack.result) == (192, mavlink2.MAV_RESULT_UNSUPPORTED)
+    assert (ack.command, ack.result) == (192, mavlink2.MAV_RESULT_ACCEPTED)
+    assert port.commands[-1] == "goto"
+    assert port.targets[-1] == pytest.approx((0.0, 100.0, 20.0), abs=0.01)   # degE7 is 1.1 cm
+
+
+def test_reposition_with_nan_position_keeps_the_current_one(rig):
+    """DO_REPOSITION as COMMAND_LONG with NaN latitude/longitude and altitude climbs in place: the goto
+    target is the vehicle's own position (it is at the origin) at the new altitude."""
+    client, port, endpoint = rig
+    exchange(client, endpoint, command(client, 192, -1, 0, 0, math.nan, math.nan, math.nan, ORIGIN.alt_m + 7.0))
+    assert port.commands[-1] == "goto"
+    assert port.targets[-1] == pytest.approx((0.0, 0.0, 7.0), abs=1e-6)
+
+
+def test_a_deferred_command_is_acked_when_the_port_resolves_it(rig):
+    """A port that answers with a ticket gets no ack until resolve(); then exactly one, DENIED with
+    the reason in a STATUSTEXT when refused."""
+    client, port, endpoint = rig
+    port.command = lambda name, target=None: 41          # type: ignore[method-assign]
+    assert acks(exchange(client, endpoint, command(client, 20))) == []
+    endpoint.resolve(41, False, "on the ground")
+    msgs = client.drain()
+    (ack,) = acks(msgs)
+    assert (ack.command, ack.result) == (20, mavlink2.MAV_RESULT_DENIED)
+    assert any("on the ground" in t.text for t in of_type(msgs, "STATUSTEXT"))
+    endpoint.resolve(41, True, "")                      # a second resolve of one ticket sends nothing
+    assert acks(client.drain()) == []
+
+
+def test_gcs_heartbeats_reach_the_port_and_vehicle_heartbeats_do_not(rig):
+    """A HEARTBEAT of type GCS counts as the ground station's; another vehicle's does not."""
+    client, port, endpoint = rig
+    exchange(client, endpoint, client.mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, 8, 0, 0, 0))
+    exchange(client, endpoint, client.mav.heartbeat_encode(mavlink2.MAV_TYPE_QUADROTOR, 12, 0, 0, 0))
+    assert port.gcs_heartbeats == 1
+
+
+def test_long_status_texts_go_out_in_chunks(rig):
+    """A 120-byte text goes out as 3 STATUSTEXT chunks with one id and chunk_seq 0, 1, 2, which
+    concatenate back to the text."""
+    client, port, endpoint = rig
+    text = "".join(chr(ord("a") + i % 26) for i in range(120))
+    port.snap = replace(port.snap, statustexts=((4, text),))
+    endpoint.update(0.0)
+    chunks = of_type(client.drain(), "STATUSTEXT")
+    assert [c.chunk_seq for c in chunks] == [0, 1, 2] and len({c.id for c in chunks}) == 1 and chunks[0].id != 0
+    assert "".join(c.text for c in chunks) == text
+
+
+def test_keepalive_sends_a_heartbeat_only_when_one_is_overdue(rig):
+    """keepalive(wall_s) sends a HEARTBEAT after KEEPALIVE_S of wall time without one, and not before."""
+    client, port, endpoint = rig
+    endpoint.update(0.0)                 # streams include a heartbeat now
+    client.drain()
+    now = time.monotonic()
+    assert endpoint.keepalive(now) is False
+    assert endpoint.keepalive(now + KEEPALIVE_S + 0.01) is True
+    assert len(of_type(client.drain(), "HEARTBEAT")) == 1
 
 
 def test_arm_goes_to_the_port_and_a_refusal_comes_back_denied_with_reason(rig):

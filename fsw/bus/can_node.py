@@ -113,6 +113,7 @@ class CanNode:
         _check_ack_sender(self._codec.icd, node_id)
         self._pending = _Pending()
         self.last_outputs: FswOutputs | None = None
+        self.last_sync_tick: int | None = None
         self._ticks = self._received = self._dropped = self._ignored = 0
         self._last_error: str | None = None
 
@@ -121,7 +122,7 @@ class CanNode:
         return NodeStats(self._ticks, self._received, self._dropped, self._ignored, self._last_error)
 
     def serve_once(self, timeout_s: float, radio_rx: Sequence[NeighborMsg] = (),
-                   commands: Sequence[Command] = ()) -> bool:
+                   commands: Sequence[Command] = (), gcs_heartbeats: int = 0) -> bool:
         """Read until SYNC(t), tick the flight software at t, send ACT_CMD then ACK(t).
 
         ``radio_rx`` and ``commands`` are not carried by the CAN ICD; they are passed in here
@@ -131,32 +132,56 @@ class CanNode:
         sync = self._read_until_sync(timeout_s)
         if sync is None:
             return False
-        inputs = FswInputs(sync.t_s, self._pending.take(), tuple(radio_rx), tuple(commands))
+        self.last_sync_tick = sync.tick
+        outputs = self._tick(sync.t_s, radio_rx, commands, gcs_heartbeats)
+        for msg in self._codec.encode_ack(sync.tick, self.node_id):
+            self._bus.send(msg)
+        return True
+
+    def run_free(self, t_s: float, radio_rx: Sequence[NeighborMsg] = (), commands: Sequence[Command] = (),
+                 gcs_heartbeats: int = 0) -> FswOutputs:
+        """Free-running (no SYNC/ACK): take every frame already on the bus, tick at ``t_s`` (the
+        flight computer's own clock) and send ACT_CMD. SYNC frames, if any, are ignored."""
+        while True:
+            msg = self._bus.recv(timeout=0.0)
+            if msg is None:
+                break
+            self._take(msg)
+        return self._tick(t_s, radio_rx, commands, gcs_heartbeats)
+
+    def _tick(self, t_s: float, radio_rx: Sequence[NeighborMsg], commands: Sequence[Command],
+              gcs_heartbeats: int) -> FswOutputs:
+        inputs = FswInputs(t_s, self._pending.take(), tuple(radio_rx), tuple(commands), gcs_heartbeats)
         outputs = self._fsw.tick(inputs)
         self.last_outputs = outputs
-        for msg in self._codec.encode_actuator(outputs.actuator) + self._codec.encode_ack(sync.tick, self.node_id):
+        for msg in self._codec.encode_actuator(outputs.actuator):
             self._bus.send(msg)
         self._ticks += 1
-        return True
+        return outputs
 
     def _read_until_sync(self, timeout_s: float) -> Sync | None:
         while True:
             msg = self._bus.recv(timeout=timeout_s)
             if msg is None:
                 return None
-            self._received += 1
-            try:
-                value = self._decoder.decode(msg).value
-            except IcdError as exc:
-                self._dropped += 1
-                self._last_error = str(exc)
-                continue
+            value = self._take(msg)
             if isinstance(value, Sync):
                 return value
-            if isinstance(value, _SENSOR_TYPES):
-                self._pending.add(value)
-            elif value is not None:   # None: a multi-frame sample still being reassembled
-                self._ignored += 1
+
+    def _take(self, msg: can.Message) -> object:
+        """Decode one frame: a sensor sample joins the pending frames; returns the decoded value."""
+        self._received += 1
+        try:
+            value = self._decoder.decode(msg).value
+        except IcdError as exc:
+            self._dropped += 1
+            self._last_error = str(exc)
+            return None
+        if isinstance(value, _SENSOR_TYPES):
+            self._pending.add(value)
+        elif value is not None and not isinstance(value, Sync):   # None: a multi-frame sample in progress
+            self._ignored += 1
+        return value
 
 
 def _check_ack_sender(icd: Icd, node_id: int) -> None:

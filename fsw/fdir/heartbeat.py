@@ -86,6 +86,16 @@ class HeartbeatMonitor:
             raise ValueError(f"{source}: period must be > 0 and jitter >= 0, got {period_s}, {jitter_s}")
         self._sources[source] = _Source(period_s, jitter_s, t_s, armed=not arm_on_first_beat)
 
+    def is_registered(self, source: str) -> bool:
+        return source in self._sources
+
+    def retime(self, source: str, jitter_s: float) -> None:
+        """A new jitter allowance for a registered source (a changed link-loss parameter); its
+        history (last beat, outage) is kept."""
+        if jitter_s < 0.0:
+            raise ValueError(f"{source}: jitter must be >= 0, got {jitter_s}")
+        self._sources[source].jitter_s = jitter_s
+
     def beat(self, source: str, t_s: float, counter: int | None = None) -> bool:
         """A frame from ``source`` arrived at ``t_s``; returns whether it was a fresh beat."""
         s = self._sources[source]

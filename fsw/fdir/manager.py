@@ -86,6 +86,7 @@ class FdirManager:
             raise ValueError(f"check_rate_hz must be positive, got {check_rate_hz}")
         self.config = config
         self.params = params  # limit thresholds are read from it at every check
+        self._default_policy = policy is None
         self.policy = policy if policy is not None else default_policy(config.recovery)
         self.watchdog = Watchdog(config.watchdog)
         self.heartbeat = HeartbeatMonitor(config.heartbeat)
@@ -101,6 +102,17 @@ class FdirManager:
                     policy: RecoveryPolicy | None = None) -> FdirManager:
         return cls(FdirConfig.from_params(params), params, check_rate_hz, policy)
 
+    def reconfigure(self, params: Mapping[str, float]) -> None:
+        """Take changed parameters at once where a running detector can: the GCS link timeout
+        (COM_DL_LOSS_T, its history kept) and the default policy's
+        NAV_DLL_ACT. Watchdog, sensor-heartbeat and Kalman settings keep their launch values."""
+        self.config = FdirConfig.from_params(params)
+        self.heartbeat.config = self.config.heartbeat
+        if self._default_policy:
+            self.policy = default_policy(self.config.recovery)
+        if self.heartbeat.is_registered("gcs"):
+            self.heartbeat.retime("gcs", self._gcs_jitter_s())
+
     # -- registration -------------------------------------------------------------------
     def register_rate_group(self, group: str, period_s: float, t_s: float) -> None:
         self.watchdog.register(group, period_s, t_s)
@@ -113,8 +125,10 @@ class FdirManager:
 
     def register_gcs(self, t_s: float) -> None:
         """The GCS link: 1 Hz MAVLink heartbeats, lost after COM_DL_LOSS_T of silence."""
-        jitter_s = max(0.0, self.config.heartbeat.gcs_timeout_s - GCS_HEARTBEAT_PERIOD_S)
-        self.heartbeat.register("gcs", GCS_HEARTBEAT_PERIOD_S, jitter_s, t_s, arm_on_first_beat=True)
+        self.heartbeat.register("gcs", GCS_HEARTBEAT_PERIOD_S, self._gcs_jitter_s(), t_s, arm_on_first_beat=True)
+
+    def _gcs_jitter_s(self) -> float:
+        return max(0.0, self.config.heartbeat.gcs_timeout_s - GCS_HEARTBEAT_PERIOD_S)
 
     def register_link(self, source: str, period_s: float, jitter_s: float, t_s: float) -> None:
         """A link such as a radio neighbour (``"radio:v3"``), monitored once first heard."""

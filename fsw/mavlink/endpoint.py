@@ -2,9 +2,14 @@
 
 Interface:
 - :class:`VehicleSnapshot`: what the endpoint reads from the vehicle each call.
-- :class:`VehiclePort`: the only way the endpoint reaches the flight software.
+- :class:`VehiclePort`: the only way the endpoint reaches the flight software. ``command``
+  answers at once with ``(accepted, reason)``, or with an int ticket when the flight software
+  decides later (on its next tick); the port then calls :meth:`MavlinkEndpoint.resolve`.
 - :class:`MavlinkEndpoint`: ``poll(t_s)`` handles every pending datagram,
-  ``update(t_s)`` sends the streams due at simulated time ``t_s``, ``close()``.
+  ``update(t_s)`` sends the streams due at simulated time ``t_s``, ``resolve(ticket, accepted,
+  reason)`` acks a deferred command, ``keepalive(wall_s)`` sends a HEARTBEAT if none went out in
+  the last :data:`KEEPALIVE_S` wall seconds (a paced run calls it from a timer so MAVSDK's 3 s
+  link-lost timeout never fires while a tick runs late), ``close()``.
   ``counters`` (:class:`EndpointCounters`) counts datagrams and rejects.
 
 Link: plain UDP bound on 127.0.0.1:``bind_port`` (0 = ephemeral, see ``bound_port``),
@@ -16,12 +21,14 @@ Times are simulated seconds (``t_s``); a paced runner should call ``update`` on
 wall-clock time as well so MAVSDK keeps seeing heartbeats (3 s link-lost timeout).
 Positions go out as WGS-84 about the origin (:mod:`fsw.mavlink.geo`); velocities NED.
 Parameters are all sent as MAV_PARAM_TYPE_REAL32 (integers are carried as floats).
+STATUSTEXT longer than 50 bytes goes out in MAVLink 2 chunks (``id`` and ``chunk_seq``).
 """
 from __future__ import annotations
 
 import math
 import socket
 import struct
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -63,6 +70,8 @@ SENSOR_GYRO, SENSOR_ACCEL, SENSOR_MAG, SENSOR_BARO, SENSOR_GPS = 0x1, 0x2, 0x4, 
 MISSION_STATE_NONE, MISSION_STATE_NOT_STARTED, MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE = 1, 2, 3, 5
 MISSION_TRANSFER_TIMEOUT_S = 5.0
 MAX_DATAGRAMS_PER_POLL = 10_000
+KEEPALIVE_S = 0.5            # wall seconds without a HEARTBEAT before keepalive() sends one
+STATUSTEXT_MAX_BYTES = 200   # longer texts are cut (4 chunks of 50)
 _TIME_EPS_S = 1e-9          # so that k * 0.01 s ticks meet a stream grid built by addition
 
 M = mavlink2
@@ -106,6 +115,7 @@ class VehicleSnapshot:
     mission_items_reached: tuple[int, ...]
     sensors_healthy: Mapping[str, bool]
     statustexts: tuple[tuple[int, str], ...] = ()
+    holding: bool = False
 
 
 class VehiclePort(Protocol):
@@ -116,11 +126,13 @@ class VehiclePort(Protocol):
 
     def snapshot(self) -> VehicleSnapshot: ...
 
-    def command(self, name: str) -> tuple[bool, str]: ...
+    def command(self, name: str, target_enu_m: Vec3 | None = None) -> tuple[bool, str] | int: ...
 
     def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None: ...
 
     def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]: ...
+
+    def gcs_heartbeat(self) -> None: ...
 
 
 @dataclass(slots=True)
@@ -199,6 +211,9 @@ class MavlinkEndpoint:
         self._upload: _Upload | None = None
         self._reached_sent: set[int] = set()
         self._last_mission_seq: int | None = None
+        self._pending_acks: dict[int, tuple[int, int, int, str]] = {}   # ticket -> (command, sys, comp, name)
+        self._last_heartbeat_wall_s = -math.inf
+        self._text_chunk_id = 0
         self._param_names = tuple(sorted(port.params.as_dict()))   # index = position in name order
         self._commands = self._command_table()
         self._handlers: dict[str, Callable[[Any], None]] = {
@@ -209,7 +224,7 @@ class MavlinkEndpoint:
             "MISSION_ITEM": self._on_mission_item, "MISSION_CLEAR_ALL": self._on_mission_clear_all,
             "MISSION_SET_CURRENT": self._on_mission_set_current,
             "PARAM_REQUEST_LIST": self._on_param_request_list, "PARAM_REQUEST_READ": self._on_param_request_read,
-            "PARAM_SET": self._on_param_set,
+            "PARAM_SET": self._on_param_set, "HEARTBEAT": self._on_heartbeat,
         }
 
     # ---- public ------------------------------------------------------------------------------
@@ -252,6 +267,24 @@ class MavlinkEndpoint:
                     stream.next_due_s = t_s + stream.interval_s
         self._send_mission_events(snap)
         self._flush_texts()
+
+    def resolve(self, ticket: int, accepted: bool, reason: str) -> None:
+        """Ack a command the port deferred (ACCEPTED, or DENIED with a STATUSTEXT naming why)."""
+        pending = self._pending_acks.pop(ticket, None)
+        if pending is None:
+            return
+        command, sys_id, comp_id, name = pending
+        if not accepted:
+            self._pending_texts.append((SEV_CRITICAL, f"{name} denied: {reason}" if reason else f"{name} denied"))
+        self._mav.command_ack_send(command, RESULT_ACCEPTED if accepted else RESULT_DENIED, 0, 0, sys_id, comp_id)
+        self._flush_texts()
+
+    def keepalive(self, wall_s: float) -> bool:
+        """Send a HEARTBEAT from the last snapshot if none went out for KEEPALIVE_S wall seconds."""
+        if wall_s - self._last_heartbeat_wall_s < KEEPALIVE_S:
+            return False
+        self._send_heartbeat(self._snapshot(), wall_s)
+        return True
 
     def close(self) -> None:
         self._sock.close()
@@ -314,7 +347,17 @@ class MavlinkEndpoint:
     def _flush_texts(self) -> None:
         texts, self._pending_texts = self._pending_texts, []
         for severity, text in texts:
-            self._mav.statustext_send(severity, text.encode("utf-8", "replace")[:50])
+            data = text.encode("utf-8", "replace")[:STATUSTEXT_MAX_BYTES]
+            if len(data) <= 50:
+                self._mav.statustext_send(severity, data)
+                continue
+            # MAVLink 2 chunks: one id, chunk_seq 0.., the last chunk shorter than 50 (NUL-ended).
+            self._text_chunk_id = self._text_chunk_id % 65535 + 1
+            chunks = [data[i:i + 50] for i in range(0, len(data), 50)]
+            if len(chunks[-1]) == 50:
+                chunks.append(b"")
+            for seq, chunk in enumerate(chunks):
+                self._mav.statustext_send(severity, chunk, self._text_chunk_id, seq)
 
     # ---- streams -----------------------------------------------------------------------------
     def _default_streams(self) -> dict[int, _Stream]:
@@ -335,8 +378,12 @@ class MavlinkEndpoint:
     def _time_boot_ms(self, snap: VehicleSnapshot) -> int:
         return int(snap.t_s * 1000.0) & 0xFFFFFFFF
 
-    def _send_heartbeat(self, snap: VehicleSnapshot) -> None:
+    def _send_heartbeat(self, snap: VehicleSnapshot, wall_s: float | None = None) -> None:
+        # Wall time only spaces the keepalive heartbeats; nothing the vehicle decides reads it.
+        self._last_heartbeat_wall_s = time.monotonic() if wall_s is None else wall_s
         row = modes.MODE_TABLE[snap.state]
+        if snap.holding and snap.state in modes.HOLD_SHOWN_IN:
+            row = modes.HOLD_ROW
         base_mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if snap.armed:
             base_mode |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
@@ -456,8 +503,10 @@ class MavlinkEndpoint:
 
     # ---- commands ----------------------------------------------------------------------------
     def _on_command_long(self, msg: Any) -> None:
-        self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6,
-                                     msg.param7))
+        lat, lon = msg.param5, msg.param6
+        if msg.command == M.MAV_CMD_DO_REPOSITION:    # COMMAND_LONG carries degrees, COMMAND_INT degE7
+            lat, lon = lat * 1e7, lon * 1e7
+        self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.param7))
 
     def _on_command_int(self, msg: Any) -> None:
         self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x),
@@ -465,7 +514,8 @@ class MavlinkEndpoint:
 
     def _command_table(self) -> dict[int, Callable[[tuple[float, ...]], tuple[int, Callable[[], None] | None]]]:
         """MAV_CMD id -> handler returning (MAV_RESULT, what to send after the ack or None).
-        Any id not here (DO_REPOSITION 192 included, for now) is acked UNSUPPORTED."""
+        Any id not here is acked UNSUPPORTED. A handler answering RESULT_PENDING leaves the ack
+        to :meth:`resolve`."""
         return {
             M.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
             M.MAV_CMD_NAV_TAKEOFF: lambda p: self._cmd_port("takeoff"),   # altitude: MIS_TAKEOFF_ALT, port-side
@@ -476,18 +526,27 @@ class MavlinkEndpoint:
             M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda p: (RESULT_ACCEPTED, self._send_autopilot_version),
             M.MAV_CMD_SET_MESSAGE_INTERVAL: self._cmd_set_interval,
             M.MAV_CMD_INJECT_FAILURE: self._cmd_inject_failure,
+            M.MAV_CMD_DO_REPOSITION: self._cmd_reposition,
         }
 
     def _dispatch_command(self, msg: Any, params: tuple[float, ...]) -> None:
         handler = self._commands.get(msg.command)
         result, then = handler(params) if handler is not None else (RESULT_UNSUPPORTED, None)
+        if isinstance(result, _Deferred):
+            self._pending_acks[result.ticket] = (msg.command, msg.get_srcSystem(), msg.get_srcComponent(),
+                                                 result.name)
+            self._flush_texts()
+            return
         self._mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
         if then is not None:
             then()      # a requested message follows its ack
         self._flush_texts()
 
-    def _cmd_port(self, name: str) -> tuple[int, None]:
-        accepted, reason = self.port.command(name)
+    def _cmd_port(self, name: str, target_enu_m: Vec3 | None = None) -> tuple[Any, None]:
+        answer = self.port.command(name, target_enu_m) if target_enu_m is not None else self.port.command(name)
+        if isinstance(answer, int) and not isinstance(answer, bool):
+            return _Deferred(answer, name), None
+        accepted, reason = answer
         if accepted:
             return RESULT_ACCEPTED, None
         self._pending_texts.append((SEV_CRITICAL, f"{name} denied: {reason}" if reason else f"{name} denied"))
@@ -513,6 +572,22 @@ class MavlinkEndpoint:
         if msg_id == 242 and snap.home_enu_m is None:
             return RESULT_TEMP_REJECTED, None
         return RESULT_ACCEPTED, lambda: self._send_stream(msg_id, snap)
+
+    def _cmd_reposition(self, p: tuple[float, ...]) -> tuple[Any, None]:
+        """DO_REPOSITION (goto): x, y in degE7 (0 or NaN keep the current horizontal position),
+        z altitude AMSL (NaN keeps the current altitude). The vehicle flies there and holds."""
+        snap = self._take_snapshot()
+        if snap.pos_enu_m is None:
+            return RESULT_DENIED, None
+        lat_e7, lon_e7, alt_m = p[4], p[5], p[6]
+        here_lat, here_lon, here_alt = enu_to_lla(self.origin, *snap.pos_enu_m)
+        keep_xy = not (math.isfinite(lat_e7) and math.isfinite(lon_e7)) or (lat_e7 == 0 and lon_e7 == 0)
+        lat = here_lat if keep_xy else lat_e7 * 1e-7
+        lon = here_lon if keep_xy else lon_e7 * 1e-7
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            return RESULT_DENIED, None
+        alt = alt_m if math.isfinite(alt_m) else here_alt
+        return self._cmd_port("goto", lla_to_enu(self.origin, lat, lon, alt))
 
     def _cmd_set_interval(self, p: tuple[float, ...]) -> tuple[int, None]:
         msg_id = round(p[0]) if math.isfinite(p[0]) else -1
@@ -545,6 +620,10 @@ class MavlinkEndpoint:
             return float(self.port.params[name])
         except KeyError:
             return default
+
+    def _on_heartbeat(self, msg: Any) -> None:
+        if msg.type == mavlink2.MAV_TYPE_GCS:
+            self.port.gcs_heartbeat()
 
     # ---- missions ----------------------------------------------------------------------------
     def _mission_ack(self, sender: tuple[int, int], result: int, mission_type: int = 0) -> None:
@@ -684,6 +763,14 @@ class MavlinkEndpoint:
 
 
 # ---- helpers ---------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class _Deferred:
+    """A command result the port will give later (its ticket)."""
+
+    ticket: int
+    name: str
+
+
 def _clamp_int(value: float, lo: int, hi: int) -> int:
     if not math.isfinite(value):
         return lo

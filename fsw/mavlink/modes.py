@@ -57,6 +57,10 @@ MODE_TABLE: Mapping[str, ModeRow] = MappingProxyType({
     "SAFE_MODE":      ModeRow(_A, PX4_SUB_LAND, MAV_STATE_CRITICAL, LANDED_LANDING),
 })
 
+# A hold (pause in place, or a reposition) shows as AUTO.LOITER while the phase is one a hold pauses.
+HOLD_ROW = ModeRow(_A, PX4_SUB_LOITER, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+HOLD_SHOWN_IN = frozenset({"CRUISE", "WAYPOINT_TRACK"})
+
 # DO_SET_MODE param2/param3 -> VehiclePort command.
 SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_TAKEOFF): "takeoff",

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Callable, Protocol, Sequence
 
 import can
 import numpy as np
@@ -104,6 +104,8 @@ class CanLockstep:
         self._links = [_VehicleLink(vid, bus, icd) for vid, bus in zip(ids, buses)]
         self._ticks = self._sent = self._received = self._dropped = self._unsent = 0
         self._last_error: str | None = None
+        # Every frame sent ("tx") or received ("rx"), by vehicle index, for a bus recording.
+        self.tap: Callable[[int, str, can.Message], None] | None = None
 
     @property
     def stats(self) -> LockstepStats:
@@ -136,17 +138,20 @@ class CanLockstep:
     def send(self, tick: int, frames_per_vehicle: Sequence[SensorFrames]) -> None:
         """Every vehicle's sensor frames, then SYNC(tick), on its own bus."""
         _check_count("sensor frame sets", len(frames_per_vehicle), len(self._links))
-        for link, frames in zip(self._links, frames_per_vehicle):
+        tap = self.tap
+        for i, (link, frames) in enumerate(zip(self._links, frames_per_vehicle)):
             for msg in self._encode_frames(link.codec, frames) + link.codec.encode_sync(tick):
                 link.bus.send(msg)
                 self._sent += 1
+                if tap is not None:
+                    tap(i, "tx", msg)
 
     def collect(self, tick: int, wait_s: float = 1.0) -> list[ActuatorCmd]:
         """Each vehicle's latest actuator command once every bus carried ACK(tick); LockstepTimeout otherwise."""
         deadline = time.monotonic() + wait_s
         # Buses are read in order; once the deadline has passed the rest are still drained without
         # waiting, so a vehicle whose ACK is already queued is never blamed for another's silence.
-        silent = [link for link in self._links if not self._collect_one(link, tick, deadline)]
+        silent = [link for i, link in enumerate(self._links) if not self._collect_one(i, link, tick, deadline)]
         if silent:
             raise LockstepTimeout(tick, tuple(link.vehicle_id for link in silent),
                                   tuple(link.channel for link in silent), wait_s)
@@ -164,13 +169,15 @@ class CanLockstep:
                 self._last_error = str(exc)
         return messages
 
-    def _collect_one(self, link: _VehicleLink, tick: int, deadline: float) -> bool:
+    def _collect_one(self, index: int, link: _VehicleLink, tick: int, deadline: float) -> bool:
         """Read ``link``'s bus until ACK(tick) (True) or the deadline (False), keeping its latest ACT_CMD."""
         while True:
             msg = link.bus.recv(timeout=max(0.0, deadline - time.monotonic()))
             if msg is None:
                 return False
             self._received += 1
+            if self.tap is not None:
+                self.tap(index, "rx", msg)
             try:
                 value = link.decoder.decode(msg).value
             except IcdError as exc:

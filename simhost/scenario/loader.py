@@ -12,6 +12,9 @@ from fsw.params import ParamError, ParamStore
 from simhost.metrics import METRICS
 from simhost.scenario.errors import ScenarioError
 from fsw.interface import COMMAND_NAMES
+
+DEFAULT_ORIGIN_LLA = (47.397742, 8.545594, 488.0)   # PX4 SITL's default home (Zurich), WGS-84
+OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c != "set_mission")   # a script names no waypoints
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
@@ -156,7 +159,14 @@ def _build(path: str, root: _Table) -> Scenario:
     end_when_complete = s.boolean("end_when_complete", True)
     settle_s = s.number("settle_s", 3.0, lo=0.0, hi=600.0)
     end_when_landed = s.boolean("end_when_landed", False)
+    origin = s.vec3("origin_lla", list(DEFAULT_ORIGIN_LLA))
+    if not (-90.0 <= origin[0] <= 90.0 and -180.0 <= origin[1] <= 180.0 and -500.0 <= origin[2] <= 9000.0):
+        raise s.fail("origin_lla", "must be [latitude deg in -90..90, longitude deg in -180..180, altitude m "
+                                   "in -500..9000]")
     s.done()
+    sv = root.table("serve") or _Table(path, "serve", {})
+    serve_autostart = sv.boolean("autostart", False)
+    sv.done()
 
     v = root.table("vehicle") or _Table(path, "vehicle", {})
     plant = v.string("plant", "point_mass", choices=("point_mass", "kinematic"))
@@ -214,7 +224,9 @@ def _build(path: str, root: _Table) -> Scenario:
                     start_m=start_m, offsets_m=offsets, waypoints_m=waypoints, reach_margin_m=reach_margin_m, wind=wind,
                     radio_range_m=radio_range_m, ground=ground, obstacles=obstacles,
                     corridor=corridor, checks=checks, faults=faults, operator=operator,
-                    sensor_params=sensor_params, recovery=recovery)
+                    sensor_params=sensor_params, recovery=recovery,
+                    origin_lla=(float(origin[0]), float(origin[1]), float(origin[2])),
+                    serve_autostart=serve_autostart)
 
 
 def _params(t: _Table | None) -> dict[str, float]:
@@ -283,7 +295,7 @@ def _faults(path: str, entries: Any, n_vehicles: int) -> tuple:
 
 def _operator(t: _Table, n_vehicles: int) -> OperatorCommand:
     at_s = t.number("at_s", lo=0.0)
-    command = t.string("command", choices=COMMAND_NAMES)
+    command = t.string("command", choices=OPERATOR_COMMANDS)
     vehicle = t.integer("vehicle", -1, lo=-1, hi=n_vehicles - 1)
     t.done()
     return OperatorCommand(at_s, command, None if vehicle < 0 else vehicle)

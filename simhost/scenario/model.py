@@ -88,6 +88,8 @@ class Scenario:
     operator: tuple[OperatorCommand, ...] = field(default=())
     sensor_params: dict[str, float] = field(default_factory=dict)
     recovery: tuple[RecoveryRowSpec, ...] | None = None
+    origin_lla: tuple[float, float, float] = (47.397742, 8.545594, 488.0)   # home: lat deg, lon deg, alt m
+    serve_autostart: bool = False        # under `fsil serve`, run the [[operator]] script too
 
     @property
     def vehicle_ids(self) -> list[int]:

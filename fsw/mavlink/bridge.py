@@ -1,0 +1,174 @@
+"""The MAVLink link of one vehicle's flight software: the endpoint wired to the tick.
+
+Interface:
+- :class:`MavlinkBridge` ``(vehicle_id, params, origin_lla, gcs_port=None, bind_port=None,
+  gcs_host="127.0.0.1", tap=None)``: owns a :class:`~fsw.mavlink.endpoint.MavlinkEndpoint`
+  and is its :class:`~fsw.mavlink.endpoint.VehiclePort`.
+- ``before_tick(t_s) -> (commands, gcs_heartbeats)``: reads every pending datagram; what the
+  GCS asked for becomes :class:`~fsw.interface.Command` s for this tick and the count of GCS
+  heartbeats heard (``FswInputs.gcs_heartbeats``).
+- ``after_tick(t_s, outputs)``: the tick's acks answer the deferred commands (COMMAND_ACK
+  ACCEPTED or DENIED with the reason), its events become STATUSTEXTs (every transition and
+  fault), and the streams due at ``t_s`` go out from its telemetry.
+- ``take_failure_requests() -> tuple[FailureRequest, ...]``: INJECT_FAILURE requests accepted
+  since the last call, for the simulator host (the flight software owns no sensors to break).
+- ``start_keepalive()`` / ``close()``: a daemon thread that sends a HEARTBEAT whenever none went
+  out for 0.5 wall seconds, so a ground station keeps the link while a tick runs late or the
+  simulation is paused. Every endpoint call holds one lock, so the thread and the tick never
+  interleave inside the endpoint.
+
+Commands are decided by the flight software on its next tick (deterministic in simulated
+time); the endpoint acks them then. Parameters are set in the shared ParamStore at once and
+the flight software takes them on its next tick. Times: ``t_s`` simulated seconds.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from fsw.interface import Command, FailureRequest, FswOutputs, Telemetry
+from fsw.mavlink.endpoint import (RESULT_ACCEPTED, RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING,
+                                  MavlinkEndpoint, Tap, Vec3, VehicleSnapshot)
+from fsw.params import ParamStore
+
+KEEPALIVE_PERIOD_S = 0.2      # wall seconds between keepalive checks
+_UNITS = {v: k for k, v in vars(mavlink2).items() if k.startswith("FAILURE_UNIT_") and not k.endswith("ENUM_END")}
+_TYPES = {v: k for k, v in vars(mavlink2).items() if k.startswith("FAILURE_TYPE_") and not k.endswith("ENUM_END")}
+_CRITICAL_STATES = ("EMERGENCY", "SAFE_MODE")
+
+
+class MavlinkBridge:
+    """One vehicle's MAVLink endpoint and the port it reaches the flight software through."""
+
+    def __init__(self, vehicle_id: int, params: ParamStore, origin_lla: tuple[float, float, float],
+                 gcs_port: int | None = None, bind_port: int | None = None, gcs_host: str = "127.0.0.1",
+                 tap: Tap | None = None) -> None:
+        self.params = params
+        self._lock = threading.Lock()
+        self._telemetry: Telemetry | None = None
+        self._t_s = 0.0
+        self._texts: list[tuple[int, str]] = []
+        self._queued: list[Command] = []
+        self._tickets: dict[int, int] = {}          # command seq -> endpoint ticket (the same number)
+        self._next_seq = 1_000_000 * (vehicle_id + 1)   # apart from any scripted command's seq
+        self._gcs_heartbeats = 0
+        self._failures: list[FailureRequest] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.endpoint = MavlinkEndpoint(vehicle_id, self, *origin_lla, gcs_host=gcs_host, gcs_port=gcs_port,
+                                        bind_port=bind_port, tap=tap)
+
+    # ---- the tick --------------------------------------------------------------------------------
+    def before_tick(self, t_s: float) -> tuple[tuple[Command, ...], int]:
+        with self._lock:
+            self._t_s = t_s
+            self.endpoint.poll(t_s)
+            commands, self._queued = tuple(self._queued), []
+            heartbeats, self._gcs_heartbeats = self._gcs_heartbeats, 0
+        return commands, heartbeats
+
+    def after_tick(self, t_s: float, outputs: FswOutputs) -> None:
+        with self._lock:
+            self._t_s = t_s
+            self._telemetry = outputs.telemetry
+            self._texts.extend(_event_texts(outputs))
+            for ack in outputs.acks:
+                ticket = self._tickets.pop(ack.seq, None)
+                if ticket is not None:
+                    self.endpoint.resolve(ticket, ack.accepted, ack.reason)
+            self.endpoint.update(t_s)
+
+    def take_failure_requests(self) -> tuple[FailureRequest, ...]:
+        with self._lock:
+            requests, self._failures = tuple(self._failures), []
+        return requests
+
+    # ---- wall-clock keepalive --------------------------------------------------------------------
+    def start_keepalive(self, clock: Callable[[], float] = time.monotonic) -> None:
+        if self._thread is not None:
+            return
+
+        def run() -> None:
+            while not self._stop.wait(KEEPALIVE_PERIOD_S):
+                with self._lock:
+                    self.endpoint.keepalive(clock())
+
+        self._thread = threading.Thread(target=run, name=f"mavlink-keepalive-{self.endpoint.system_id}",
+                                        daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        with self._lock:
+            self.endpoint.close()
+
+    # ---- VehiclePort (called by the endpoint, under the lock) -------------------------------------
+    def snapshot(self) -> VehicleSnapshot:
+        texts, self._texts = tuple(self._texts), []
+        tm = self._telemetry
+        if tm is None:
+            return VehicleSnapshot(self._t_s, "IDLE", False, True, None, None, None, 0.0, 0.0, 0, 0, 0, 0, (),
+                                   {}, texts)
+        reached = min(tm.wp_index, tm.mission_count)
+        return VehicleSnapshot(
+            t_s=self._t_s, state=tm.state, armed=tm.armed, landed=tm.landed,
+            pos_enu_m=_vec(tm.nav_pos_m), vel_enu_mps=_vec(tm.nav_vel_mps), home_enu_m=_vec(tm.home_m),
+            battery_v=tm.battery_v or 0.0, battery_remaining=tm.battery_remaining or 0.0,
+            gps_fix_type=tm.gps_fix_type, gps_sats=tm.gps_satellites,
+            mission_seq=min(tm.wp_index, max(tm.mission_count - 1, 0)), mission_count=tm.mission_count,
+            mission_items_reached=tuple(range(reached)), sensors_healthy=dict(tm.sensors_healthy),
+            statustexts=texts, holding=tm.holding)
+
+    def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
+        """Queue the command for the next tick; its seq is the endpoint's ticket."""
+        seq = self._next_seq
+        self._next_seq += 1
+        self._tickets[seq] = seq
+        if name == "goto":   # a reposition: fly there and hold (the flight software's "hold at")
+            self._queued.append(Command("hold", seq, (tuple(target_enu_m),) if target_enu_m is not None else ()))
+        else:
+            self._queued.append(Command(name, seq))
+        return seq
+
+    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None:
+        self._next_seq += 1
+        self._queued.append(Command("set_mission", self._next_seq, tuple(waypoints_enu_m)))
+
+    def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]:
+        if unit not in _UNITS or type not in _TYPES or instance < 0:
+            return RESULT_UNSUPPORTED, f"failure unit {unit} type {type} instance {instance} is not defined"
+        self._failures.append(FailureRequest(unit, type, instance, self._t_s))
+        which = "all instances" if instance == 0 else f"instance {instance}"
+        return RESULT_ACCEPTED, f"Failure injected: {_UNITS[unit][13:]} {_TYPES[type][13:]} ({which})"
+
+    def gcs_heartbeat(self) -> None:
+        self._gcs_heartbeats += 1
+
+
+def _vec(value) -> Vec3 | None:
+    return None if value is None else (float(value[0]), float(value[1]), float(value[2]))
+
+
+def _event_texts(outputs: FswOutputs) -> list[tuple[int, str]]:
+    """The STATUSTEXTs of one tick: every accepted transition and every fault (MAV_SEVERITY, text)."""
+    texts: list[tuple[int, str]] = []
+    primary = outputs.telemetry.primary_fault
+    for ev in outputs.events:
+        if ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
+            dst = ev.data["dst"]
+            if dst == "SAFE_MODE":
+                texts.append((SEV_CRITICAL, f"SAFE_MODE: {primary or 'fault'}, controlled descent"))
+            else:
+                severity = SEV_CRITICAL if dst in _CRITICAL_STATES else SEV_INFO
+                texts.append((severity, f"{dst}: {ev.data.get('reason', '')}"))
+        elif ev.kind == "fault":
+            d = ev.data
+            texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
+        elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
+            texts.append((SEV_WARNING, f"Failsafe {ev.data['action']} after {ev.data.get('fault_id')}"))
+    return texts

@@ -1,0 +1,135 @@
+"""The rig link: what a test rig exchanges with a flight computer besides its buses.
+
+On a HIL rig the simulator host also plays the vehicle's radio modem and the test operator, and
+it records what the flight software reports about itself (a debug telemetry port). Here that
+link is a pipe between the supervisor (simhost) and the flight-software process
+(``python -m fsw``): length-prefixed pickles of the dataclasses below, one stream each way.
+The pipe is trusted (parent and child of one run); nothing else may write to it.
+
+Lockstep, per tick k (``docs/architecture.md``, "The FSW as its own process"):
+
+1. supervisor -> FSW: :class:`RigTick` k (radio frames delivered, operator commands, rate-group
+   hangs), then on CAN the sensor frames and SYNC(k);
+2. FSW: runs tick k, answers on CAN with ACT_CMD and ACK(k), then :class:`RigReport` k (its
+   outputs: telemetry, events, acks and radio frame; INJECT_FAILURE requests; MAVLink traffic).
+
+Start-up: the FSW sends :class:`RigHello` once its bus and MAVLink ports are open. Shutdown: the
+supervisor sends :class:`RigStop`; the FSW answers :class:`RigFinal` and exits. End of input (the
+supervisor died) also ends the FSW, so a crash leaves no orphan. In free-running mode
+(``--clock wall``) the same messages flow without the per-tick pairing.
+
+Interface: :func:`write_message` ``(stream, message)``, :func:`read_message` ``(stream) ->
+message | None`` (None at end of input), the message dataclasses, and
+:func:`config_to_json` / :func:`config_from_json` for the :class:`~fsw.interface.VehicleConfig`
+a flight computer is launched with. Times are simulated seconds; ``tick`` counts 0.01 s.
+"""
+from __future__ import annotations
+
+import json
+import pickle
+import struct
+from dataclasses import asdict, dataclass, field
+from typing import Any, BinaryIO
+
+from fsw.interface import (Command, Corridor, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
+                           SphereObstacle, VehicleConfig)
+
+_HEADER = struct.Struct("<I")
+MAX_MESSAGE_BYTES = 64 << 20
+
+
+@dataclass(frozen=True, slots=True)
+class RigHello:
+    """The flight computer is up: its vehicle id, process id and the MAVLink port it bound (0: none)."""
+
+    vehicle_id: int
+    pid: int
+    mavlink_port: int
+
+
+@dataclass(frozen=True, slots=True)
+class RigTick:
+    """Tick ``tick``'s inputs that do not travel on CAN: radio frames, operator commands, and the
+    software-hang fault (``hangs``: (rate group Hz, hung) pairs to apply before the tick)."""
+
+    tick: int
+    radio_rx: tuple[NeighborMsg, ...] = ()
+    commands: tuple[Command, ...] = ()
+    hangs: tuple[tuple[float, bool], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class RigReport:
+    """What the flight software reported for tick ``tick``; ``mavlink``: (t_s, "in"/"out", datagram)."""
+
+    tick: int
+    outputs: FswOutputs
+    failure_requests: tuple[FailureRequest, ...] = ()
+    mavlink: tuple[tuple[float, str, bytes], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class RigStop:
+    """End the run."""
+
+
+@dataclass(frozen=True, slots=True)
+class RigFinal:
+    """The flight computer's last words: rate-group telemetry (name, cycles, slips, max time s) and,
+    free-running, its clock's lateness statistics."""
+
+    rate_groups: tuple[dict[str, Any], ...] = ()
+    clock: dict[str, Any] = field(default_factory=dict)
+
+
+def write_message(stream: BinaryIO, message: object) -> None:
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_HEADER.pack(len(data)) + data)
+    stream.flush()
+
+
+def read_message(stream: BinaryIO) -> object | None:
+    """The next message, or None at the end of input (the other side closed the pipe)."""
+    header = _read_exactly(stream, _HEADER.size)
+    if header is None:
+        return None
+    (size,) = _HEADER.unpack(header)
+    if size > MAX_MESSAGE_BYTES:
+        raise ValueError(f"rig message of {size} bytes exceeds {MAX_MESSAGE_BYTES}")
+    data = _read_exactly(stream, size)
+    if data is None:
+        return None
+    return pickle.loads(data)   # noqa: S301 - the rig pipe is trusted (see the module docstring)
+
+
+def _read_exactly(stream: BinaryIO, size: int) -> bytes | None:
+    chunks, left = [], size
+    while left > 0:
+        chunk = stream.read(left)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+# ---- the launch configuration as JSON ------------------------------------------------------------
+def config_to_json(config: VehicleConfig, params: dict[str, float]) -> str:
+    """A vehicle's launch configuration and parameter overrides, as the file a flight computer reads."""
+    return json.dumps({"config": asdict(config), "params": dict(params)}, indent=1, sort_keys=True)
+
+
+def config_from_json(text: str) -> tuple[VehicleConfig, dict[str, float]]:
+    """Inverse of :func:`config_to_json`; a KeyError or TypeError names a missing or bad field."""
+    doc = json.loads(text)
+    c = doc["config"]
+    obstacles = tuple(SphereObstacle(tuple(o["center_m"]), o["radius_m"]) for o in c["obstacles"])
+    corridor = Corridor(**c["corridor"]) if c["corridor"] is not None else None
+    recovery = (tuple(RecoveryRuleSpec(r["detector"], r["fault_id"], r["source_kind"], tuple(r["escalation"]))
+                      for r in c["recovery"]) if c["recovery"] is not None else None)
+    config = VehicleConfig(
+        vehicle_id=c["vehicle_id"], leader_id=c["leader_id"],
+        waypoints_m=tuple(tuple(w) for w in c["waypoints_m"]), guidance=c["guidance"], control=c["control"],
+        formation_offsets_m=tuple((vid, tuple(off)) for vid, off in c["formation_offsets_m"]),
+        obstacles=obstacles, corridor=corridor, recovery=recovery)
+    return config, {k: float(v) for k, v in doc["params"].items()}

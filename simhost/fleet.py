@@ -1,0 +1,184 @@
+"""How the runner reaches the vehicles' flight software: in memory, over in-process CAN, or across processes.
+
+Interface: a fleet has ``fly(k, frames, radio_rx, commands, hangs) -> FleetTick`` for base tick k
+(``t = k / 100``) and ``finish() -> list[list[dict]]`` (each vehicle's rate-group telemetry:
+name, cycles, slips, max_time_s) plus ``close()``.
+
+- :class:`DirectFleet`: ``FlightSoftware.tick`` in memory (the fastest; no quantisation).
+- :class:`VirtualBusFleet`: the CAN lockstep over one python-can virtual bus per vehicle in this
+  process; the plant flies the ACT_CMD decoded from the bus.
+- :class:`ProcessFleet`: one ``python -m fsw`` per vehicle (:mod:`simhost.fsw_process`) over a
+  socketcand hub; the same frames, SYNC and ACK as :class:`VirtualBusFleet`, so the same flight
+  bit for bit. Radio frames, operator commands and hangs cross on the rig link (:mod:`fsw.rig`).
+
+The in-process fleets optionally give each vehicle a MAVLink endpoint
+(:class:`fsw.mavlink.bridge.MavlinkBridge`) polled around its tick; the process fleet passes the
+same request to its children. ``FleetTick.mavlink`` and the lockstep's tap feed the bus log.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from fsw.interface import Command, FailureRequest, FswInputs, FswOutputs, NeighborMsg, SensorFrames
+from fsw.launch import BASE_RATE_HZ, FlightSoftware, MavlinkBridge, serve_on_bus
+from fsw.rig import RigTick
+from simhost.can.lockstep import CanLockstep
+from simhost.can.transports import BusConfig, open_bus
+from simhost.fsw_process import FswProcesses
+
+Hangs = tuple[tuple[float, bool], ...]
+CanTap = Callable[[int, str, object], None]
+
+
+@dataclass(frozen=True, slots=True)
+class MavlinkOptions:
+    """MAVLink endpoints for every vehicle: vehicle N sends to ``gcs_port_base + N`` from
+    ``bind_port_base + N``; ``origin_lla`` is home (lat deg, lon deg, alt m WGS-84)."""
+
+    origin_lla: tuple[float, float, float]
+    gcs_port_base: int = 14540
+    bind_port_base: int = 14580
+
+
+@dataclass(slots=True)
+class FleetTick:
+    """One tick's answers, per vehicle in order: actuator command values (N×3), the outputs,
+    the INJECT_FAILURE requests, and MAVLink datagrams (t_s, direction, bytes)."""
+
+    actuators: np.ndarray
+    outputs: list[FswOutputs]
+    failure_requests: list[tuple[FailureRequest, ...]]
+    mavlink: list[tuple[tuple[float, str, bytes], ...]] = field(default_factory=list)
+
+
+class _Bridges:
+    """The in-process MAVLink endpoints (one per vehicle) and their taps."""
+
+    def __init__(self, vehicles: Sequence[FlightSoftware], options: MavlinkOptions | None) -> None:
+        self._taps: list[list] = [[] for _ in vehicles]
+        self.bridges: list[MavlinkBridge] | None = None
+        if options is None:
+            return
+        self.bridges = []
+        for i, sw in enumerate(vehicles):
+            vid = sw.vid
+            bridge = MavlinkBridge(vid, sw.params, options.origin_lla, gcs_port=options.gcs_port_base + vid,
+                                   bind_port=options.bind_port_base + vid,
+                                   tap=lambda d, t, data, i=i: self._taps[i].append((t, d, data)))
+            bridge.start_keepalive()
+            self.bridges.append(bridge)
+
+    def before(self, i: int, t_s: float) -> tuple[tuple[Command, ...], int]:
+        return self.bridges[i].before_tick(t_s) if self.bridges is not None else ((), 0)
+
+    def after(self, i: int, t_s: float, out: FswOutputs) -> tuple[tuple[FailureRequest, ...], tuple]:
+        if self.bridges is None:
+            return (), ()
+        self.bridges[i].after_tick(t_s, out)
+        tap, self._taps[i] = tuple(self._taps[i]), []
+        return self.bridges[i].take_failure_requests(), tap
+
+    def close(self) -> None:
+        for bridge in self.bridges or ():
+            bridge.close()
+
+
+def _rate_groups(sw: FlightSoftware) -> list[dict]:
+    return [{"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s}
+            for g in sw.driver.telemetry]
+
+
+class DirectFleet:
+    def __init__(self, vehicles: list[FlightSoftware], mavlink: MavlinkOptions | None = None) -> None:
+        self.vehicles = vehicles
+        self._links = _Bridges(vehicles, mavlink)
+
+    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
+            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
+        t = k / BASE_RATE_HZ
+        outputs, failures, taps = [], [], []
+        for i, sw in enumerate(self.vehicles):
+            for rate_hz, hung in hangs[i]:
+                sw.hang_rate_group(rate_hz, hung)
+            gcs_commands, heartbeats = self._links.before(i, t)
+            out = sw.tick(FswInputs(t, frames[i], radio_rx[i], tuple(commands[i]) + gcs_commands, heartbeats))
+            requests, tap = self._links.after(i, t, out)
+            outputs.append(out)
+            failures.append(requests)
+            taps.append(tap)
+        return FleetTick(np.array([o.actuator.value for o in outputs]), outputs, failures, taps)
+
+    def finish(self) -> list[list[dict]]:
+        return [_rate_groups(sw) for sw in self.vehicles]
+
+    def close(self) -> None:
+        self._links.close()
+
+
+class VirtualBusFleet:
+    def __init__(self, vehicles: list[FlightSoftware], ids: Sequence[int], channel_prefix: str,
+                 mavlink: MavlinkOptions | None = None, can_tap: CanTap | None = None) -> None:
+        self.vehicles = vehicles
+        sim = [open_bus(BusConfig("virtual", f"{channel_prefix}-v{vid}")) for vid in ids]
+        fc = [open_bus(BusConfig("virtual", f"{channel_prefix}-v{vid}")) for vid in ids]
+        self._buses = sim + fc
+        self.can = CanLockstep(sim, ids)
+        self.can.tap = can_tap
+        self.nodes = [serve_on_bus(v, b) for v, b in zip(vehicles, fc)]
+        self._links = _Bridges(vehicles, mavlink)
+
+    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
+            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
+        t = k / BASE_RATE_HZ
+        self.can.send(k, frames)
+        failures, taps = [], []
+        for i, (sw, node) in enumerate(zip(self.vehicles, self.nodes)):
+            for rate_hz, hung in hangs[i]:
+                sw.hang_rate_group(rate_hz, hung)
+            gcs_commands, heartbeats = self._links.before(i, t)
+            node.serve_once(1.0, radio_rx[i], tuple(commands[i]) + gcs_commands, heartbeats)
+            requests, tap = self._links.after(i, t, node.last_outputs)
+            failures.append(requests)
+            taps.append(tap)
+        actuators = self.can.collect(k)
+        return FleetTick(np.array([a.value for a in actuators]), [n.last_outputs for n in self.nodes],
+                         failures, taps)
+
+    def finish(self) -> list[list[dict]]:
+        return [_rate_groups(sw) for sw in self.vehicles]
+
+    def close(self) -> None:
+        self._links.close()
+        for bus in self._buses:
+            bus.shutdown()
+        self._buses = []
+
+
+class ProcessFleet:
+    def __init__(self, processes: FswProcesses, ids: Sequence[int], can_tap: CanTap | None = None) -> None:
+        self.processes = processes
+        buses = processes.start()
+        self.can = CanLockstep(buses, ids)
+        self.can.tap = can_tap
+        self._finals: list | None = None
+
+    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
+            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
+        self.processes.send([RigTick(k, tuple(radio_rx[i]), tuple(commands[i]), tuple(hangs[i]))
+                             for i in range(len(frames))])
+        self.can.send(k, frames)
+        actuators = self.can.collect(k, wait_s=self.processes.options.wait_s)
+        reports = self.processes.reports()
+        return FleetTick(np.array([a.value for a in actuators]), [r.outputs for r in reports],
+                         [r.failure_requests for r in reports], [r.mavlink for r in reports])
+
+    def finish(self) -> list[list[dict]]:
+        if self._finals is None:
+            self._finals = self.processes.stop()
+        return [list(f.rate_groups) if f is not None else [] for f in self._finals]
+
+    def close(self) -> None:
+        self.processes.close()

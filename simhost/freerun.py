@@ -1,0 +1,434 @@
+"""Free-running flight: the simulator on the wall clock, each flight computer on its own (``--clock wall``).
+
+As on a rig whose flight computer cannot be paused, there is no SYNC/ACK handshake: the simulator
+publishes the sensors in real time at their own rates, the flight computers (``python -m fsw
+--clock wall``, one process per vehicle) run their rate groups on their WallClock and answer when
+they are ready, and each side takes what has arrived when it ticks.
+
+Interface
+---------
+- :class:`FreeRunner` ``(scenario, seed=None, extra_faults=(), capture_buses=False, options=None)``;
+  ``run(progress=None) -> FlightRecord``: the same record as :class:`~simhost.runner.LockstepRunner`
+  (the summary sink, the plot and the candump read it unchanged), plus ``record.final[vid]
+  ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
+- :class:`FreeRunOptions` (``dead_after_s``), :class:`TickPacer`, :func:`lateness_summary`.
+- :func:`run_free` ``(args) -> int``: ``fsil run SCENARIO --clock wall --fsw-process [--seed N]
+  [--fault SPEC]... [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]``; exit status 0 when
+  every check passes, 1 when one fails, 2 on bad input (also ``--clock wall`` without
+  ``--fsw-process``: the in-process flight software has no clock of its own beside the simulator).
+
+The simulator's loop (base tick k, simulated time ``t_k = k · 0.01 s`` = wall time since the loop
+started, absolute deadlines): the monitors measure the true state; every vehicle's sensor suite
+samples it (each sensor decides whether it is due, at its own rate) and its fault injector
+filters the frames; the :class:`~fsw.rig.RigTick` k (radio frames delivered, operator commands due,
+rate-group hangs) goes to each flight computer, then the samples on CAN
+(:class:`~simhost.can.freerun.CanFreeRun`); the actuator commands that arrived are drained and the
+RigReports received so far taken (telemetry, events, acks and radio frames for the record); the
+row is recorded and the plant steps with the commands held. A late tick runs at once and every
+tick runs (the plant integrates fixed steps, so simulated time catches up with the wall clock); the
+lateness is reported. The run ends at the scenario's end condition or its duration.
+
+Time alignment. Both sides count base ticks of 0.01 s from the simulator's start: the flight
+computer waits for the first RigTick and takes the earliest ``arrival − tick · 0.01 s`` of the
+RigTicks it receives as the simulator's tick-0 epoch on its own clock (the two processes share the
+host's monotonic clock, so the offset does not drift; the min filter discards late pipe
+deliveries). Its tick k runs 5 ms (half a period) after that epoch plus ``k · 0.01 s`` and carries
+``t_s = k · 0.01 s``, so a sample stamped with validity tick k by the simulator is fused at the
+same time by the estimator as in lockstep. Nominally the flight computer's tick k sees the samples
+of the simulator's tick k, and the plant flies over ``[t_k, t_k+1)`` the command of the flight
+computer's tick k−1: one base tick (10 ms) of actuator delay, where lockstep has none.
+
+Tolerated lateness (what the flight software does with it; defaults of the parameter table):
+
+- Sensor samples that arrive late are fused at their validity time while they are within the
+  estimator's replay window (``EKF_HORIZON`` 0.5 s after the IMU clock); older ones are dropped. A
+  GPS fix is already 0.15 s old when delivered, so it may come 0.35 s late.
+- A simulator stall makes the sensors silent: an IMU is unhealthy after ``EKF_IMU_TOUT`` (50 ms)
+  and its heartbeat times out after 60 ms (period + max(1.5 periods, ``FD_SNS_JIT_MIN`` 50 ms));
+  baro 70 ms, GPS and battery 250 ms. A stall beyond that is a sensor fault (failover, then
+  EMERGENCY), which is right for a rig: the samples did stop.
+- The flight computer's own stalls skip ticks (no burst): each skipped cycle tick is a slip of its
+  rate group; the 100 Hz group misses its watchdog deadline (``FD_WDG_MISSES`` = 3) when 40 ms pass
+  between two of its cycles, i.e. 3 skipped base ticks raise WDG_MISSED (EMERGENCY).
+- The simulator side: an actuator command that has not arrived by the simulator's tick is held
+  (the vehicle keeps its last command, as an ESC keeps its last set-point; zero thrust before the
+  first); the ticks flown on a held command are counted. A vehicle that sends no command for
+  ``dead_after_s`` wall seconds (default 10), or whose process dies, stops the run with
+  :class:`~simhost.fsw_process.FswProcessError`.
+
+Reported (``record.free_running``, also put in the JSON summary by :func:`run_free`):
+``simulator`` (the loop's tick lateness: ticks, late_ticks — more than one period late —,
+p50/p99/max s), ``can`` (frames sent, received, dropped, commands received, samples unsent) and
+``vehicles[vid]`` = ``record.final[vid]["free_running"]``: ``fsw_clock`` (the flight computer's
+RigFinal clock: ticks run and skipped, lateness p50/p99/max, execution time, slips per rate group,
+phase), ``commands_per_tick`` (how many ACT_CMD arrived per simulator tick: "0", "1", "2", ...),
+``held_ticks`` and ``held_max_run`` (ticks flown on a held command, the longest run of them), and
+``report_lag_ticks`` (simulator tick minus the tick of the latest RigReport: p50, max; 1 nominal).
+``record.final[vid]["scheduler"]`` holds the rate groups' own slip counts as in lockstep (there,
+only the software-hang fault slips: the FSW's tick does not pass the wall-clock lateness to its
+rate-group driver; the clock's slips are in ``fsw_clock``).
+
+Wall time: this module reads it for pacing, lateness and the dead-vehicle timeout only.
+Determinism does not survive free-running: the same seed gives the same wind and sensor noise, but
+which command flies which tick depends on the host's scheduling.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from fsw.interface import NeighborMsg, Telemetry
+from fsw.rig import RigReport, RigTick
+from simhost.can.freerun import ActuatorArrival, CanFreeRun
+from simhost.faults.spec import FaultSpec, check_vehicle, parse_fault
+from simhost.fleet import FleetTick
+from simhost.fsw_process import FswProcessError, FswProcessOptions
+from simhost.radio import RadioLink
+from simhost.record import FlightRecord
+from simhost.runner import LockstepRunner
+from simhost.scenario import load_scenario
+from simhost.scenario.model import Scenario
+
+ProgressFn = Callable[[float, float], None]
+EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+
+# What the record shows for a vehicle whose flight computer has not reported yet: it boots IDLE,
+# disarmed, on the ground, with no estimate.
+BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=None, nav_vel_mps=None,
+                           v_des_mps=np.zeros(3), v_consensus_mps=np.zeros(3), v_cmd_mps=np.zeros(3),
+                           wp_index=0, mission_complete=False, neighbor_count=0, battery_remaining=None,
+                           primary_fault=None, nis_max_ratio=0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class FreeRunOptions:
+    """``dead_after_s``: wall seconds without an actuator command after which a vehicle's flight
+    computer is declared dead (also how long it may wait for the first rig message)."""
+
+    dead_after_s: float = 10.0
+
+
+class TickPacer:
+    """Absolute wall-clock deadlines ``start + k · period_s`` (s); ``wait(k)`` sleeps to tick k's and
+    returns how late it is (s). A late tick returns at once: nothing is skipped, the caller catches up.
+    ``time_source`` and ``sleep`` are injectable for tests."""
+
+    def __init__(self, period_s: float, time_source: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        if not period_s > 0.0:
+            raise ValueError(f"period_s must be positive, got {period_s}")
+        self.period_s = period_s
+        self._now = time_source
+        self._sleep = sleep
+        self._origin_s: float | None = None
+
+    def start(self) -> None:
+        self._origin_s = self._now()
+
+    def elapsed_s(self) -> float:
+        return self._now() - self._origin_s if self._origin_s is not None else 0.0
+
+    def wait(self, k: int) -> float:
+        if self._origin_s is None:
+            raise RuntimeError("TickPacer.wait before start")
+        deadline_s = self._origin_s + k * self.period_s
+        remaining_s = deadline_s - self._now()
+        if remaining_s > 0.0:
+            self._sleep(remaining_s)
+        return max(0.0, self._now() - deadline_s)
+
+
+def lateness_summary(lateness_s: list[float], period_s: float) -> dict:
+    """Ticks, late ticks (more than one period late) and the p50/p99/max lateness (s) of a loop."""
+    if not lateness_s:
+        return {"ticks": 0, "late_ticks": 0, "lateness_p50_s": 0.0, "lateness_p99_s": 0.0, "lateness_max_s": 0.0}
+    values = np.asarray(lateness_s)
+    p50, p99 = (float(v) for v in np.percentile(values, [50.0, 99.0]))
+    return {"ticks": int(values.size), "late_ticks": int(np.count_nonzero(values > period_s)),
+            "lateness_p50_s": p50, "lateness_p99_s": p99, "lateness_max_s": float(values.max())}
+
+
+class _VehicleTally:
+    """One vehicle's free-running counts, as seen from the simulator."""
+
+    def __init__(self, started_s: float) -> None:
+        self.commands_per_tick: dict[int, int] = {}
+        self.held_ticks = 0
+        self.held_max_run = 0
+        self._held_run = 0
+        self._flown = False                 # a first command has arrived
+        self.last_arrival_s = started_s      # wall s (TickPacer's clock)
+        self.report_lags: list[int] = []
+        self.reports = 0
+
+    def command(self, arrival: ActuatorArrival, wall_s: float) -> None:
+        n = arrival.arrived
+        self.commands_per_tick[n] = self.commands_per_tick.get(n, 0) + 1
+        if n:
+            self._flown = True
+            self.last_arrival_s = wall_s
+            self._held_run = 0
+        elif self._flown:
+            self.held_ticks += 1
+            self._held_run += 1
+            self.held_max_run = max(self.held_max_run, self._held_run)
+
+    def reported(self, k: int, reports: list[RigReport]) -> None:
+        self.reports += len(reports)
+        if reports:
+            self.report_lags.append(k - reports[-1].tick)
+
+    def summary(self, fsw_clock: dict) -> dict:
+        lags = np.asarray(self.report_lags) if self.report_lags else np.zeros(1, dtype=int)
+        return {"fsw_clock": dict(fsw_clock),
+                "commands_per_tick": {str(n): c for n, c in sorted(self.commands_per_tick.items())},
+                "held_ticks": self.held_ticks, "held_max_run": self.held_max_run,
+                "report_lag_ticks": {"p50": float(np.percentile(lags, 50.0)), "max": int(lags.max()),
+                                     "min": int(lags.min())},
+                "reports": self.reports}
+
+
+class FreeRunner:
+    """Flies a scenario against free-running flight-software processes; see the module docstring.
+
+    The world (plant, wind, sensors, fault injectors, radio, monitors, operator, record) is a
+    :class:`LockstepRunner`'s, built with one ``python -m fsw --clock wall`` process per vehicle;
+    only the loop differs.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None = None, extra_faults: tuple[FaultSpec, ...] = (),
+                 capture_buses: bool = False, options: FreeRunOptions | None = None) -> None:
+        if scenario.plant != "point_mass":
+            # The kinematic plant changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
+            raise ValueError(f"free-running flies over CAN and needs the point_mass plant; {scenario.plant!r} "
+                             "flies direct only")
+        self.options = options or FreeRunOptions()
+        self.world = LockstepRunner(scenario, seed, extra_faults, fsw_process=True, capture_buses=capture_buses,
+                                    process_options=FswProcessOptions(clock="wall",
+                                                                      wait_s=self.options.dead_after_s))
+        self.processes = self.world.fleet.processes
+        try:
+            # FswProcesses keeps the buses its start() returned (the ProcessFleet's lockstep,
+            # unused here, holds the same objects).
+            self.can = CanFreeRun(self.processes._buses, scenario.vehicle_ids)
+        except BaseException:
+            self.world.close()
+            raise
+        if capture_buses:
+            self.can.tap = self.world._tap_can
+        self.sim_lateness_s: list[float] = []
+
+    def run(self, progress: ProgressFn | None = None) -> FlightRecord:
+        w = self.world
+        record = w.start()
+        n = len(w.scenario.vehicle_ids)
+        w.telemetry = [BOOT_TELEMETRY] * n
+        pacer = TickPacer(w.dt_s)
+        # The world built so far lives for the run; a full collection over it (~20 ms, two base ticks)
+        # would stall the loop. Freeze it, so the collector scans only what the ticks allocate.
+        gc.collect()
+        gc.freeze()
+        try:
+            self.processes.poll_reports()        # the readers run before any flight computer ticks
+            pacer.start()
+            self._tallies = [_VehicleTally(0.0) for _ in range(n)]
+            while w.k < w.n_max and w._settle_left >= 0:
+                self.sim_lateness_s.append(pacer.wait(w.k))
+                self._tick(w.k, pacer.elapsed_s())
+                w.k += 1
+                if w._done():
+                    w._settle_left -= 1
+                if progress is not None and w.k % 500 == 0:
+                    progress(w.t_s, w.scenario.duration_s)
+            finals = self.processes.stop()
+        except BaseException:
+            w.close()
+            raise
+        finally:
+            gc.unfreeze()
+        w.fleet.close()
+        record.wall_time_s = pacer.elapsed_s()
+        w._finish(record, w.telemetry, [list(f.rate_groups) if f is not None else [] for f in finals])
+        self._report(record, finals)
+        if progress is not None:
+            progress(record.sim_time_s, record.sim_time_s)
+        return record
+
+    # -- one base tick -------------------------------------------------------------------------------
+    def _tick(self, k: int, wall_s: float) -> None:
+        w, record, ids = self.world, self.world.record, self.world.scenario.vehicle_ids
+        t = k * w.dt_s
+        command = w._command
+        pos, vel = w.plant.pos, w.plant.vel
+        obstacle, wall, separation = w.contacts.measure(pos)
+        for ev in w.contacts.events(t, wall) + w.waypoints.update(t, pos):
+            record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
+        accel = (vel - w._prev_vel) / w.dt_s       # the IMU's delta-velocity over the tick just ended
+        w._prev_vel = vel.copy()
+        thrust = w._thrust_magnitudes(command)
+        commands = w.operator.due(t)
+        w._t_now = t
+        frames, hangs = [], []
+        for i in range(len(ids)):
+            sample = w.sensors[i].sample(t, pos[i], vel[i], accel[i], float(thrust[i]), w.dt_s)
+            filtered, hung = w._apply_faults(record, i, t, sample)
+            frames.append(filtered)
+            hangs.append(hung)
+        self.processes.send([RigTick(k, tuple(w._rx[i]), tuple(commands.get(vid, ())), tuple(hangs[i]))
+                             for i, vid in enumerate(ids)])
+        self.can.publish(frames)
+        for i, arrival in enumerate(self.can.collect()):
+            command[i] = arrival.command.value
+            self._tallies[i].command(arrival, wall_s)
+            if wall_s - self._tallies[i].last_arrival_s > self.options.dead_after_s:
+                raise FswProcessError(f"vehicle {ids[i]} flight software: no actuator command on CAN for "
+                                      f"{self.options.dead_after_s:g} s (wall time)")
+        w._rx = self._take_reports(record, k, t)
+        record.append(t, pos_m=pos, vel_mps=vel, wind_mps=w._wind_now, actuator=command,
+                      obstacle_clearance_m=obstacle, wall_clearance_m=wall, separation_m=separation,
+                      **w._telemetry_channels(record, w.telemetry))
+        self._step_plant(k, t)
+
+    def _take_reports(self, record: FlightRecord, k: int, t: float) -> list[tuple[NeighborMsg, ...]]:
+        """The reports received so far: events and acks to the record, the latest telemetry per
+        vehicle; returns what the radio delivers on the next tick of the frames sent in them."""
+        w, ids = self.world, self.world.scenario.vehicle_ids
+        sent: dict[int, NeighborMsg] = {}
+        failures, taps = [], []
+        for i, reports in enumerate(self.processes.poll_reports()):
+            self._tallies[i].reported(k, reports)
+            for report in reports:
+                w._record_fsw(record, ids[i], report.outputs)
+                if report.outputs.radio_tx is not None:
+                    sent[i] = report.outputs.radio_tx
+            if reports:
+                w.telemetry[i] = reports[-1].outputs.telemetry
+            failures.append(tuple(r for report in reports for r in report.failure_requests))
+            taps.append(tuple(d for report in reports for d in report.mavlink))
+        w._take_answers(record, t, FleetTick(w._command, [], failures, taps))
+        return self._deliver(sent, w.plant.pos)
+
+    def _deliver(self, sent: dict[int, NeighborMsg], pos: np.ndarray) -> list[tuple[NeighborMsg, ...]]:
+        """Each vehicle receives the frames sent this tick by the others within radio range."""
+        n = len(pos)
+        if not sent:
+            return [() for _ in range(n)]
+        links = RadioLink.adjacency(pos, self.world.scenario.radio_range_m)
+        return [tuple(msg for j, msg in sorted(sent.items()) if links[i, j]) for i in range(n)]
+
+    def _step_plant(self, k: int, t: float) -> None:
+        """As the lockstep: on plant ticks, integrate with the commands held; ground contacts recorded."""
+        w, record, ids = self.world, self.world.record, self.world.scenario.vehicle_ids
+        if k % w.plant_every != 0:
+            return
+        for _ in range(w.substeps):
+            w._wind_now = w.wind.step()
+            airborne = w.plant.pos[:, 2] > 0.0
+            w.plant.step(w.dt_plant_s, w._command, w._wind_now)
+            impact = w.world.enforce(w.plant.state)
+            for i in np.nonzero(airborne & (impact > 0.0))[0]:
+                record.event(t + w.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
+                             {"speed_mps": float(impact[i])})
+
+    # -- the report ----------------------------------------------------------------------------------
+    def _report(self, record: FlightRecord, finals: list) -> None:
+        ids = self.world.scenario.vehicle_ids
+        vehicles = {}
+        for i, vid in enumerate(ids):
+            clock = finals[i].clock if finals[i] is not None else {}
+            vehicles[str(vid)] = record.final[vid]["free_running"] = self._tallies[i].summary(clock)
+        # FlightRecord declares no field for it yet (a hook for simhost/record.py); the summary of
+        # run_free carries it.
+        record.free_running = {
+            "clock": "wall", "base_period_s": self.world.dt_s,
+            "simulator": lateness_summary(self.sim_lateness_s, self.world.dt_s),
+            "can": dataclasses.asdict(self.can.stats),
+            "vehicles": vehicles,
+        }
+
+
+# ---- the CLI ---------------------------------------------------------------------------------------
+def _refuse(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _progress_bar(stream) -> ProgressFn:
+    def show(t_s: float, total_s: float) -> None:
+        frac = 0.0 if total_s <= 0 else min(1.0, t_s / total_s)
+        stream.write(f"\r[{'#' * int(30 * frac)}{'.' * (30 - int(30 * frac))}] {t_s:7.1f} / {total_s:.1f} s")
+        stream.flush()
+    return show
+
+
+def format_free_running(free: dict) -> str:
+    """Lines for the table: the simulator's lateness, and each flight computer's clock and commands."""
+    ms = lambda s: f"{1000.0 * s:.2f}"   # noqa: E731
+    sim = free["simulator"]
+    lines = [f"free-running: simulator lateness p50 {ms(sim['lateness_p50_s'])} p99 {ms(sim['lateness_p99_s'])} "
+             f"max {ms(sim['lateness_max_s'])} ms, {sim['late_ticks']}/{sim['ticks']} ticks late"]
+    for vid, v in free["vehicles"].items():
+        c = v["fsw_clock"]
+        slips = sum(c.get("slips", {}).values())
+        lines.append(f"  vehicle {vid}: fsw lateness p50 {ms(c.get('lateness_p50_s', 0.0))} "
+                     f"p99 {ms(c.get('lateness_p99_s', 0.0))} max {ms(c.get('lateness_max_s', 0.0))} ms, "
+                     f"{c.get('skipped_ticks', 0)} ticks skipped, {slips} slips; "
+                     f"commands held {v['held_ticks']} ticks (longest {v['held_max_run']}), "
+                     f"report lag {v['report_lag_ticks']['p50']:.0f}..{v['report_lag_ticks']['max']} ticks")
+    return "\n".join(lines)
+
+
+def run_free(args: argparse.Namespace) -> int:
+    """``fsil run SCENARIO --clock wall --fsw-process``: fly free-running, print and write the summary."""
+    from simhost.sinks.summary import build_summary, format_table, write_json
+
+    if hasattr(args, "speed"):
+        return _refuse("fsil serve --clock wall: serving MAVLink free-running is not built; fly "
+                       "`fsil run SCENARIO --clock wall --fsw-process`")
+    if not getattr(args, "fsw_process", False):
+        return _refuse("fsil run: --clock wall needs --fsw-process (a free-running flight computer keeps its own "
+                       "clock, which the in-process flight software, ticked by the simulator's loop, cannot)")
+    scenario = load_scenario(args.scenario)
+    if scenario.plant != "point_mass":
+        return _refuse(f"fsil run: --clock wall: {scenario.path} flies the {scenario.plant} plant, whose one-step "
+                       "velocity changes exceed the IMU range the CAN ICD carries")
+    if args.seed is not None and not 0 <= args.seed < 2**32:
+        return _refuse(f"fsil run: --seed {args.seed} is outside [0, 2^32)")
+    plot = getattr(args, "plot", None)
+    if plot is not None and not plot.lower().endswith(".png"):
+        return _refuse(f"fsil run: --plot {plot}: must end in .png")
+    faults = tuple(parse_fault(text) for text in getattr(args, "fault", []))
+    for spec in faults:
+        check_vehicle(spec, scenario.n_vehicles)
+    quiet = getattr(args, "quiet", False)
+    show_progress = not quiet and sys.stderr.isatty()
+    runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump))
+    record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
+    if show_progress:
+        sys.stderr.write("\n")
+    summary = build_summary(record)
+    summary["free_running"] = record.free_running
+    if args.json:
+        write_json(summary, args.json)
+    if plot:
+        from simhost.sinks.plot import write_plot
+        write_plot(record, plot)
+    if args.candump:
+        from simhost.sinks.candump import write_candump
+        frames = write_candump(record, args.candump)
+    if not quiet:
+        print(format_table(summary))
+        print(format_free_running(record.free_running))
+        for label, path in (("summary", args.json), ("plot", plot)):
+            if path:
+                print(f"{label}: {path}")
+        if args.candump:
+            print(f"candump: {args.candump} ({frames} frames)")
+    return EXIT_PASS if summary["passed"] else EXIT_FAIL

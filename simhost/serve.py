@@ -1,0 +1,131 @@
+"""``fsil serve``: the lockstep run paced to the wall clock, every vehicle's MAVLink endpoint open.
+
+Interface: :class:`ServeOptions` and :func:`serve` ``(scenario, options, announce=print) ->
+ServeResult``. Stops on SIGINT or SIGTERM (or after ``duration_s`` simulated seconds) and
+finishes the flight record, so the summary and the recordings can be written.
+
+Time: tick k runs no earlier than ``k · 0.01 s / speed`` wall seconds after the start. A tick
+that starts late is not made up by a burst: the pacing restarts from it (``late_ticks`` and
+``max_lateness_s`` report how late the simulation fell, wall seconds). Heartbeats do not depend
+on the pacing: each endpoint's keepalive thread sends one whenever none went out for 0.5 s of
+wall time. The flight software still sees simulated time only.
+
+Operator: vehicles wait on the ground for MAVLink commands; the scenario's ``[[operator]]``
+script runs only if ``[serve] autostart = true``.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from dataclasses import dataclass, replace
+from typing import Callable
+
+from simhost.fleet import MavlinkOptions
+from simhost.fsw_process import FswProcessOptions
+from simhost.record import FlightRecord
+from simhost.runner import LockstepRunner
+from simhost.scenario.model import Scenario
+
+DEFAULT_SERVE_DURATION_S = 900.0     # simulated s; the record is sized for it
+
+
+@dataclass(frozen=True, slots=True)
+class ServeOptions:
+    speed: float = 1.0                # simulated seconds per wall second
+    gcs_port_base: int = 14540
+    bind_port_base: int = 14580
+    fsw_process: bool = False
+    clock: str = "lockstep"           # "wall": free-running flight computers (needs fsw_process)
+    duration_s: float = DEFAULT_SERVE_DURATION_S
+    seed: int | None = None
+    capture_buses: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class ServeResult:
+    record: FlightRecord
+    stopped_by: str                   # "signal" or "duration"
+    ticks: int
+    late_ticks: int                   # ticks that started more than one (paced) period late
+    max_lateness_s: float             # wall seconds
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM (restored afterwards) or by a caller in another thread."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._saved: dict[int, object] = {}
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._saved[sig] = signal.signal(sig, lambda *_: self.event.set())
+
+    def restore(self) -> None:
+        for sig, handler in self._saved.items():
+            signal.signal(sig, handler)
+        self._saved.clear()
+
+
+def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], None] = print,
+          stop: threading.Event | None = None) -> ServeResult:
+    if options.speed <= 0:
+        raise ValueError(f"speed {options.speed} must be positive")
+    if options.clock == "wall":
+        raise ValueError("serve --clock wall: the free-running mode is run with `fsil run --clock wall`")
+    served = replace(scenario, duration_s=options.duration_s,
+                     operator=scenario.operator if scenario.serve_autostart else ())
+    mavlink = MavlinkOptions(scenario.origin_lla, options.gcs_port_base, options.bind_port_base)
+    runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process,
+                            bus="virtual" if options.fsw_process else "direct", mavlink=mavlink,
+                            capture_buses=options.capture_buses,
+                            process_options=FswProcessOptions(wait_s=30.0) if options.fsw_process else None)
+    runner.end_conditions = False
+    flag = _StopFlag()
+    stop_event = stop if stop is not None else flag.event
+    flag.event = stop_event
+    flag.install()
+    try:
+        for vid in scenario.vehicle_ids:
+            announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
+                     f"-> 127.0.0.1:{options.gcs_port_base + vid}")
+        where = "one process per vehicle" if options.fsw_process else "in process"
+        announce(f"serving {scenario.name} at x{options.speed:g} ({where}); Ctrl-C or SIGTERM stops")
+        return _paced(runner, options.speed, stop_event)
+    finally:
+        flag.restore()
+
+
+def _paced(runner: LockstepRunner, speed: float, stop: threading.Event) -> ServeResult:
+    runner.start()
+    period_s = runner.dt_s / speed
+    late_ticks, max_late_s = 0, 0.0
+    origin_s, origin_k = time.monotonic(), 0
+    stopped_by = "duration"
+    try:
+        while True:
+            if stop.is_set():
+                stopped_by = "signal"
+                break
+            deadline_s = origin_s + (runner.k - origin_k) * period_s
+            wait_s = deadline_s - time.monotonic()
+            if wait_s > 0:
+                if stop.wait(wait_s):
+                    stopped_by = "signal"
+                    break
+            else:
+                late_s = -wait_s
+                max_late_s = max(max_late_s, late_s)
+                if late_s > period_s:
+                    late_ticks += 1
+                    origin_s, origin_k = time.monotonic(), runner.k     # no catch-up burst
+            if not runner.step():
+                break
+    except BaseException:
+        runner.close()
+        raise
+    record = runner.finish()
+    return ServeResult(record, stopped_by, runner.k, late_ticks, max_late_s)
