@@ -147,28 +147,30 @@ class FlightComputer:
         """
         import gc   # here, not at the top: only the free-running loop tunes the collector
         # Everything allocated so far (modules, the software's components) lives for the run: a full
-        # collection over it takes ~20 ms, two base ticks. Freeze it, so collections scan only what
-        # the ticks allocate.
+        # collection over it takes ~20 ms, two base ticks. Freeze it: collections scan only what the
+        # ticks allocate.
         gc.collect()
         gc.freeze()
         clock = WallClock()
+        realtime = clock.try_realtime()     # SCHED_FIFO where permitted; the rig reader inherits it
         period_s = 1.0 / BASE_RATE_HZ
         inbox: queue.Queue = queue.Queue()
         pending_radio: list = []
         pending_commands: list = []
-        phase_s, epoch_s = 0.0, clock.now_s()
-        if self.rig_in is not None:
-            threading.Thread(target=self._read_rig_into, args=(inbox, clock), daemon=True).start()
-            phase_s = 0.5 * period_s
-            running, epoch_s = self._drain_inbox(inbox, pending_radio, pending_commands, float("inf"), self.wait_s)
-            if not running:
-                return
-            epoch_s = min(epoch_s, clock.now_s())       # a first message that was no RigTick: start now
         ticks_run: list[int] = []
         lateness: list[float] = []
         busy: list[float] = []
-        k = max(0, -int(-(clock.now_s() - epoch_s - phase_s) // period_s))   # the first tick not yet due
+        phase_s, epoch_s = 0.0, clock.now_s()
         try:
+            if self.rig_in is not None:
+                threading.Thread(target=self._read_rig_into, args=(inbox, clock), daemon=True).start()
+                phase_s = 0.5 * period_s
+                running, epoch_s = self._drain_inbox(inbox, pending_radio, pending_commands, float("inf"),
+                                                     self.wait_s)
+                if not running:
+                    return
+                epoch_s = min(epoch_s, clock.now_s())     # the first message was no RigTick: start now
+            k = max(0, -int(-(clock.now_s() - epoch_s - phase_s) // period_s))   # the first tick not yet due
             while not self._stop.is_set():
                 deadline_s = epoch_s + phase_s + k * period_s
                 clock.sleep_until(deadline_s)
@@ -192,10 +194,12 @@ class FlightComputer:
                 # The next deadline is the latest grid point already due, or the next one.
                 k = max(k + 1, int((clock.now_s() - epoch_s - phase_s) // period_s))
         finally:
+            if realtime:
+                clock.release_realtime()
             groups = [(g.name, round(BASE_RATE_HZ / g.rate_hz)) for g in self.software.driver.groups]
             self.clock_stats = _lateness_stats(ticks_run, lateness, busy, period_s, groups)
-            self.clock_stats["phase_s"] = phase_s
-            self.clock_stats["aligned_to"] = "rig" if self.rig_in is not None else "start"
+            self.clock_stats.update(phase_s=phase_s, realtime=realtime,
+                                    aligned_to="rig" if self.rig_in is not None else "start")
 
     def _read_rig_into(self, inbox: queue.Queue, clock: WallClock) -> None:
         """Reader thread: every rig message with its arrival time on ``clock``; None at the end."""

@@ -15,6 +15,7 @@ import dataclasses
 from typing import Callable, Iterable
 
 from simhost.faults.spec import FaultSpec, parse_fault
+from simhost.fleet import MavlinkOptions
 from simhost.record import RecordEvent
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
@@ -24,16 +25,23 @@ from simhost.sinks.summary import build_summary
 class Flight:
     def __init__(self, scenario: str = "scenarios/mission_single.toml", *,
                  faults: Iterable[str | FaultSpec] = (), seed: int | None = None,
-                 params: dict[str, float] | None = None) -> None:
+                 params: dict[str, float] | None = None, mavlink: MavlinkOptions | None = None,
+                 operator: bool = True, fsw_process: bool = False) -> None:
+        """``mavlink``: open the vehicles' MAVLink endpoints; ``operator=False`` drops the
+        scenario's operator script (the vehicles wait for commands, as under ``fsil serve``)."""
         sc = load_scenario(scenario)
         if params:
             sc = dataclasses.replace(sc, params={**sc.params, **params})
+        if not operator:
+            sc = dataclasses.replace(sc, operator=())
         specs = tuple(parse_fault(f) if isinstance(f, str) else f for f in faults)
-        self.runner = LockstepRunner(sc, seed=seed, extra_faults=specs)
+        self.runner = LockstepRunner(sc, seed=seed, extra_faults=specs, mavlink=mavlink, fsw_process=fsw_process)
         self.record = self.runner.start()
         self._running = True
         self._cursor = 0          # events before it have been consumed by an await_event
         self.summary: dict | None = None
+        self._finished = False
+        self.on_step: list[Callable[[], None]] = []   # called after every tick (a GCS reading its socket)
 
     @property
     def t_s(self) -> float:
@@ -47,6 +55,15 @@ class Flight:
         if not self._running:
             raise AssertionError(f"the run ended at {self.t_s:.2f} s (its duration or end condition)")
         self._running = self.runner.step()
+        for hook in self.on_step:
+            hook()
+
+    def close(self) -> None:
+        """End the run (endpoints, buses and processes released); idempotent."""
+        self._running = False
+        if self.summary is None and not self._finished:
+            self._finished = True
+            self.runner.finish()
 
     def _await(self, what: str, test: Callable[[], object], within_s: float) -> object:
         deadline = self.t_s + within_s
@@ -88,6 +105,7 @@ class Flight:
         """Fly to the scenario's end and return its JSON summary."""
         while self._running:
             self._step()
+        self._finished = True
         self.summary = build_summary(self.runner.finish())
         return self.summary
 

@@ -30,3 +30,28 @@ def test_kinematic_plant_is_refused_on_the_bus(capsys):
     """corridor2d's ideal velocity loop steps its velocity in one tick (beyond the ICD's ±16 g): refused, exit 2."""
     assert main(["run", "scenarios/corridor2d.toml", "--quiet", "--bus", "virtual"]) == 2
     assert "--bus virtual" in capsys.readouterr().err
+
+
+def test_debris3d_across_processes_equals_the_one_process_run(tmp_path):
+    """debris3d (7 vehicles, seed 1) with one `python -m fsw` per vehicle over a socketcand hub gives the same
+    summary, bit for bit, as the same lockstep over virtual buses in one process: every frame, SYNC and ACK,
+    the radio and the operator's commands cross in the same order."""
+    one, many = tmp_path / "one.json", tmp_path / "many.json"
+    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--bus", "virtual", "--json", str(one)]) == 0
+    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--fsw-process", "--json", str(many)]) == 0
+    a, b = _summary(one), _summary(many)
+    assert a == b
+    assert all(v["waypoints_reached"] == v["waypoints_total"] for v in a["vehicles"])
+
+
+def test_a_software_hang_crosses_the_rig_link(tmp_path):
+    """task:hang:50@30 reaches the flight software in its own process through the rig link: the watchdog
+    sends it to SAFE_MODE exactly as in one process (the same summary)."""
+    one, many = tmp_path / "one.json", tmp_path / "many.json"
+    fault = ["--fault", "task:hang:50@30"]
+    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(one)] + fault) == 1
+    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--fsw-process", "--json", str(many)] + fault) == 1
+    a, b = _summary(one), _summary(many)
+    assert a == b
+    assert "SAFE_MODE" in a["vehicles"][0]["states"]
+    assert a["vehicles"][0]["first_fault"]["fault_id"].startswith("WDG")

@@ -77,7 +77,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import gc
+import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -110,9 +112,42 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
 @dataclass(frozen=True, slots=True)
 class FreeRunOptions:
     """``dead_after_s``: wall seconds without an actuator command after which a vehicle's flight
-    computer is declared dead (also how long it may wait for the first rig message)."""
+    computer is declared dead (also how long it may wait for the first rig message).
+    ``realtime``: run the simulator's threads at SCHED_FIFO ``rt_priority`` where permitted (the
+    flight computers ask for it themselves, at their WallClock's priority 50)."""
 
     dead_after_s: float = 10.0
+    realtime: bool = True
+    rt_priority: int = 40
+
+
+class RealtimeThreads:
+    """SCHED_FIFO for every thread of this process where permitted (Linux, CAP_SYS_NICE or
+    RLIMIT_RTPRIO), and back to the policies they had. Threads started later inherit the policy of
+    the thread that starts them. ``acquire`` never raises: it returns whether it was granted."""
+
+    def __init__(self, priority: int) -> None:
+        self.priority = priority
+        self._saved: dict[int, tuple[int, int]] = {}
+
+    def acquire(self) -> bool:
+        for thread in threading.enumerate():
+            tid = thread.native_id
+            try:
+                previous = (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(self.priority))
+            except (AttributeError, OSError, ValueError, TypeError):
+                continue                      # not permitted, or the thread has just ended
+            self._saved[tid] = previous
+        return bool(self._saved)
+
+    def release(self) -> None:
+        for tid, (policy, priority) in self._saved.items():
+            try:
+                os.sched_setscheduler(tid, policy, os.sched_param(priority))
+            except (AttributeError, OSError, ValueError):
+                pass                          # the thread has ended
+        self._saved.clear()
 
 
 class TickPacer:
@@ -235,6 +270,8 @@ class FreeRunner:
         # would stall the loop. Freeze it, so the collector scans only what the ticks allocate.
         gc.collect()
         gc.freeze()
+        policy = RealtimeThreads(self.options.rt_priority)
+        self.realtime = policy.acquire() if self.options.realtime else False
         try:
             self.processes.poll_reports()        # the readers run before any flight computer ticks
             pacer.start()
@@ -252,6 +289,7 @@ class FreeRunner:
             w.close()
             raise
         finally:
+            policy.release()
             gc.unfreeze()
         w.fleet.close()
         record.wall_time_s = pacer.elapsed_s()
@@ -348,7 +386,7 @@ class FreeRunner:
         # run_free carries it.
         record.free_running = {
             "clock": "wall", "base_period_s": self.world.dt_s,
-            "simulator": lateness_summary(self.sim_lateness_s, self.world.dt_s),
+            "simulator": {**lateness_summary(self.sim_lateness_s, self.world.dt_s), "realtime": self.realtime},
             "can": dataclasses.asdict(self.can.stats),
             "vehicles": vehicles,
         }

@@ -92,6 +92,9 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
         for vid in scenario.vehicle_ids:
             announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
                      f"-> 127.0.0.1:{options.gcs_port_base + vid}")
+        if options.fsw_process:
+            pids = " ".join(str(pid) for pid in runner.fleet.processes.pids)
+            announce(f"flight software processes: {pids}")
         where = "one process per vehicle" if options.fsw_process else "in process"
         announce(f"serving {scenario.name} at x{options.speed:g} ({where}); Ctrl-C or SIGTERM stops")
         return _paced(runner, options.speed, stop_event)

@@ -19,6 +19,7 @@ def test_minimal_scenario_loads_with_defaults():
     sc = parse_scenario(GOOD)
     assert sc.mass_kg == 1.2 and sc.drag_nspm == 0.15 and sc.vehicle_radius_m == 0.25
     assert sc.radio_range_m == 8.0 and sc.n_vehicles == 1 and sc.wind.model == "none"
+    assert sc.origin_lla == (47.397742, 8.545594, 488.0) and sc.serve_autostart is False   # PX4 SITL's home
 
 
 def test_shipped_scenarios_load():
@@ -41,6 +42,10 @@ def test_shipped_scenarios_load():
     (lambda s: s + "[world]\nobstacles = [{center_m = [1, 2, 3], radius_m = 0}]\n", "world.obstacles[0].radius_m", "outside"),
     (lambda s: s + "[vehicle]\nplant = \"kinematic\"\n", "fsw.control", "does not drive"),
     (lambda s: s.replace("[mission]", "[mision]"), "mission", "is required"),
+    (lambda s: s.replace("duration_s = 10.0", "duration_s = 10.0\norigin_lla = [95.0, 8.0, 400.0]"),
+     "scenario.origin_lla", "latitude"),
+    (lambda s: s + "[serve]\nautostart = 1\n", "serve.autostart", "true or false"),
+    (lambda s: s + "[[operator]]\nat_s = 1.0\ncommand = \"set_mission\"\n", "operator[0].command", "not one of"),
 ])
 def test_bad_scenarios_name_file_key_and_reason(edit, key, reason):
     """A bad value, a typo'd key or a missing one: ScenarioError(file, key, reason)."""

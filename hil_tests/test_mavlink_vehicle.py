@@ -1,0 +1,233 @@
+"""The flight software's MAVLink endpoint in the loop, spoken to with pymavlink in simulated time.
+
+The vehicle is mission_single with its operator script dropped (it waits on the ground, as under
+``fsil serve``); the ground station is :class:`gcs.Gcs` (system 245/190 like MAVSDK). Every test
+asserts what a PX4 ground station would rely on, through the real flight software and plant.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from fsw.mavlink.geo import GeoOrigin, enu_to_lla
+from gcs import Gcs
+from harness import Flight
+from simhost.fleet import MavlinkOptions
+
+ORIGIN = (47.397742, 8.545594, 488.0)
+GCS_PORT, VEHICLE_PORT = 17540, 17580
+AUTO, LOITER, MISSION, RTL = 4, 3, 4, 5
+ACCEPTED, DENIED, UNSUPPORTED = 0, 2, 3
+
+
+def _flight(**kwargs) -> Flight:
+    return Flight("scenarios/mission_single.toml", operator=False,
+                  mavlink=MavlinkOptions(ORIGIN, gcs_port_base=GCS_PORT, bind_port_base=VEHICLE_PORT), **kwargs)
+
+
+@pytest.fixture
+def link():
+    flight = _flight()
+    gcs = Gcs(flight, GCS_PORT, VEHICLE_PORT)
+    yield flight, gcs
+    gcs.close()
+    flight.close()
+
+
+def _lla(e: float, n: float) -> tuple[float, float]:
+    lat, lon, _ = enu_to_lla(GeoOrigin(*ORIGIN), e, n, 0.0)
+    return lat, lon
+
+
+def _airborne(flight: Flight, gcs: Gcs) -> None:
+    """Armed and held at MIS_TAKEOFF_ALT (5 m in mission_single) after a takeoff command."""
+    gcs.await_message("HOME_POSITION", within_s=3)
+    assert gcs.command(400, 1).result == ACCEPTED
+    flight.await_state("ARMED", within_s=1)
+    assert gcs.command(22, *([math.nan] * 7)).result == ACCEPTED
+    flight.await_state("CRUISE", within_s=15)
+
+
+def test_every_command_is_acked_and_unknown_ones_unsupported(link):
+    """On the real vehicle each command gets one COMMAND_ACK; arm is ACCEPTED after the flight
+    software's tick, RTL on the ground DENIED with the machine's reason, and ids the vehicle does
+    not implement (DO_SET_SERVO 183, a made-up 31010) UNSUPPORTED."""
+    flight, gcs = link
+    gcs.await_message("HEARTBEAT", within_s=2)
+    assert gcs.command(183, 1, 1500).result == UNSUPPORTED
+    assert gcs.command(31010).result == UNSUPPORTED
+    assert gcs.command(20).result == DENIED                       # RTL on the ground
+    assert any("on the ground" in t for t in gcs.texts())
+    assert gcs.command(512, 148).result == ACCEPTED                # REQUEST_MESSAGE AUTOPILOT_VERSION
+    version = gcs.await_message("AUTOPILOT_VERSION", within_s=0.5)
+    assert version.capabilities & mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    gcs.await_message("HOME_POSITION", within_s=3)                # a GPS-aided fix: armable
+    assert gcs.command(400, 1).result == ACCEPTED
+    assert gcs.take("COMMAND_ACK") is None                         # exactly one ack each
+
+
+def test_takeoff_holds_at_mis_takeoff_alt_and_hold_shows_as_loiter(link):
+    """A takeoff with every parameter NaN climbs to MIS_TAKEOFF_ALT and holds there (PX4: AUTO.LOITER);
+    the heartbeat says armed, custom mode 4.3, and the vehicle stays within 1 m of 5 m for 10 s."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    flight.await_time(flight.t_s + 10.0)
+    hb = gcs.await_message("HEARTBEAT", within_s=1, fresh=True)
+    assert hb.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+    assert ((hb.custom_mode >> 16) & 0xFF, hb.custom_mode >> 24) == (AUTO, LOITER)
+    z = flight.runner.plant.pos[0, 2]
+    assert abs(z - 5.0) < 1.0, z
+
+
+def test_a_parameter_change_takes_effect_at_once(link):
+    """PARAM_SET MIS_TAKEOFF_ALT = 3 is echoed in PARAM_VALUE and the next takeoff climbs to 3 m, not 5."""
+    flight, gcs = link
+    gcs.send(gcs.mav.param_set_encode(1, 1, b"MIS_TAKEOFF_ALT", 3.0, 9))
+    value = gcs.await_message("PARAM_VALUE", within_s=0.5)
+    assert (value.param_id, value.param_value) == ("MIS_TAKEOFF_ALT", 3.0)
+    _airborne(flight, gcs)
+    flight.await_time(flight.t_s + 8.0)
+    assert abs(flight.runner.plant.pos[0, 2] - 3.0) < 0.8
+
+
+def test_an_out_of_range_parameter_is_rejected(link):
+    """PARAM_SET MIS_TAKEOFF_ALT = 500 (max 80) answers PARAM_VALUE with the unchanged 5 m and a
+    STATUSTEXT naming the range."""
+    flight, gcs = link
+    gcs.send(gcs.mav.param_set_encode(1, 1, b"MIS_TAKEOFF_ALT", 500.0, 9))
+    value = gcs.await_message("PARAM_VALUE", within_s=0.5)
+    assert value.param_value == 5.0
+    assert any("outside" in t for t in gcs.texts())
+    assert flight.runner.vehicles[0].params["MIS_TAKEOFF_ALT"] == 5.0
+
+
+def test_a_bad_mission_item_is_refused_and_the_previous_mission_kept(link):
+    """A 2-item upload is accepted; a second upload whose item 1 has latitude 95° ends in MISSION_ACK
+    INVALID_PARAM5 and the download still gives the first mission; an unsupported frame
+    (MAV_FRAME_BODY_FRD 12) is refused UNSUPPORTED_FRAME."""
+    flight, gcs = link
+    (lat0, lon0), (lat1, lon1) = _lla(10.0, 0.0), _lla(10.0, 10.0)
+    good = [gcs.waypoint(0, lat0, lon0, 8.0), gcs.waypoint(1, lat1, lon1, 8.0)]
+    assert gcs.upload(good).type == mavlink2.MAV_MISSION_ACCEPTED
+    bad = [gcs.waypoint(0, lat0, lon0, 8.0), gcs.waypoint(1, 95.0, lon1, 8.0)]
+    assert gcs.upload(bad).type == mavlink2.MAV_MISSION_INVALID_PARAM5_X
+    frame = [gcs.waypoint(0, lat0, lon0, 8.0, frame=12)]
+    assert gcs.upload(frame).type == mavlink2.MAV_MISSION_UNSUPPORTED_FRAME
+    kept = gcs.download()
+    assert [(m.x, m.y) for m in kept] == [(g.x, g.y) for g in good]
+    assert flight.runner.vehicles[0].mission.waypoints.shape == (2, 3)
+
+
+def test_garbage_and_truncated_datagrams_are_ignored(link):
+    """Random bytes, a truncated packet and a packet with a bad CRC change nothing: the vehicle keeps
+    heartbeating and still answers a command."""
+    flight, gcs = link
+    packet = gcs.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs.mav)
+    corrupted = packet[:-1] + bytes([packet[-1] ^ 0xFF])
+    for data in (b"\x00\xff garbage \xfd\x09", packet[: len(packet) // 2], corrupted, bytes(range(256))):
+        gcs.send_raw(data)
+    flight.await_time(flight.t_s + 0.5)
+    assert flight.state() == "IDLE"                      # the corrupted arm was not taken
+    gcs.inbox.clear()
+    gcs.await_message("HEARTBEAT", within_s=1)
+    assert gcs.command(400, 1).result == ACCEPTED
+
+
+def test_mission_upload_start_progress_and_reached(link):
+    """An uploaded 2-waypoint mission, started with DO_SET_MODE 4/4, reports MISSION_ITEM_REACHED for
+    both items and MISSION_CURRENT mission_state COMPLETE (5); then the vehicle returns home."""
+    flight, gcs = link
+    (lat0, lon0), (lat1, lon1) = _lla(8.0, 0.0), _lla(8.0, 8.0)
+    assert gcs.upload([gcs.waypoint(0, lat0, lon0, 6.0), gcs.waypoint(1, lat1, lon1, 6.0)]).type == 0
+    _airborne(flight, gcs)
+    assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
+    gcs.await_message("MISSION_ITEM_REACHED", within_s=30, where=lambda m: m.seq == 1)
+    gcs.await_message("MISSION_CURRENT", within_s=2, where=lambda m: m.mission_state == 5)
+    flight.await_state("RETURN_TO_HOME", within_s=2)
+
+
+def test_gcs_link_loss_returns_home_per_nav_dll_act():
+    """With COM_DL_LOSS_T = 3 s and NAV_DLL_ACT = 2, a GCS whose heartbeats stop while the vehicle
+    holds in the air sends it RETURN_TO_HOME 3-4 s later, with a STATUSTEXT naming the fault."""
+    flight = _flight(params={"COM_DL_LOSS_T": 3.0, "NAV_DLL_ACT": 2})
+    gcs = Gcs(flight, GCS_PORT, VEHICLE_PORT)
+    try:
+        _airborne(flight, gcs)
+        flight.await_time(flight.t_s + 5.0)
+        assert flight.state() == "CRUISE"                 # holding while the GCS is heard
+        gcs.heartbeat_period_s = None
+        silent_from = gcs._next_heartbeat_s - 1.0
+        t_rth = flight.await_state("RETURN_TO_HOME", within_s=6)
+        assert 3.0 <= t_rth - silent_from <= 4.2
+        assert any("gcs" in t for t in gcs.texts())
+    finally:
+        gcs.close()
+        flight.close()
+
+
+def test_failure_injection_is_denied_unless_enabled_then_gps_off_ends_in_safe_mode():
+    """INJECT_FAILURE GPS OFF (all instances) is DENIED with SYS_FAILURE_EN = 0; after PARAM_SET
+    SYS_FAILURE_EN = 1 it is ACCEPTED in flight, the vehicle enters SAFE_MODE with a STATUSTEXT
+    saying so, descends, lands and disarms (heartbeat armed bit clear)."""
+    flight = _flight()
+    gcs = Gcs(flight, GCS_PORT, VEHICLE_PORT)
+    try:
+        _airborne(flight, gcs)
+        assert gcs.command(420, 4, 1, 0).result == DENIED
+        gcs.send(gcs.mav.param_set_encode(1, 1, b"SYS_FAILURE_EN", 1.0, 9))
+        gcs.await_message("PARAM_VALUE", within_s=0.5, where=lambda m: m.param_id == "SYS_FAILURE_EN")
+        assert gcs.command(420, 4, 1, 0).result == ACCEPTED
+        flight.await_state("SAFE_MODE", within_s=3)
+        gcs.await_message("STATUSTEXT", within_s=1, where=lambda m: m.text.startswith("SAFE_MODE"))
+        gcs.await_message("EXTENDED_SYS_STATE", within_s=30, where=lambda m: m.landed_state == 1, fresh=True)
+        gcs.await_message("HEARTBEAT", within_s=5, where=lambda m: not m.base_mode & 128, fresh=True)
+        assert flight.runner.plant.pos[0, 2] < 0.05
+    finally:
+        gcs.close()
+        flight.close()
+
+
+def test_reposition_flies_to_the_point_and_holds(link):
+    """DO_REPOSITION (COMMAND_INT, degE7, altitude AMSL) to 10 m east, 6 m north, 7 m above the origin: the
+    vehicle arrives within 1 m and stays there, reported as AUTO.LOITER."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    lat, lon, alt = enu_to_lla(GeoOrigin(*ORIGIN), 10.0, 6.0, 7.0)
+    gcs.send(gcs.mav.command_int_encode(1, 1, 5, 192, 0, 0, -1, 0, 0, math.nan,
+                                        round(lat * 1e7), round(lon * 1e7), alt))
+    assert gcs.await_message("COMMAND_ACK", within_s=1, where=lambda m: m.command == 192).result == ACCEPTED
+    flight.await_time(flight.t_s + 15.0)
+    errors = []
+    for _ in range(5):
+        flight.await_time(flight.t_s + 1.0)
+        errors.append(float(((flight.runner.plant.pos[0] - (10.0, 6.0, 7.0)) ** 2).sum() ** 0.5))
+    assert max(errors) < 1.0, errors
+    hb = gcs.await_message("HEARTBEAT", within_s=1, fresh=True)
+    assert ((hb.custom_mode >> 16) & 0xFF, hb.custom_mode >> 24) == (AUTO, LOITER)
+
+
+def test_rtl_while_returning_is_acked_as_done(link):
+    """A second RTL during the return is ACCEPTED (its goal already holds), as PX4 answers, not DENIED."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    lat, lon, alt = enu_to_lla(GeoOrigin(*ORIGIN), 15.0, 0.0, 6.0)
+    assert gcs.command(192, -1, 0, 0, math.nan, lat, lon, alt).result == ACCEPTED   # COMMAND_LONG: degrees
+    flight.await_time(flight.t_s + 8.0)
+    assert gcs.command(20).result == ACCEPTED
+    flight.await_state("RETURN_TO_HOME", within_s=1)
+    assert gcs.command(20).result == ACCEPTED
+    assert flight.state() == "RETURN_TO_HOME"
+
+
+def test_mission_start_without_a_mission_is_denied_with_the_reason(link):
+    """After MISSION_CLEAR_ALL (the scenario's mission was loaded at launch), DO_SET_MODE 4/4 in a hold is
+    DENIED, a STATUSTEXT says there is no mission, and the hold goes on."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    gcs.send(gcs.mav.mission_clear_all_encode(1, 1, 0))
+    assert gcs.await_message("MISSION_ACK", within_s=1).type == mavlink2.MAV_MISSION_ACCEPTED
+    assert gcs.set_mode(AUTO, MISSION).result == DENIED
+    assert any("no mission" in t for t in gcs.texts())
+    assert flight.runner.vehicles[0].holding

@@ -1,0 +1,120 @@
+"""MAVSDK-Python scripts written for PX4 SITL, unchanged, against ``fsil serve`` with the real mavsdk_server.
+
+Each test starts ``fsil serve scenarios/mission_single.toml`` (paced at x4, the flight software in
+this process or in its own) on ports of its own, runs a script from tools/missions with its
+classic-API MAVSDK (3.x; the wheel's mavsdk_server), stops the server with SIGTERM and checks
+the script's steps, the server's clean exit, that no flight-software process outlived it, and
+the summary it wrote. Wall-clock timeouts here only bound a hung test.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FSIL = [sys.executable, "-m", "simhost"]
+SPEED = 4.0
+GCS_PORT, BIND_PORT = 18540, 18580
+MISSION_STEPS = ["connected", "health OK", "armed", "taking off", "at takeoff altitude", "uploaded 4 waypoints",
+                 "mission started", "progress 4/4", "mission finished: True", "returning to launch", "landed",
+                 "disarmed", "done"]
+
+
+class Served:
+    """A running ``fsil serve``; ``stop()`` sends SIGTERM and returns its exit status and output."""
+
+    def __init__(self, tmp: Path, *extra: str) -> None:
+        self.summary_path = tmp / "summary.json"
+        self.proc = subprocess.Popen(
+            FSIL + ["serve", "scenarios/mission_single.toml", "--speed", str(SPEED), "--gcs-port", str(GCS_PORT),
+                    "--bind-port", str(BIND_PORT), "--json", str(self.summary_path), *extra],
+            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self.pids: list[int] = []
+        while True:               # the announcement comes once every endpoint is open
+            line = self.proc.stdout.readline()
+            if not line:
+                raise AssertionError(f"fsil serve exited: {''.join(self.lines)}")
+            self.lines.append(line)
+            if line.startswith("flight software processes:"):
+                self.pids = [int(p) for p in line.split(":", 1)[1].split()]
+            if line.startswith("serving"):
+                return
+
+    def stop(self) -> tuple[int, str]:
+        self.proc.send_signal(signal.SIGTERM)
+        out, _ = self.proc.communicate(timeout=60)
+        return self.proc.returncode, "".join(self.lines) + out
+
+    def summary(self) -> dict:
+        return json.loads(self.summary_path.read_text())
+
+
+def run_script(name: str, *args: str, timeout_s: float = 240.0) -> tuple[int, list[str]]:
+    proc = subprocess.run([sys.executable, "-W", "ignore", f"tools/missions/{name}",
+                           "--url", f"udpin://127.0.0.1:{GCS_PORT}", *args],
+                          cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+    return proc.returncode, (proc.stdout + proc.stderr).splitlines()
+
+
+def assert_in_order(lines: list[str], steps: list[str]) -> None:
+    at = 0
+    for step in steps:
+        found = next((i for i in range(at, len(lines)) if step in lines[i]), None)
+        assert found is not None, f"step {step!r} missing after line {at}:\n" + "\n".join(lines)
+        at = found + 1
+
+
+def assert_gone(pids: list[int]) -> None:
+    deadline = time.monotonic() + 5.0
+    for pid in pids:
+        while True:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            assert time.monotonic() < deadline, f"flight-software process {pid} outlived fsil serve"
+            time.sleep(0.05)
+
+
+@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
+def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
+    """tools/missions/mission.py: connect, health OK, arm, take off to MIS_TAKEOFF_ALT, upload 4 waypoints,
+    start, progress to 4/4 and finished, RTL, landed, disarmed; fsil serve then stops cleanly on SIGTERM
+    (exit 0, no flight-software process left) and its summary has the vehicle back on the ground, IDLE."""
+    served = Served(tmp_path, *(["--fsw-process"] if where == "fsw_process" else []))
+    try:
+        code, lines = run_script("mission.py", "--timeout", "200")
+    finally:
+        status, output = served.stop()
+    assert code == 0, "\n".join(lines)
+    assert_in_order(lines, MISSION_STEPS)
+    assert status == 0, output
+    assert_gone(served.pids)
+    assert (where == "fsw_process") == bool(served.pids)
+    vehicle = served.summary()["vehicles"][0]
+    assert vehicle["final_state"] == "IDLE" and not vehicle["airborne_at_end"]
+    assert "TAKEOFF" in vehicle["states"] and "RETURN_TO_HOME" in vehicle["states"]
+
+
+def test_mavsdk_failure_injection_is_denied_then_gps_loss_ends_in_safe_mode(tmp_path):
+    """tools/missions/failure_injection.py through MAVSDK's Failure plugin: DENIED while SYS_FAILURE_EN = 0;
+    with SYS_FAILURE_EN = 1, GPS off on every instance in flight ends in SAFE_MODE, which the script sees
+    in status_text, and in the vehicle landing and disarming. The summary names the GPS heartbeat fault."""
+    served = Served(tmp_path)
+    try:
+        code, lines = run_script("failure_injection.py", "--timeout", "200")
+    finally:
+        status, output = served.stop()
+    assert code == 0, "\n".join(lines)
+    assert status == 0, output
+    vehicle = served.summary()["vehicles"][0]
+    assert "SAFE_MODE" in vehicle["states"] and vehicle["final_state"] == "SAFE_MODE"
+    assert vehicle["first_fault"]["source"].startswith("gps")

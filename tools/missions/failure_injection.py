@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""A MAVSDK-Python failure-injection test, as written for PX4 SITL: GPS lost in flight -> failsafe.
+
+Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
+
+    python tools/missions/failure_injection.py [--url udpin://0.0.0.0:14540] [--timeout 300]
+                                               [--skip-denied-check]
+
+Steps: connect, wait for health OK, read SYS_FAILURE_EN; with it 0, show that an injection is
+refused (FailureError DENIED, or DISABLED when MAVSDK knows the parameter is 0 and does not
+send the command); set SYS_FAILURE_EN = 1; arm, take off to MIS_TAKEOFF_ALT; inject GPS OFF on
+every instance (instance 0); then print every status text and flight-mode change until a status
+text names SAFE_MODE and the vehicle has landed and disarmed.
+
+Uses the classic gRPC API of ``mavsdk>=3.17,<4`` (``from mavsdk import System``). Exits 0 when
+all of that was seen, 1 on a failure or time-out (wall seconds). The vehicle is left in its
+failsafe (on fsil: SAFE_MODE, left only by an operator reset), so run it once per vehicle start.
+"""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+import warnings
+
+warnings.filterwarnings("ignore", category=FutureWarning)   # mavsdk 3.x announces 4.x on import
+
+from mavsdk import System  # noqa: E402
+from mavsdk.failure import FailureError, FailureResult, FailureType, FailureUnit  # noqa: E402
+from mavsdk.param import ParamError, ParamResult  # noqa: E402
+
+FAILSAFE_TEXT = "SAFE_MODE"
+# MAVSDK answers DENIED when the vehicle refuses the command, DISABLED when it read
+# SYS_FAILURE_EN = 0 as an INT32 itself and never sent the command (PX4 SITL).
+REFUSALS = (FailureResult.Result.DENIED, FailureResult.Result.DISABLED)
+
+
+def log(text: str) -> None:
+    print(f"failure_injection: {text}", flush=True)
+
+
+async def wait_for(aiter, predicate, what: str):
+    async for value in aiter:
+        if predicate(value):
+            return value
+    raise RuntimeError(f"stream ended before {what}")
+
+
+async def read_param(drone: System, name: str) -> tuple[float, bool]:
+    """(value, is_int). PX4 declares SYS_FAILURE_EN INT32; fsil sends every parameter as
+    REAL32, and MAVSDK refuses a typed read of the other type with WRONG_TYPE, so try both."""
+    try:
+        return float(await drone.param.get_param_int(name)), True
+    except ParamError as error:
+        if error._result.result != ParamResult.Result.WRONG_TYPE:
+            raise
+    return await drone.param.get_param_float(name), False
+
+
+async def write_param(drone: System, name: str, value: float, is_int: bool) -> None:
+    """Set with the call matching the vehicle's declared type: MAVSDK checks that the
+    PARAM_VALUE echo has the type it sent, so set_param_int on a REAL32 parameter raises
+    WRONG_TYPE (even though the vehicle may have stored the value) and set_param_float is
+    the call that works against fsil; PX4's INT32 SYS_FAILURE_EN needs set_param_int."""
+    if is_int:
+        await drone.param.set_param_int(name, int(round(value)))
+    else:
+        await drone.param.set_param_float(name, float(value))
+
+
+class Watch:
+    """What the vehicle said while we waited: status texts and flight modes, printed as they come."""
+
+    def __init__(self) -> None:
+        self.texts: list[str] = []
+        self.failsafe_seen = asyncio.Event()
+
+    async def status_texts(self, drone: System) -> None:
+        async for status in drone.telemetry.status_text():
+            log(f"status_text [{status.type}] {status.text}")
+            self.texts.append(status.text)
+            if FAILSAFE_TEXT in status.text:
+                self.failsafe_seen.set()
+
+    async def flight_modes(self, drone: System) -> None:
+        last = None
+        async for mode in drone.telemetry.flight_mode():
+            if mode != last:
+                log(f"flight_mode {mode}")
+                last = mode
+
+
+async def show_refusal(drone: System) -> None:
+    try:
+        await drone.failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    except FailureError as error:
+        if error._result.result not in REFUSALS:
+            raise
+        log(f"injection refused as expected with SYS_FAILURE_EN = 0: FailureError {error._result.result}")
+        return
+    raise RuntimeError("injection accepted although SYS_FAILURE_EN = 0")
+
+
+async def run(url: str, skip_denied_check: bool) -> None:
+    drone = System()
+    await drone.connect(system_address=url)
+    log(f"connecting to {url}")
+    await wait_for(drone.core.connection_state(), lambda s: s.is_connected, "connection")
+    log("connected")
+    watch = Watch()
+    tasks = [asyncio.create_task(watch.status_texts(drone)), asyncio.create_task(watch.flight_modes(drone))]
+    try:
+        await wait_for(drone.telemetry.health(), lambda h: h.is_global_position_ok and h.is_home_position_ok,
+                       "health OK")
+        log("health OK: global position and home")
+        enabled, is_int = await read_param(drone, "SYS_FAILURE_EN")
+        log(f"SYS_FAILURE_EN = {enabled:g} ({'INT32' if is_int else 'REAL32'})")
+        if not skip_denied_check:
+            if enabled >= 0.5:
+                raise RuntimeError("SYS_FAILURE_EN is already 1: the refusal cannot be shown "
+                                   "(restart the vehicle or pass --skip-denied-check)")
+            await show_refusal(drone)
+        await write_param(drone, "SYS_FAILURE_EN", 1, is_int)
+        enabled, _ = await read_param(drone, "SYS_FAILURE_EN")
+        if enabled < 0.5:
+            raise RuntimeError(f"SYS_FAILURE_EN reads back {enabled:g} after setting it to 1")
+        log("SYS_FAILURE_EN = 1")
+        await fly_and_fail(drone, watch)
+    finally:
+        for task in tasks:
+            task.cancel()
+
+
+async def fly_and_fail(drone: System, watch: Watch) -> None:
+    takeoff_alt_m = await drone.param.get_param_float("MIS_TAKEOFF_ALT")
+    await drone.action.arm()
+    log("armed")
+    await drone.action.takeoff()
+    log(f"taking off to MIS_TAKEOFF_ALT {takeoff_alt_m:.1f} m")
+    position = await wait_for(drone.telemetry.position(), lambda p: p.relative_altitude_m > takeoff_alt_m - 0.5,
+                              "takeoff altitude")
+    log(f"at {position.relative_altitude_m:.1f} m above home")
+
+    await drone.failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    log("injected GPS OFF on all instances")
+    await watch.failsafe_seen.wait()
+    log(f"failsafe announced ({FAILSAFE_TEXT} in a status text)")
+    await wait_for(drone.telemetry.in_air(), lambda in_air: not in_air, "landing")
+    log("landed")
+    await wait_for(drone.telemetry.armed(), lambda armed: not armed, "disarm")
+    log("disarmed")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
+    parser.add_argument("--skip-denied-check", action="store_true",
+                        help="do not first show that an injection is refused while SYS_FAILURE_EN = 0")
+    args = parser.parse_args()
+    try:
+        asyncio.run(asyncio.wait_for(run(args.url, args.skip_denied_check), args.timeout))
+    except (asyncio.TimeoutError, TimeoutError):
+        log(f"FAILED: timed out after {args.timeout:g} s")
+        return 1
+    except Exception as exc:   # noqa: BLE001 - a script reports any failure and exits 1
+        log(f"FAILED: {type(exc).__name__}: {exc}")
+        return 1
+    log("done")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
