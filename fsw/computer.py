@@ -146,6 +146,7 @@ class FlightComputer:
         started more than the group's period late or ran longer than its period.
         """
         import gc   # here, not at the top: only the free-running loop tunes the collector
+
         # Everything allocated so far (modules, the software's components) lives for the run: a full
         # collection over it takes ~20 ms, two base ticks. Freeze it: collections scan only what the
         # ticks allocate.
@@ -258,14 +259,13 @@ class FlightComputer:
             self._mavlink_tap.clear()
 
     def final(self) -> RigFinal:
-        groups = tuple({"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s}
-                       for g in self.software.driver.telemetry)
-        return RigFinal(groups, dict(self.clock_stats))
+        return RigFinal(tuple(self.software.rate_group_report()), dict(self.clock_stats))
 
 
 def _lateness_stats(ticks_run: list[int], lateness: list[float], busy: list[float], period_s: float,
                     groups: list[tuple[str, int]]) -> dict:
-    """The free-running clock's telemetry (s): ticks run, skipped and late (started more than a
+    """The free-running clock's telemetry (s): ticks run, skipped (and the longest run of skipped
+    ticks: 3 make the 100 Hz group miss FD_WDG_MISSES deadlines) and late (started more than a
     period late), start lateness and execution time percentiles, and each rate group's slips.
 
     ``ticks_run``: the base ticks run, ascending; ``lateness`` / ``busy``: each one's start lateness
@@ -275,10 +275,12 @@ def _lateness_stats(ticks_run: list[int], lateness: list[float], busy: list[floa
     previous cycle had not completed).
     """
     if not ticks_run:
-        return {"ticks": 0, "skipped_ticks": 0, "late_ticks": 0, "slips": {name: 0 for name, _ in groups}}
+        return {"ticks": 0, "skipped_ticks": 0, "skipped_max_run": 0, "late_ticks": 0,
+                "slips": {name: 0 for name, _ in groups}}
     run = set(ticks_run)
     first, last = ticks_run[0], ticks_run[-1]
     skipped = [j for j in range(first, last + 1) if j not in run]
+    longest = max((b - a - 1 for a, b in zip(ticks_run, ticks_run[1:])), default=0)
     slips = {}
     for name, divisor in groups:
         limit_s = divisor * period_s
@@ -289,7 +291,7 @@ def _lateness_stats(ticks_run: list[int], lateness: list[float], busy: list[floa
     late, cost = sorted(lateness), sorted(busy)
     pick = lambda xs, q: xs[min(len(xs) - 1, int(q * len(xs)))]   # noqa: E731
     return {"ticks": len(ticks_run), "first_tick": first, "last_tick": last, "skipped_ticks": len(skipped),
-            "late_ticks": sum(1 for x in late if x > period_s),
+            "skipped_max_run": longest, "late_ticks": sum(1 for x in late if x > period_s),
             "lateness_p50_s": pick(late, 0.5), "lateness_p99_s": pick(late, 0.99), "lateness_max_s": late[-1],
             "busy_p99_s": pick(cost, 0.99), "busy_max_s": cost[-1], "slips": slips}
 
@@ -355,6 +357,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             bridge = MavlinkBridge(args.vehicle, software.params, origin, gcs_port=gcs_port,
                                    bind_port=args.mavlink_bind, tap=computer.tap if rig else None)
             computer.bridge = bridge
+            bridge.endpoint.preload_mission(config.waypoints_m)
             bridge.start_keepalive()
         if rig_out is not None:
             write_message(rig_out, RigHello(args.vehicle, os.getpid(),

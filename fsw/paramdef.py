@@ -13,3 +13,4 @@ class ParamDef:
     min: float
     max: float
     description: str
+    integer: bool = False   # an INT32 on MAVLink (PX4's type for it); only whole values are accepted

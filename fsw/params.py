@@ -13,6 +13,8 @@ current values and refuses unknown names and out-of-range values.
 """
 from __future__ import annotations
 
+import math
+
 from types import MappingProxyType
 from typing import Mapping
 
@@ -62,7 +64,8 @@ _CORE: tuple[ParamDef, ...] = (
     ParamDef("LNDMC_TRIG_TIME", 0.5, "s", 0.0, 10.0, "Land detector: how long the landed conditions must hold"),
     ParamDef("LNDMC_THR_FRAC", 0.9, "-", 0.1, 1.0, "Land detector: commanded thrust below this fraction of hover"),
     # MAVLink edge.
-    ParamDef("SYS_FAILURE_EN", 0, "-", 0, 1, "Allow MAV_CMD_INJECT_FAILURE (PX4's gate; 0 refuses every injection)"),
+    ParamDef("SYS_FAILURE_EN", 0, "-", 0, 1, "Allow MAV_CMD_INJECT_FAILURE (PX4's gate; 0 refuses every injection)",
+             integer=True),
 )
 
 _TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _FDIR + _FSM + _POWER
@@ -97,6 +100,8 @@ class ParamStore:
             value = float(value)
         except (TypeError, ValueError):
             raise ParamError(f"{name}: {value!r} is not a number") from None
+        if spec.integer and not (math.isfinite(value) and value == int(value)):
+            raise ParamError(f"{name}: {value} is not a whole number (an INT32 parameter)")
         if not spec.min <= value <= spec.max:
             raise ParamError(f"{name}: {value} {spec.unit} is outside [{spec.min}, {spec.max}]")
         self._values[name] = value

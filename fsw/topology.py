@@ -183,6 +183,11 @@ class FlightSoftware:
     def state(self) -> State:
         return self.fsm.state
 
+    def rate_group_report(self) -> list[dict]:
+        """Each rate group's name, cycles, cycle slips and longest cycle (wall s), for the record."""
+        return [{"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s}
+                for g in self.driver.telemetry]
+
     def _reconfigure(self) -> None:
         """A parameter changed (over MAVLink): rebuild what was derived from the table at launch.
         Components that read the table at every use (guidance, limits, land detector) need nothing."""
@@ -222,6 +227,8 @@ class FlightSoftware:
                 self.fdir.register_gcs(t_s)
                 self._gcs_registered = True
             self.fdir.beat("gcs", t_s)
+        if self._gcs_registered:   # link loss matters only while armed (PX4): not on the ground, disarmed
+            self.fdir.heartbeat.set_active("gcs", motors_armed(self.fsm.state, self.land.landed), t_s)
         self._commands.extend(self._inputs.commands)
 
     def _navigate(self, t_s: float) -> None:

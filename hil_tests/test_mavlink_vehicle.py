@@ -103,6 +103,16 @@ def test_an_out_of_range_parameter_is_rejected(link):
     assert flight.runner.vehicles[0].params["MIS_TAKEOFF_ALT"] == 5.0
 
 
+def test_the_launch_mission_downloads_as_waypoints(link):
+    """Before any upload, a download gives the scenario's 4 waypoints (mission_single) at their ENU
+    positions: (20, 0, 8) m is 20 m east of the origin at 8 m relative altitude, to 1 cm."""
+    flight, gcs = link
+    items = gcs.download()
+    assert len(items) == 4 and all(m.command == 16 and m.frame == 6 for m in items)
+    lat, lon, _ = enu_to_lla(GeoOrigin(*ORIGIN), 20.0, 0.0, 0.0)
+    assert abs(items[0].x - lat * 1e7) <= 1 and abs(items[0].y - lon * 1e7) <= 1 and items[0].z == 8.0
+
+
 def test_a_bad_mission_item_is_refused_and_the_previous_mission_kept(link):
     """A 2-item upload is accepted; a second upload whose item 1 has latitude 95° ends in MISSION_ACK
     INVALID_PARAM5 and the download still gives the first mission; an unsupported frame
@@ -231,3 +241,20 @@ def test_mission_start_without_a_mission_is_denied_with_the_reason(link):
     assert gcs.set_mode(AUTO, MISSION).result == DENIED
     assert any("no mission" in t for t in gcs.texts())
     assert flight.runner.vehicles[0].holding
+
+
+def test_a_gcs_gone_while_disarmed_on_the_ground_raises_nothing():
+    """A ground station that heartbeats for 3 s and leaves while the vehicle is disarmed on the ground
+    raises no fault (PX4 acts on link loss only when armed), so the next ground station can arm it."""
+    flight = _flight(params={"COM_DL_LOSS_T": 3.0})
+    gcs = Gcs(flight, GCS_PORT, VEHICLE_PORT)
+    try:
+        flight.await_time(3.0)
+        gcs.heartbeat_period_s = None
+        flight.await_time(15.0)
+        assert flight.faults() == []
+        gcs.heartbeat_period_s = 1.0
+        assert gcs.command(400, 1).result == ACCEPTED
+    finally:
+        gcs.close()
+        flight.close()

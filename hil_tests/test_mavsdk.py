@@ -30,10 +30,11 @@ MISSION_STEPS = ["connected", "health OK", "armed", "taking off", "at takeoff al
 class Served:
     """A running ``fsil serve``; ``stop()`` sends SIGTERM and returns its exit status and output."""
 
-    def __init__(self, tmp: Path, *extra: str) -> None:
+    def __init__(self, tmp: Path, *extra: str, scenario: str = "scenarios/mission_single.toml",
+                 speed: float = SPEED) -> None:
         self.summary_path = tmp / "summary.json"
         self.proc = subprocess.Popen(
-            FSIL + ["serve", "scenarios/mission_single.toml", "--speed", str(SPEED), "--gcs-port", str(GCS_PORT),
+            FSIL + ["serve", scenario, "--speed", str(speed), "--gcs-port", str(GCS_PORT),
                     "--bind-port", str(BIND_PORT), "--json", str(self.summary_path), *extra],
             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
@@ -58,8 +59,8 @@ class Served:
 
 
 def run_script(name: str, *args: str, timeout_s: float = 240.0) -> tuple[int, list[str]]:
-    proc = subprocess.run([sys.executable, "-W", "ignore", f"tools/missions/{name}",
-                           "--url", f"udpin://127.0.0.1:{GCS_PORT}", *args],
+    where = ["--base-port", str(GCS_PORT)] if name == "multi_vehicle.py" else ["--url", f"udpin://127.0.0.1:{GCS_PORT}"]
+    proc = subprocess.run([sys.executable, f"tools/missions/{name}", *where, *args],
                           cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
     return proc.returncode, (proc.stdout + proc.stderr).splitlines()
 
@@ -118,3 +119,29 @@ def test_mavsdk_failure_injection_is_denied_then_gps_loss_ends_in_safe_mode(tmp_
     vehicle = served.summary()["vehicles"][0]
     assert "SAFE_MODE" in vehicle["states"] and vehicle["final_state"] == "SAFE_MODE"
     assert vehicle["first_fault"]["source"].startswith("gps")
+
+
+def test_mavsdk_parameters_script(tmp_path):
+    """tools/missions/parameters.py: the whole table lists, MPC_XY_CRUISE changes and reads back, an
+    out-of-range MIS_TAKEOFF_ALT is refused and reads back unchanged."""
+    served = Served(tmp_path)
+    try:
+        code, lines = run_script("parameters.py", "--timeout", "60")
+    finally:
+        status, output = served.stop()
+    assert code == 0, "\n".join(lines)
+    assert status == 0, output
+
+
+def test_mavsdk_seven_vehicles_take_off_together(tmp_path):
+    """tools/missions/multi_vehicle.py against debris3d's 7 vehicles: one mavsdk_server each, all healthy,
+    armed, above MIS_TAKEOFF_ALT together, then landed and disarmed; every vehicle's summary ends IDLE."""
+    served = Served(tmp_path, scenario="scenarios/debris3d.toml", speed=2.0)
+    try:
+        code, lines = run_script("multi_vehicle.py", "--timeout", "200")
+    finally:
+        status, output = served.stop()
+    assert code == 0, "\n".join(lines)
+    assert status == 0, output
+    vehicles = served.summary()["vehicles"]
+    assert len(vehicles) == 7 and all(v["final_state"] == "IDLE" and "TAKEOFF" in v["states"] for v in vehicles)

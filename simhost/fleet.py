@@ -68,6 +68,7 @@ class _Bridges:
             bridge = MavlinkBridge(vid, sw.params, options.origin_lla, gcs_port=options.gcs_port_base + vid,
                                    bind_port=options.bind_port_base + vid,
                                    tap=lambda d, t, data, i=i: self._taps[i].append((t, d, data)))
+            bridge.endpoint.preload_mission(sw.config.waypoints_m)
             bridge.start_keepalive()
             self.bridges.append(bridge)
 
@@ -84,11 +85,6 @@ class _Bridges:
     def close(self) -> None:
         for bridge in self.bridges or ():
             bridge.close()
-
-
-def _rate_groups(sw: FlightSoftware) -> list[dict]:
-    return [{"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s}
-            for g in sw.driver.telemetry]
 
 
 class DirectFleet:
@@ -112,7 +108,7 @@ class DirectFleet:
         return FleetTick(np.array([o.actuator.value for o in outputs]), outputs, failures, taps)
 
     def finish(self) -> list[list[dict]]:
-        return [_rate_groups(sw) for sw in self.vehicles]
+        return [sw.rate_group_report() for sw in self.vehicles]
 
     def close(self) -> None:
         self._links.close()
@@ -148,7 +144,7 @@ class VirtualBusFleet:
                          failures, taps)
 
     def finish(self) -> list[list[dict]]:
-        return [_rate_groups(sw) for sw in self.vehicles]
+        return [sw.rate_group_report() for sw in self.vehicles]
 
     def close(self) -> None:
         self._links.close()

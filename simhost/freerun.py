@@ -11,7 +11,8 @@ Interface
   ``run(progress=None) -> FlightRecord``: the same record as :class:`~simhost.runner.LockstepRunner`
   (the summary sink, the plot and the candump read it unchanged), plus ``record.final[vid]
   ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
-- :class:`FreeRunOptions` (``dead_after_s``), :class:`TickPacer`, :func:`lateness_summary`.
+- :class:`FreeRunOptions` (``dead_after_s``, ``realtime``), :class:`TickPacer`, :class:`RealtimeThreads`,
+  :func:`lateness_summary`, :func:`deliver_radio`, :func:`format_free_running`.
 - :func:`run_free` ``(args) -> int``: ``fsil run SCENARIO --clock wall --fsw-process [--seed N]
   [--fault SPEC]... [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]``; exit status 0 when
   every check passes, 1 when one fails, 2 on bad input (also ``--clock wall`` without
@@ -81,8 +82,8 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -188,6 +189,17 @@ def lateness_summary(lateness_s: list[float], period_s: float) -> dict:
     p50, p99 = (float(v) for v in np.percentile(values, [50.0, 99.0]))
     return {"ticks": int(values.size), "late_ticks": int(np.count_nonzero(values > period_s)),
             "lateness_p50_s": p50, "lateness_p99_s": p99, "lateness_max_s": float(values.max())}
+
+
+def deliver_radio(sent: dict[int, NeighborMsg], pos_m: np.ndarray, range_m: float) -> list[tuple[NeighborMsg, ...]]:
+    """What each vehicle (index of ``pos_m``, N×3 m) receives on the next tick: the frames ``sent``
+    this tick (by vehicle index; free-running, not every vehicle's frame arrives on the same tick)
+    by the others within ``range_m`` (m), in index order."""
+    n = len(pos_m)
+    if not sent:
+        return [() for _ in range(n)]
+    links = RadioLink.adjacency(pos_m, range_m)
+    return [tuple(msg for j, msg in sorted(sent.items()) if links[i, j]) for i in range(n)]
 
 
 class _VehicleTally:
@@ -351,15 +363,7 @@ class FreeRunner:
             failures.append(tuple(r for report in reports for r in report.failure_requests))
             taps.append(tuple(d for report in reports for d in report.mavlink))
         w._take_answers(record, t, FleetTick(w._command, [], failures, taps))
-        return self._deliver(sent, w.plant.pos)
-
-    def _deliver(self, sent: dict[int, NeighborMsg], pos: np.ndarray) -> list[tuple[NeighborMsg, ...]]:
-        """Each vehicle receives the frames sent this tick by the others within radio range."""
-        n = len(pos)
-        if not sent:
-            return [() for _ in range(n)]
-        links = RadioLink.adjacency(pos, self.world.scenario.radio_range_m)
-        return [tuple(msg for j, msg in sorted(sent.items()) if links[i, j]) for i in range(n)]
+        return deliver_radio(sent, w.plant.pos, w.scenario.radio_range_m)
 
     def _step_plant(self, k: int, t: float) -> None:
         """As the lockstep: on plant ticks, integrate with the commands held; ground contacts recorded."""
@@ -408,10 +412,12 @@ def _progress_bar(stream) -> ProgressFn:
 
 def format_free_running(free: dict) -> str:
     """Lines for the table: the simulator's lateness, and each flight computer's clock and commands."""
-    ms = lambda s: f"{1000.0 * s:.2f}"   # noqa: E731
+    def ms(s: float) -> str:
+        return f"{1000.0 * s:.2f}"
+
     sim = free["simulator"]
-    lines = [f"free-running: simulator lateness p50 {ms(sim['lateness_p50_s'])} p99 {ms(sim['lateness_p99_s'])} "
-             f"max {ms(sim['lateness_max_s'])} ms, {sim['late_ticks']}/{sim['ticks']} ticks late"]
+    lines = [(f"free-running: simulator lateness p50 {ms(sim['lateness_p50_s'])} p99 {ms(sim['lateness_p99_s'])} "
+              f"max {ms(sim['lateness_max_s'])} ms, {sim['late_ticks']}/{sim['ticks']} ticks late")]
     for vid, v in free["vehicles"].items():
         c = v["fsw_clock"]
         slips = sum(c.get("slips", {}).values())

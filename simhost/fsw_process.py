@@ -134,8 +134,11 @@ class FswProcesses:
             argv += ["--mavlink", "off"]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         with open(stderr_path, "wb") as stderr:
+            # A session of its own: a signal to the supervisor's process group (Ctrl-C, `timeout`,
+            # `kill -- -PGID`) reaches the supervisor only, which then stops the child over the rig
+            # link; the child still ends by itself when the rig input closes.
             process = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr,
-                                       env=env, cwd=os.getcwd())
+                                       env=env, cwd=os.getcwd(), start_new_session=True)
         return _Child(vid, process, stderr_path)
 
     def _await_hellos(self) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import socket
+import struct
 import time
 from dataclasses import replace
 from typing import Any
@@ -546,10 +547,12 @@ def test_reached_items_and_mission_current_on_advance(rig):
 
 # ---- parameters -------------------------------------------------------------------------------
 def test_param_set_in_range_changes_value(rig):
-    """PARAM_SET MIS_TAKEOFF_ALT 12 changes it; the PARAM_VALUE echo carries 12 as REAL32."""
+    """PARAM_SET MIS_TAKEOFF_ALT 12 changes it; the PARAM_VALUE answer and the change notification after
+    it (as PX4 sends) both carry 12 as REAL32."""
     client, port, endpoint = rig
     msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"MIS_TAKEOFF_ALT", 12.0, 9))
-    (value,) = of_type(msgs, "PARAM_VALUE")
+    answer, value = of_type(msgs, "PARAM_VALUE")
+    assert (answer.param_id, answer.param_value) == ("MIS_TAKEOFF_ALT", 12.0)
     assert port.params["MIS_TAKEOFF_ALT"] == 12.0
     assert (value.param_id, value.param_value, value.param_type) == ("MIS_TAKEOFF_ALT", 12.0, 9)
 
@@ -563,6 +566,31 @@ def test_param_set_out_of_range_is_refused_and_value_stays(rig):
     assert port.params["MIS_TAKEOFF_ALT"] == before
     assert of_type(msgs, "PARAM_VALUE")[0].param_value == before
     assert any("MIS_TAKEOFF_ALT" in t.text for t in of_type(msgs, "STATUSTEXT"))
+
+
+def _int_bits(value: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", value))[0]
+
+
+def test_integer_params_travel_as_int32_bits(rig):
+    """SYS_FAILURE_EN is an INT32 as in PX4: PARAM_VALUE has type 6 and the int's bits in the float
+    field; a PARAM_SET of type INT32 with 1's bits sets 1 and echoes it the same way."""
+    client, port, endpoint = rig
+    msgs = exchange(client, endpoint, client.mav.param_request_read_encode(1, 1, b"SYS_FAILURE_EN", -1))
+    (value,) = of_type(msgs, "PARAM_VALUE")
+    assert (value.param_type, _int_bits(value.param_value)) == (6, 0)
+    one = struct.unpack("<f", struct.pack("<i", 1))[0]
+    msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"SYS_FAILURE_EN", one, 6))
+    value = of_type(msgs, "PARAM_VALUE")[-1]
+    assert port.params["SYS_FAILURE_EN"] == 1.0 and (value.param_type, _int_bits(value.param_value)) == (6, 1)
+
+
+def test_a_fractional_value_for_an_integer_param_is_refused(rig):
+    """NAV_DLL_ACT = 2.5 (REAL32) is refused: an INT32 parameter takes whole values only."""
+    client, port, endpoint = rig
+    msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"NAV_DLL_ACT", 2.5, 9))
+    assert port.params["NAV_DLL_ACT"] == 2.0
+    assert any("whole" in t.text for t in of_type(msgs, "STATUSTEXT"))
 
 
 def test_param_list_and_read_by_name_and_index(rig):

@@ -52,7 +52,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("EKF2_GPS_P_GATE", 5.0, "SD", 1.0, 100.0, "GPS position innovation gate, per axis"),
     ParamDef("EKF2_GPS_V_GATE", 5.0, "SD", 1.0, 100.0, "GPS velocity innovation gate, per axis"),
     ParamDef("EKF2_BARO_GATE", 5.0, "SD", 1.0, 100.0, "Baro altitude innovation gate"),
-    ParamDef("EKF2_REQ_NSATS", 6.0, "-", 0.0, 50.0, "Satellites a 3-D GPS fix needs before it is used"),
+    ParamDef("EKF2_REQ_NSATS", 6.0, "-", 0.0, 50.0, "Satellites a 3-D GPS fix needs before it is used", integer=True),
     # Delayed fusion.
     ParamDef("EKF_HORIZON", 0.5, "s", 0.05, 5.0, "History kept for fusing delayed measurements"),
     # Initialisation.

@@ -70,6 +70,7 @@ class _Source:
     last_counter: int | None = None
     repeats: int = 0
     in_outage: bool = False
+    active: bool = True
 
 
 class HeartbeatMonitor:
@@ -96,6 +97,15 @@ class HeartbeatMonitor:
             raise ValueError(f"{source}: jitter must be >= 0, got {jitter_s}")
         self._sources[source].jitter_s = jitter_s
 
+    def set_active(self, source: str, active: bool, t_s: float) -> None:
+        """Watch ``source`` only while ``active`` (the GCS link while armed, as PX4). On resuming,
+        the silence counts from ``t_s`` at the earliest, so a link quiet while it did not matter
+        gets its full timeout."""
+        s = self._sources[source]
+        if active and not s.active and s.last_fresh_s is not None:
+            s.last_fresh_s = max(s.last_fresh_s, t_s)
+        s.active = active
+
     def beat(self, source: str, t_s: float, counter: int | None = None) -> bool:
         """A frame from ``source`` arrived at ``t_s``; returns whether it was a fresh beat."""
         s = self._sources[source]
@@ -112,7 +122,7 @@ class HeartbeatMonitor:
         """New outages at ``t_s``, in registration order."""
         faults = []
         for name, s in self._sources.items():
-            if not s.armed or s.in_outage:
+            if not s.armed or s.in_outage or not s.active:
                 continue
             limit_s = s.period_s + s.jitter_s
             if s.last_fresh_s is None:

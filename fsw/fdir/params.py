@@ -12,12 +12,13 @@ from fsw.paramdef import ParamDef
 
 PARAMS: tuple[ParamDef, ...] = (
     # Watchdog and heartbeat.
-    ParamDef("FD_WDG_MISSES", 3, "-", 1, 100, "Consecutive missed rate-group deadlines that raise a watchdog fault"),
+    ParamDef("FD_WDG_MISSES", 3, "-", 1, 100, "Consecutive missed rate-group deadlines that raise a watchdog fault",
+             integer=True),
     ParamDef("FD_HB_GRACE", 2.0, "s", 0.0, 60.0, "Start-up grace before a sensor that was never heard times out"),
     ParamDef("FD_SNS_JIT_K", 1.5, "-", 0.0, 20.0, "Sensor heartbeat jitter allowance, in sensor periods"),
     ParamDef("FD_SNS_JIT_MIN", 0.05, "s", 0.0, 10.0, "Minimum sensor heartbeat jitter allowance"),
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
-    ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land"),
+    ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True),
     # Kalman (innovation) detector.
     ParamDef("FD_NIS_WIN", 20, "samples", 1, 1000, "NIS sliding-window length per measurement channel"),
     ParamDef("FD_NIS_PFA", 1e-7, "-", 1e-12, 0.5, "False-alarm probability per full NIS window"),

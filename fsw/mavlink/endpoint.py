@@ -20,7 +20,8 @@ given to ``tap(direction, t_s, data)`` with direction "in" or "out".
 Times are simulated seconds (``t_s``); a paced runner should call ``update`` on
 wall-clock time as well so MAVSDK keeps seeing heartbeats (3 s link-lost timeout).
 Positions go out as WGS-84 about the origin (:mod:`fsw.mavlink.geo`); velocities NED.
-Parameters are all sent as MAV_PARAM_TYPE_REAL32 (integers are carried as floats).
+Parameters are sent as MAV_PARAM_TYPE_REAL32, or INT32 (bits in the float field, as PX4) for the
+table's integer parameters; a PARAM_SET of either type is accepted for either.
 STATUSTEXT longer than 50 bytes goes out in MAVLink 2 chunks (``id`` and ``chunk_seq``).
 """
 from __future__ import annotations
@@ -38,6 +39,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.mavlink import modes
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
+from fsw.params import PARAM_TABLE
 
 Vec3 = tuple[float, float, float]
 Tap = Callable[[str, float, bytes], None]
@@ -51,7 +53,7 @@ MISSION_INVALID_SEQUENCE = 13
 # MAV_SEVERITY
 SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
 
-PARAM_TYPE_REAL32 = 9
+PARAM_TYPE_REAL32, PARAM_TYPE_INT32 = 9, 6
 _INT_PARAM_TYPES = frozenset({1, 2, 3, 4, 5, 6})   # uint8..int32: value packed bit-for-bit in the float
 
 CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -267,6 +269,18 @@ class MavlinkEndpoint:
                     stream.next_due_s = t_s + stream.interval_s
         self._send_mission_events(snap)
         self._flush_texts()
+
+    def preload_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None:
+        """The mission the vehicle was launched with, as NAV_WAYPOINT items (frame
+        GLOBAL_RELATIVE_ALT_INT, z above the origin), so a ground station downloads what it flies."""
+        items = []
+        for seq, enu in enumerate(waypoints_enu_m):
+            lat_deg, lon_deg, _ = enu_to_lla(self.origin, *enu)
+            items.append(MissionItem(seq, 6, 16, 1, (0.0, 0.0, 0.0, math.nan), round(lat_deg * 1e7),
+                                     round(lon_deg * 1e7), float(enu[2])))
+        self._items = tuple(items)
+        self._reached_sent = set()
+        self._last_mission_seq = None
 
     def resolve(self, ticket: int, accepted: bool, reason: str) -> None:
         """Ack a command the port deferred (ACCEPTED, or DENIED with a STATUSTEXT naming why)."""
@@ -731,7 +745,12 @@ class MavlinkEndpoint:
 
     # ---- parameters --------------------------------------------------------------------------
     def _send_param(self, name: str) -> None:
-        self._mav.param_value_send(name.encode("ascii"), float(self.port.params[name]), PARAM_TYPE_REAL32,
+        value = float(self.port.params[name])
+        param_type = PARAM_TYPE_REAL32
+        if _is_integer_param(name):     # INT32, its bits carried in the float field (PX4, MAVSDK)
+            param_type = PARAM_TYPE_INT32
+            value = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+        self._mav.param_value_send(name.encode("ascii"), value, param_type,
                                    len(self._param_names), self._param_names.index(name))
 
     def _on_param_request_list(self, msg: Any) -> None:
@@ -759,6 +778,12 @@ class MavlinkEndpoint:
             self.port.params.set(name, value)
         except ValueError as error:        # ParamError is a ValueError
             self._text(SEV_WARNING, f"Param refused: {error}")
+            self._send_param(name)
+            return
+        # The answer to the PARAM_SET, then the change notification PX4 also broadcasts. Measured with
+        # MAVSDK 3.17.4: with the answer alone its Failure plugin stays DISABLED after
+        # set_param_int("SYS_FAILURE_EN", 1); its parameter subscriptions fire on the second.
+        self._send_param(name)
         self._send_param(name)
 
 
@@ -779,6 +804,11 @@ def _clamp_int(value: float, lo: int, hi: int) -> int:
 
 def _remaining_pct(snap: VehicleSnapshot) -> int:
     return _clamp_int(snap.battery_remaining * 100.0, 0, 100)
+
+
+def _is_integer_param(name: str) -> bool:
+    spec = PARAM_TABLE.get(name)
+    return spec is not None and spec.integer
 
 
 def _param_id(raw: Any) -> str:

@@ -2,6 +2,6 @@
 from fsw.paramdef import ParamDef
 
 PARAMS: tuple[ParamDef, ...] = (
-    ParamDef("BAT1_N_CELLS", 4, "-", 1, 14, "Cells in series in the pack"),
+    ParamDef("BAT1_N_CELLS", 4, "-", 1, 14, "Cells in series in the pack", integer=True),
     ParamDef("BAT1_R_INTERNAL", 0.025, "Ohm", 0.0, 1.0, "Pack internal resistance, for load compensation"),
 )

@@ -26,8 +26,8 @@ as in :mod:`fsw.interface`.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import can
 import numpy as np

@@ -3,8 +3,8 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/failure_injection.py [--url udpin://0.0.0.0:14540] [--timeout 300]
-                                               [--skip-denied-check]
+    python tools/missions/failure_injection.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+                                               [--timeout 300] [--skip-denied-check]
 
 Steps: connect, wait for health OK, read SYS_FAILURE_EN; with it 0, show that an injection is
 refused (FailureError DENIED, or DISABLED when MAVSDK knows the parameter is 0 and does not
@@ -20,23 +20,39 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import socket
 import sys
 import warnings
 
 warnings.filterwarnings("ignore", category=FutureWarning)   # mavsdk 3.x announces 4.x on import
 
-from mavsdk import System  # noqa: E402
-from mavsdk.failure import FailureError, FailureResult, FailureType, FailureUnit  # noqa: E402
-from mavsdk.param import ParamError, ParamResult  # noqa: E402
+from mavsdk import System
+from mavsdk.failure import FailureError, FailureResult, FailureType, FailureUnit
+from mavsdk.param import ParamError, ParamResult
 
 FAILSAFE_TEXT = "SAFE_MODE"
-# MAVSDK answers DENIED when the vehicle refuses the command, DISABLED when it read
-# SYS_FAILURE_EN = 0 as an INT32 itself and never sent the command (PX4 SITL).
+TEXT_GRACE_S = 0.3               # wall seconds to wait for the status text explaining a refusal
+# MAVSDK answers DISABLED when it read SYS_FAILURE_EN = 0 (an INT32, on PX4 SITL as on fsil) and
+# never sent the command, DENIED when the vehicle refused it (a vehicle sending the parameter as a
+# float, which MAVSDK cannot read as the int it expects).
 REFUSALS = (FailureResult.Result.DENIED, FailureResult.Result.DISABLED)
 
 
 def log(text: str) -> None:
     print(f"failure_injection: {text}", flush=True)
+
+
+def check_grpc_port_free(port: int) -> None:
+    """Refuse a gRPC port another mavsdk_server listens on: gRPC binds with SO_REUSEPORT, so a
+    second server on the same port starts silently and the kernel may hand this script's calls
+    to the other one, which flies someone else's vehicle."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # a TIME_WAIT is no user
+        try:
+            probe.bind(("0.0.0.0", port))
+        except OSError as error:
+            raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
+                               f"pass a free --grpc-port ({error.strerror})") from None
 
 
 async def wait_for(aiter, predicate, what: str):
@@ -47,8 +63,8 @@ async def wait_for(aiter, predicate, what: str):
 
 
 async def read_param(drone: System, name: str) -> tuple[float, bool]:
-    """(value, is_int). PX4 declares SYS_FAILURE_EN INT32; fsil sends every parameter as
-    REAL32, and MAVSDK refuses a typed read of the other type with WRONG_TYPE, so try both."""
+    """(value, is_int). PX4 and fsil declare SYS_FAILURE_EN INT32; a vehicle that sends it as REAL32
+    makes MAVSDK refuse the typed read with WRONG_TYPE, so try both."""
     try:
         return float(await drone.param.get_param_int(name)), True
     except ParamError as error:
@@ -60,10 +76,10 @@ async def read_param(drone: System, name: str) -> tuple[float, bool]:
 async def write_param(drone: System, name: str, value: float, is_int: bool) -> None:
     """Set with the call matching the vehicle's declared type: MAVSDK checks that the
     PARAM_VALUE echo has the type it sent, so set_param_int on a REAL32 parameter raises
-    WRONG_TYPE (even though the vehicle may have stored the value) and set_param_float is
-    the call that works against fsil; PX4's INT32 SYS_FAILURE_EN needs set_param_int."""
+    WRONG_TYPE (even though the vehicle may have stored the value); PX4's and fsil's INT32
+    SYS_FAILURE_EN needs set_param_int."""
     if is_int:
-        await drone.param.set_param_int(name, int(round(value)))
+        await drone.param.set_param_int(name, round(value))
     else:
         await drone.param.set_param_float(name, float(value))
 
@@ -101,34 +117,54 @@ async def show_refusal(drone: System) -> None:
     raise RuntimeError("injection accepted although SYS_FAILURE_EN = 0")
 
 
-async def run(url: str, skip_denied_check: bool) -> None:
-    drone = System()
-    await drone.connect(system_address=url)
-    log(f"connecting to {url}")
-    await wait_for(drone.core.connection_state(), lambda s: s.is_connected, "connection")
-    log("connected")
-    watch = Watch()
-    tasks = [asyncio.create_task(watch.status_texts(drone)), asyncio.create_task(watch.flight_modes(drone))]
+async def run(url: str, grpc_port: int, skip_denied_check: bool) -> None:
+    check_grpc_port_free(grpc_port)
+    drone = System(port=grpc_port)
     try:
-        await wait_for(drone.telemetry.health(), lambda h: h.is_global_position_ok and h.is_home_position_ok,
-                       "health OK")
-        log("health OK: global position and home")
-        enabled, is_int = await read_param(drone, "SYS_FAILURE_EN")
-        log(f"SYS_FAILURE_EN = {enabled:g} ({'INT32' if is_int else 'REAL32'})")
-        if not skip_denied_check:
-            if enabled >= 0.5:
-                raise RuntimeError("SYS_FAILURE_EN is already 1: the refusal cannot be shown "
-                                   "(restart the vehicle or pass --skip-denied-check)")
-            await show_refusal(drone)
-        await write_param(drone, "SYS_FAILURE_EN", 1, is_int)
-        enabled, _ = await read_param(drone, "SYS_FAILURE_EN")
-        if enabled < 0.5:
-            raise RuntimeError(f"SYS_FAILURE_EN reads back {enabled:g} after setting it to 1")
-        log("SYS_FAILURE_EN = 1")
-        await fly_and_fail(drone, watch)
+        await drone.connect(system_address=url)
+        log(f"connecting to {url}")
+        await wait_for(drone.core.connection_state(), lambda s: s.is_connected, "connection")
+        log("connected")
+        watch = Watch()
+        tasks = [asyncio.create_task(watch.status_texts(drone)), asyncio.create_task(watch.flight_modes(drone))]
+        try:
+            await check_and_fail(drone, watch, skip_denied_check)
+        except Exception:
+            # A refusal's reason comes as a status text right after the ack: let it print.
+            await asyncio.sleep(TEXT_GRACE_S)
+            raise
+        finally:
+            for task in tasks:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
     finally:
-        for task in tasks:
-            task.cancel()
+        stop_server(drone)
+
+
+def stop_server(drone: System) -> None:
+    """Stop this System's mavsdk_server. mavsdk 3.x has no public close: System.__del__ kills the
+    server, and the server's log thread is not a daemon, so while a traceback still holds the
+    System (a failed or timed-out run) the interpreter would wait for it forever at exit."""
+    drone._stop_mavsdk_server()
+
+
+async def check_and_fail(drone: System, watch: Watch, skip_denied_check: bool) -> None:
+    await wait_for(drone.telemetry.health(), lambda h: h.is_global_position_ok and h.is_home_position_ok,
+                   "health OK")
+    log("health OK: global position and home")
+    enabled, is_int = await read_param(drone, "SYS_FAILURE_EN")
+    log(f"SYS_FAILURE_EN = {enabled:g} ({'INT32' if is_int else 'REAL32'})")
+    if not skip_denied_check:
+        if enabled >= 0.5:
+            raise RuntimeError("SYS_FAILURE_EN is already 1: the refusal cannot be shown "
+                               "(restart the vehicle or pass --skip-denied-check)")
+        await show_refusal(drone)
+    await write_param(drone, "SYS_FAILURE_EN", 1, is_int)
+    enabled, _ = await read_param(drone, "SYS_FAILURE_EN")
+    if enabled < 0.5:
+        raise RuntimeError(f"SYS_FAILURE_EN reads back {enabled:g} after setting it to 1")
+    log("SYS_FAILURE_EN = 1")
+    await fly_and_fail(drone, watch)
 
 
 async def fly_and_fail(drone: System, watch: Watch) -> None:
@@ -154,13 +190,14 @@ async def fly_and_fail(drone: System, watch: Watch) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     parser.add_argument("--skip-denied-check", action="store_true",
                         help="do not first show that an injection is refused while SYS_FAILURE_EN = 0")
     args = parser.parse_args()
     try:
-        asyncio.run(asyncio.wait_for(run(args.url, args.skip_denied_check), args.timeout))
-    except (asyncio.TimeoutError, TimeoutError):
+        asyncio.run(asyncio.wait_for(run(args.url, args.grpc_port, args.skip_denied_check), args.timeout))
+    except TimeoutError:   # asyncio.TimeoutError is TimeoutError since 3.11
         log(f"FAILED: timed out after {args.timeout:g} s")
         return 1
     except Exception as exc:   # noqa: BLE001 - a script reports any failure and exits 1

@@ -3,7 +3,7 @@
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/mission.py [--url udpin://0.0.0.0:14540] [--timeout 300]
+    python tools/missions/mission.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
 
 Uses the classic gRPC API of ``mavsdk>=3.17,<4`` (``from mavsdk import System``), whose wheel
 ships ``mavsdk_server``. Prints one line per step; exits 0 when the vehicle has flown the
@@ -13,10 +13,15 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
+import socket
 import sys
+import warnings
 
-from mavsdk import System
-from mavsdk.mission import MissionItem, MissionPlan
+warnings.filterwarnings("ignore", category=FutureWarning)   # mavsdk 3.x announces 4.x on import
+
+from mavsdk import System  # noqa: E402
+from mavsdk.mission import MissionItem, MissionPlan  # noqa: E402
 
 # Offsets from home (north m, east m) of a 4-waypoint square flown at 10 m above home.
 SQUARE_NE_M = ((15.0, 0.0), (15.0, 15.0), (0.0, 15.0), (0.0, 0.0))
@@ -31,7 +36,6 @@ def log(text: str) -> None:
 
 def offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float) -> tuple[float, float]:
     """A point north_m/east_m from (lat, lon): a flat-earth step, good to centimetres over 100 m."""
-    import math
     dlat = math.degrees(north_m / _EARTH_R_M)
     dlon = math.degrees(east_m / (_EARTH_R_M * math.cos(math.radians(lat_deg))))
     return lat_deg + dlat, lon_deg + dlon
@@ -51,8 +55,30 @@ async def wait_for(aiter, predicate, what: str):
     raise RuntimeError(f"stream ended before {what}")
 
 
-async def fly(url: str) -> None:
-    drone = System()
+def check_grpc_port_free(port: int) -> None:
+    """Refuse a gRPC port another mavsdk_server listens on: gRPC binds with SO_REUSEPORT, so a
+    second server would start silently and this script's calls could fly someone else's vehicle."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("0.0.0.0", port))
+        except OSError as error:
+            raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
+                               f"pass a free --grpc-port ({error.strerror})") from None
+
+
+async def run(url: str, grpc_port: int) -> None:
+    check_grpc_port_free(grpc_port)
+    drone = System(port=grpc_port)
+    try:
+        await fly(drone, url)
+    finally:
+        # mavsdk 3.x has no public close; without this a failed run never exits (the server's log
+        # thread is not a daemon while a traceback still holds the System).
+        drone._stop_mavsdk_server()
+
+
+async def fly(drone: System, url: str) -> None:
     await drone.connect(system_address=url)
     log(f"connecting to {url}")
     await wait_for(drone.core.connection_state(), lambda s: s.is_connected, "connection")
@@ -98,10 +124,14 @@ async def fly(url: str) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     args = parser.parse_args()
     try:
-        asyncio.run(asyncio.wait_for(fly(args.url), args.timeout))
+        asyncio.run(asyncio.wait_for(run(args.url, args.grpc_port), args.timeout))
+    except TimeoutError:
+        log(f"FAILED: timed out after {args.timeout:g} s")
+        return 1
     except Exception as exc:   # noqa: BLE001 - a script reports any failure and exits 1
         log(f"FAILED: {type(exc).__name__}: {exc}")
         return 1
