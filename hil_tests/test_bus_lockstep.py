@@ -55,3 +55,25 @@ def test_a_software_hang_crosses_the_rig_link(tmp_path):
     assert a == b
     assert "SAFE_MODE" in a["vehicles"][0]["states"]
     assert a["vehicles"][0]["first_fault"]["fault_id"].startswith("WDG")
+
+
+def test_candump_of_a_run_has_every_sync_and_ack(tmp_path):
+    """`fsil run --bus virtual --candump` logs the simulator's side of the bus: one SYNC sent and one ACK
+    received per tick flown, timestamps in simulated seconds on a 10 ms grid, readable by python-can."""
+    import can
+
+    from fsw.icd.codec import Icd
+
+    log, summary = tmp_path / "run.log", tmp_path / "s.json"
+    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--candump", str(log),
+                 "--json", str(summary)]) == 0
+    ticks = round(json.loads(summary.read_text())["sim_time_s"] / 0.01)
+    icd = Icd.load()
+    sync_id, ack_id = icd.message("SYNC").frame_id, icd.message("ACK").frame_id
+    frames = list(can.LogReader(str(log)))
+    syncs = [f for f in frames if f.arbitration_id == sync_id]
+    acks = [f for f in frames if f.arbitration_id == ack_id]
+    assert len(syncs) == len(acks) == ticks
+    assert all(not f.is_rx for f in syncs) and all(f.is_rx for f in acks)
+    assert all(abs(f.timestamp * 100 - round(f.timestamp * 100)) < 1e-6 for f in syncs)
+    assert {f.channel for f in frames} == {"vcan0"}

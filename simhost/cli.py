@@ -154,16 +154,16 @@ def _cmd_serve(args: argparse.Namespace) -> int:
                           "CAN ICD cannot carry")
     if args.candump and not args.fsw_process:
         raise _UsageError("fsil serve: --candump records the CAN bus between processes: add --fsw-process")
-    if args.clock == "wall":
-        if not args.fsw_process:
-            raise _UsageError("fsil serve: --clock wall needs --fsw-process")
-        from simhost.freerun import run_free
-        return run_free(args)
+    if args.clock == "wall" and not args.fsw_process:
+        raise _UsageError("fsil serve: --clock wall needs --fsw-process (a free-running flight computer keeps "
+                          "its own clock in its own process)")
+    if args.clock == "wall" and args.speed != 1.0:
+        raise _UsageError(f"fsil serve: --clock wall runs in real time; --speed {args.speed:g} is not 1")
     duration = args.duration if args.duration is not None else DEFAULT_SERVE_DURATION_S
     if not 0 < duration <= 36_000:
         raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
     options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
-                           fsw_process=args.fsw_process,
+                           fsw_process=args.fsw_process, clock=args.clock,
                            duration_s=duration, seed=args.seed, capture_buses=bool(args.tlog or args.candump))
     result = serve(scenario, options, announce=lambda line: print(line, flush=True))
     summary = build_summary(result.record)

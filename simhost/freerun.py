@@ -91,7 +91,7 @@ from fsw.interface import NeighborMsg, Telemetry
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.faults.spec import FaultSpec, check_vehicle, parse_fault
-from simhost.fleet import FleetTick
+from simhost.fleet import FleetTick, MavlinkOptions
 from simhost.fsw_process import FswProcessError, FswProcessOptions
 from simhost.radio import RadioLink
 from simhost.record import FlightRecord
@@ -251,26 +251,31 @@ class FreeRunner:
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None, extra_faults: tuple[FaultSpec, ...] = (),
-                 capture_buses: bool = False, options: FreeRunOptions | None = None) -> None:
+                 capture_buses: bool = False, options: FreeRunOptions | None = None,
+                 mavlink: MavlinkOptions | None = None, stop: threading.Event | None = None) -> None:
+        """``mavlink``: open every flight computer's MAVLink endpoint (``fsil serve --clock wall``);
+        ``stop``: an event that ends the run early when set (SIGINT/SIGTERM under serve)."""
         if scenario.plant != "point_mass":
             # The kinematic plant changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
             raise ValueError(f"free-running flies over CAN and needs the point_mass plant; {scenario.plant!r} "
                              "flies direct only")
         self.options = options or FreeRunOptions()
         self.world = LockstepRunner(scenario, seed, extra_faults, fsw_process=True, capture_buses=capture_buses,
+                                    mavlink=mavlink,
                                     process_options=FswProcessOptions(clock="wall",
                                                                       wait_s=self.options.dead_after_s))
+        self.stop = stop
         self.processes = self.world.fleet.processes
         try:
-            # FswProcesses keeps the buses its start() returned (the ProcessFleet's lockstep,
-            # unused here, holds the same objects).
-            self.can = CanFreeRun(self.processes._buses, scenario.vehicle_ids)
+            # The buses start() opened (the ProcessFleet's lockstep, unused here, holds the same objects).
+            self.can = CanFreeRun(self.processes.buses, scenario.vehicle_ids)
         except BaseException:
             self.world.close()
             raise
         if capture_buses:
             self.can.tap = self.world._tap_can
         self.sim_lateness_s: list[float] = []
+        self.realtime = False                  # whether the loop got SCHED_FIFO (set by run)
 
     def run(self, progress: ProgressFn | None = None) -> FlightRecord:
         w = self.world
@@ -288,7 +293,7 @@ class FreeRunner:
             self.processes.poll_reports()        # the readers run before any flight computer ticks
             pacer.start()
             self._tallies = [_VehicleTally(0.0) for _ in range(n)]
-            while w.k < w.n_max and w._settle_left >= 0:
+            while w.k < w.n_max and w._settle_left >= 0 and not (self.stop is not None and self.stop.is_set()):
                 self.sim_lateness_s.append(pacer.wait(w.k))
                 self._tick(w.k, pacer.elapsed_s())
                 w.k += 1
@@ -433,9 +438,6 @@ def run_free(args: argparse.Namespace) -> int:
     """``fsil run SCENARIO --clock wall --fsw-process``: fly free-running, print and write the summary."""
     from simhost.sinks.summary import build_summary, format_table, write_json
 
-    if hasattr(args, "speed"):
-        return _refuse("fsil serve --clock wall: serving MAVLink free-running is not built; fly "
-                       "`fsil run SCENARIO --clock wall --fsw-process`")
     if not getattr(args, "fsw_process", False):
         return _refuse("fsil run: --clock wall needs --fsw-process (a free-running flight computer keeps its own "
                        "clock, which the in-process flight software, ticked by the simulator's loop, cannot)")
@@ -458,7 +460,6 @@ def run_free(args: argparse.Namespace) -> int:
     if show_progress:
         sys.stderr.write("\n")
     summary = build_summary(record)
-    summary["free_running"] = record.free_running
     if args.json:
         write_json(summary, args.json)
     if plot:

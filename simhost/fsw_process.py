@@ -98,6 +98,11 @@ class FswProcesses:
         return [c.process.pid for c in self._children]
 
     @property
+    def buses(self) -> list[can.BusABC]:
+        """The simulator's end of each vehicle's bus (after start())."""
+        return list(self._buses)
+
+    @property
     def hellos(self) -> list[RigHello | None]:
         return [c.hello for c in self._children]
 

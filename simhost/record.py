@@ -82,6 +82,7 @@ class FlightRecord:
     state_names: list[str] = field(default_factory=list)     # fsw_state codes index this list
     faults_injected: list[dict[str, Any]] = field(default_factory=list)
     final: dict[int, dict[str, Any]] = field(default_factory=dict)   # per vehicle id, at the end of the run
+    free_running: dict[str, Any] | None = None   # a --clock wall run's lateness report (simhost.freerun)
     bus_log: BusLog = field(default_factory=BusLog)
 
     def __post_init__(self) -> None:

@@ -74,19 +74,21 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
           stop: threading.Event | None = None) -> ServeResult:
     if options.speed <= 0:
         raise ValueError(f"speed {options.speed} must be positive")
-    if options.clock == "wall":
-        raise ValueError("serve --clock wall: the free-running mode is run with `fsil run --clock wall`")
+    if options.clock == "wall" and not options.fsw_process:
+        raise ValueError("serve --clock wall needs fsw_process: a free-running flight computer keeps its own clock")
     served = replace(scenario, duration_s=options.duration_s,
                      operator=scenario.operator if scenario.serve_autostart else ())
     mavlink = MavlinkOptions(scenario.origin_lla, options.gcs_port_base, options.bind_port_base)
+    flag = _StopFlag()
+    stop_event = stop if stop is not None else flag.event
+    flag.event = stop_event
+    if options.clock == "wall":
+        return _free_running(served, options, mavlink, flag, announce)
     runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process,
                             bus="virtual" if options.fsw_process else "direct", mavlink=mavlink,
                             capture_buses=options.capture_buses,
                             process_options=FswProcessOptions(wait_s=30.0) if options.fsw_process else None)
     runner.end_conditions = False
-    flag = _StopFlag()
-    stop_event = stop if stop is not None else flag.event
-    flag.event = stop_event
     flag.install()
     try:
         for vid in scenario.vehicle_ids:
@@ -100,6 +102,30 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
         return _paced(runner, options.speed, stop_event)
     finally:
         flag.restore()
+
+
+def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
+                  announce: Callable[[str], None]) -> ServeResult:
+    """Free-running flight computers (``--clock wall``): the simulator on the wall clock at x1."""
+    from simhost.freerun import FreeRunner      # the free-running loop, only when asked for
+    if options.speed != 1.0:
+        raise ValueError(f"serve --clock wall runs in real time; --speed {options.speed:g} is not 1")
+    runner = FreeRunner(scenario, seed=options.seed, capture_buses=options.capture_buses, mavlink=mavlink,
+                        stop=flag.event)
+    runner.world.end_conditions = False
+    flag.install()
+    try:
+        for vid in scenario.vehicle_ids:
+            announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
+                     f"-> 127.0.0.1:{options.gcs_port_base + vid}")
+        announce(f"flight software processes: {' '.join(str(p) for p in runner.processes.pids)}")
+        announce(f"serving {scenario.name} free-running (wall clock); Ctrl-C or SIGTERM stops")
+        record = runner.run()
+    finally:
+        flag.restore()
+    sim = record.free_running["simulator"]
+    return ServeResult(record, "signal" if flag.event.is_set() else "duration", sim["ticks"], sim["late_ticks"],
+                       sim["lateness_max_s"])
 
 
 def _paced(runner: LockstepRunner, speed: float, stop: threading.Event) -> ServeResult:

@@ -7,7 +7,9 @@ vehicles[{id, waypoints_reached, waypoints_total, collisions, min_obstacle_clear
 final_state, states, first_fault, faults, safe_mode_t_s, touchdown_speed_mps, airborne_at_end,
 home_distance_m, max_nis_ratio, scheduler}], swarm{min_separation_m, formation_rms_error_m},
 metrics{...}, faults_injected[...], events[...]``.
-``wall_time_s``, ``realtime_factor`` and ``rate_group_max_time_s`` are the only wall-clock fields.
+``wall_time_s``, ``realtime_factor``, ``rate_group_max_time_s`` and ``free_running`` (null in lockstep:
+the simulator's and each flight computer's lateness and slips, see simhost.freerun) are the only
+wall-clock fields.
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from simhost.checks import evaluate
 from simhost.metrics import compute_metrics
 from simhost.record import FlightRecord
 
-WALL_CLOCK_FIELDS = ("wall_time_s", "realtime_factor", "rate_group_max_time_s")
+WALL_CLOCK_FIELDS = ("wall_time_s", "realtime_factor", "rate_group_max_time_s", "free_running")
 
 
 def build_summary(rec: FlightRecord) -> dict[str, Any]:
@@ -34,6 +36,7 @@ def build_summary(rec: FlightRecord) -> dict[str, Any]:
         "wall_time_s": wall,
         "realtime_factor": rec.sim_time_s / wall if wall > 0 else None,
         "rate_group_max_time_s": {str(vid): f.get("rate_group_max_time_s") for vid, f in rec.final.items()},
+        "free_running": rec.free_running,   # None in lockstep; the lateness figures of a --clock wall run
         "passed": all(c["passed"] for c in checks),
         "checks": checks,
         "vehicles": m["vehicles"],
