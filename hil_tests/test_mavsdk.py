@@ -105,16 +105,21 @@ def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
     assert "TAKEOFF" in vehicle["states"] and "RETURN_TO_HOME" in vehicle["states"]
 
 
-def test_mavsdk_failure_injection_is_denied_then_gps_loss_ends_in_safe_mode(tmp_path):
+@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
+def test_mavsdk_failure_injection_is_denied_then_gps_loss_ends_in_safe_mode(tmp_path, where):
     """tools/missions/failure_injection.py through MAVSDK's Failure plugin: DENIED while SYS_FAILURE_EN = 0;
     with SYS_FAILURE_EN = 1, GPS off on every instance in flight ends in SAFE_MODE, which the script sees
-    in status_text, and in the vehicle landing and disarming. The summary names the GPS heartbeat fault."""
-    served = Served(tmp_path)
+    in status_text, and in the vehicle landing and disarming. The summary names the GPS heartbeat fault.
+    (The refusal is DENIED by the vehicle, or DISABLED by MAVSDK itself once its Failure plugin has read the
+    INT32 SYS_FAILURE_EN = 0, as against PX4; the script accepts either and prints which.)"""
+    served = Served(tmp_path, *(["--fsw-process"] if where == "fsw_process" else []))
     try:
         code, lines = run_script("failure_injection.py", "--timeout", "200")
     finally:
         status, output = served.stop()
     assert code == 0, "\n".join(lines)
+    assert any("refused as expected" in line for line in lines)
+    assert any("status_text" in line and "SAFE_MODE" in line for line in lines)
     assert status == 0, output
     vehicle = served.summary()["vehicles"][0]
     assert "SAFE_MODE" in vehicle["states"] and vehicle["final_state"] == "SAFE_MODE"

@@ -133,7 +133,7 @@ class CanNode:
         if sync is None:
             return False
         self.last_sync_tick = sync.tick
-        outputs = self._tick(sync.t_s, radio_rx, commands, gcs_heartbeats)
+        self._tick(sync.t_s, radio_rx, commands, gcs_heartbeats)
         for msg in self._codec.encode_ack(sync.tick, self.node_id):
             self._bus.send(msg)
         return True

@@ -26,14 +26,14 @@ as in :mod:`fsw.interface`.
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import can
-import numpy as np
 
-from fsw.icd.codec import Icd, IcdCodec, IcdError
+from fsw.icd.codec import Icd
 from fsw.interface import ActuatorCmd, SensorFrames
+from simhost.can.lockstep import SimulatorBuses, VehicleLink
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,30 +59,13 @@ class FreeRunStats:
     last_error: str | None
 
 
-class _Link:
-    """One vehicle's bus with its encoder, decoder and the latest actuator command it carried."""
-
-    def __init__(self, vehicle_id: int, bus: can.BusABC, icd: Icd) -> None:
-        self.vehicle_id = vehicle_id
-        self.bus = bus
-        self.codec = IcdCodec(icd)
-        self.decoder = self.codec.decoder()
-        self.latest = ActuatorCmd("thrust", np.zeros(3))
-
-
-class CanFreeRun:
+class CanFreeRun(SimulatorBuses):
     """The simulator's CAN side of free-running flight computers, one bus per vehicle."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
                  icd: Icd | None = None) -> None:
-        ids = list(range(len(buses))) if vehicle_ids is None else list(vehicle_ids)
-        if len(ids) != len(buses):
-            raise ValueError(f"{len(ids)} vehicle ids for {len(buses)} buses")
-        icd = icd if icd is not None else Icd.load()
-        self._links = [_Link(vid, bus, icd) for vid, bus in zip(ids, buses)]
-        self._sent = self._received = self._dropped = self._ignored = self._commands = self._unsent = 0
-        self._last_error: str | None = None
-        self.tap: Callable[[int, str, can.Message], None] | None = None
+        super().__init__(buses, vehicle_ids, icd)
+        self._ignored = self._commands = 0
 
     @property
     def stats(self) -> FreeRunStats:
@@ -94,41 +77,19 @@ class CanFreeRun:
         if len(frames_per_vehicle) != len(self._links):
             raise ValueError(f"{len(frames_per_vehicle)} sensor frame sets for {len(self._links)} vehicle buses")
         for i, (link, frames) in enumerate(zip(self._links, frames_per_vehicle)):
-            for msg in self._encode(link.codec, frames):
-                link.bus.send(msg)
-                self._sent += 1
-                if self.tap is not None:
-                    self.tap(i, "tx", msg)
+            for msg in self._encode_frames(link.codec, frames):
+                self._send(i, msg)
 
     def collect(self) -> list[ActuatorArrival]:
         """Drain every bus (no wait); each vehicle's latest actuator command and this drain's count."""
         return [self._drain(i, link) for i, link in enumerate(self._links)]
 
-    def _encode(self, codec: IcdCodec, frames: SensorFrames) -> list[can.Message]:
-        messages: list[can.Message] = []
-        for sample in (*frames.imu, *frames.gps, *frames.baro, *frames.battery):
-            try:
-                messages += codec.encode(sample)
-            except IcdError as exc:
-                self._unsent += 1
-                self._last_error = str(exc)
-        return messages
-
-    def _drain(self, index: int, link: _Link) -> ActuatorArrival:
+    def _drain(self, index: int, link: VehicleLink) -> ActuatorArrival:
         arrived = 0
         while True:
-            msg = link.bus.recv(timeout=0.0)
-            if msg is None:
+            got, value = self._receive(index, 0.0)
+            if not got:
                 return ActuatorArrival(link.latest, arrived)
-            self._received += 1
-            if self.tap is not None:
-                self.tap(index, "rx", msg)
-            try:
-                value = link.decoder.decode(msg).value
-            except IcdError as exc:
-                self._dropped += 1
-                self._last_error = str(exc)
-                continue
             if isinstance(value, ActuatorCmd):
                 link.latest = value
                 arrived += 1

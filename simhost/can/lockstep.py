@@ -77,7 +77,20 @@ class LockstepStats:
     last_error: str | None
 
 
-class _VehicleLink:
+def encode_samples(codec: IcdCodec, frames: SensorFrames) -> tuple[list[can.Message], list[str]]:
+    """The CAN frames of every sample (imu, gps, baro, battery order) and the errors of those the
+    ICD cannot carry (not sent)."""
+    messages: list[can.Message] = []
+    errors: list[str] = []
+    for sample in (*frames.imu, *frames.gps, *frames.baro, *frames.battery):
+        try:
+            messages += codec.encode(sample)
+        except IcdError as exc:
+            errors.append(str(exc))
+    return messages, errors
+
+
+class VehicleLink:
     """One vehicle's bus with its encoder, decoder and the latest actuator command it sent."""
 
     def __init__(self, vehicle_id: int, bus: can.BusABC, icd: Icd) -> None:
@@ -92,8 +105,9 @@ class _VehicleLink:
         return str(getattr(self.bus, "channel_info", self.bus))
 
 
-class CanLockstep:
-    """The lockstep master of one or more vehicles, one CAN bus each."""
+class SimulatorBuses:
+    """The simulator's end of one CAN bus per vehicle: sending encoded samples, receiving decoded
+    frames, and the counts both directions keep (shared by lockstep and free-running)."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
                  icd: Icd | None = None) -> None:
@@ -101,11 +115,49 @@ class CanLockstep:
         if len(ids) != len(buses):
             raise ValueError(f"{len(ids)} vehicle ids for {len(buses)} buses")
         icd = icd if icd is not None else Icd.load()
-        self._links = [_VehicleLink(vid, bus, icd) for vid, bus in zip(ids, buses)]
-        self._ticks = self._sent = self._received = self._dropped = self._unsent = 0
+        self._links = [VehicleLink(vid, bus, icd) for vid, bus in zip(ids, buses)]
+        self._sent = self._received = self._dropped = self._unsent = 0
         self._last_error: str | None = None
         # Every frame sent ("tx") or received ("rx"), by vehicle index, for a bus recording.
         self.tap: Callable[[int, str, can.Message], None] | None = None
+
+    def _send(self, index: int, msg: can.Message) -> None:
+        self._links[index].bus.send(msg)
+        self._sent += 1
+        if self.tap is not None:
+            self.tap(index, "tx", msg)
+
+    def _encode_frames(self, codec: IcdCodec, frames: SensorFrames) -> list[can.Message]:
+        messages, errors = encode_samples(codec, frames)
+        if errors:
+            self._unsent += len(errors)
+            self._last_error = errors[-1]
+        return messages
+
+    def _receive(self, index: int, timeout_s: float) -> tuple[bool, object]:
+        """(False, None) if the bus stayed quiet; else (True, the decoded value, None if malformed)."""
+        link = self._links[index]
+        msg = link.bus.recv(timeout=timeout_s)
+        if msg is None:
+            return False, None
+        self._received += 1
+        if self.tap is not None:
+            self.tap(index, "rx", msg)
+        try:
+            return True, link.decoder.decode(msg).value
+        except IcdError as exc:
+            self._dropped += 1
+            self._last_error = str(exc)
+            return True, None
+
+
+class CanLockstep(SimulatorBuses):
+    """The lockstep master of one or more vehicles, one CAN bus each."""
+
+    def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
+                 icd: Icd | None = None) -> None:
+        super().__init__(buses, vehicle_ids, icd)
+        self._ticks = 0
 
     @property
     def stats(self) -> LockstepStats:
@@ -138,13 +190,9 @@ class CanLockstep:
     def send(self, tick: int, frames_per_vehicle: Sequence[SensorFrames]) -> None:
         """Every vehicle's sensor frames, then SYNC(tick), on its own bus."""
         _check_count("sensor frame sets", len(frames_per_vehicle), len(self._links))
-        tap = self.tap
         for i, (link, frames) in enumerate(zip(self._links, frames_per_vehicle)):
             for msg in self._encode_frames(link.codec, frames) + link.codec.encode_sync(tick):
-                link.bus.send(msg)
-                self._sent += 1
-                if tap is not None:
-                    tap(i, "tx", msg)
+                self._send(i, msg)
 
     def collect(self, tick: int, wait_s: float = 1.0) -> list[ActuatorCmd]:
         """Each vehicle's latest actuator command once every bus carried ACK(tick); LockstepTimeout otherwise."""
@@ -159,31 +207,12 @@ class CanLockstep:
         return [link.latest for link in self._links]
 
     # -- helpers -----------------------------------------------------------------------------------
-    def _encode_frames(self, codec: IcdCodec, frames: SensorFrames) -> list[can.Message]:
-        messages: list[can.Message] = []
-        for sample in (*frames.imu, *frames.gps, *frames.baro, *frames.battery):
-            try:
-                messages += codec.encode(sample)
-            except IcdError as exc:
-                self._unsent += 1
-                self._last_error = str(exc)
-        return messages
-
-    def _collect_one(self, index: int, link: _VehicleLink, tick: int, deadline: float) -> bool:
+    def _collect_one(self, index: int, link: VehicleLink, tick: int, deadline: float) -> bool:
         """Read ``link``'s bus until ACK(tick) (True) or the deadline (False), keeping its latest ACT_CMD."""
         while True:
-            msg = link.bus.recv(timeout=max(0.0, deadline - time.monotonic()))
-            if msg is None:
+            got, value = self._receive(index, max(0.0, deadline - time.monotonic()))
+            if not got:
                 return False
-            self._received += 1
-            if self.tap is not None:
-                self.tap(index, "rx", msg)
-            try:
-                value = link.decoder.decode(msg).value
-            except IcdError as exc:
-                self._dropped += 1
-                self._last_error = str(exc)
-                continue
             if isinstance(value, ActuatorCmd):
                 link.latest = value
             elif isinstance(value, Ack) and value.tick == tick:
