@@ -4,7 +4,8 @@
 [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]`` flies a scenario in lockstep and prints its summary.
 ``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be repeated.
 ``--fsw-process`` runs one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1.
-Exit status: 0 when every check of the scenario passes, 1 when one fails, 2 on bad input.
+Exit status: 0 when every check of the scenario passes, 1 when one fails, 2 on bad input, 130 when
+interrupted (Ctrl-C: the flight-software processes are stopped first).
 
 ``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process] [--duration S] [--seed N] [--json PATH]
 [--tlog DIR] [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink
@@ -21,7 +22,7 @@ from simhost.runner import LockstepRunner
 from simhost.scenario import ScenarioError, load_scenario
 from simhost.sinks.summary import build_summary, format_table, write_json
 
-EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class _UsageError(Exception):
@@ -187,6 +188,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, FaultSpecError, _UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:      # the runner has already stopped its processes and closed its buses
+        print("\ninterrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

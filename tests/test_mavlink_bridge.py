@@ -1,0 +1,118 @@
+"""The MAVLink bridge between the endpoint and the flight software's tick (fsw/mavlink/bridge.py)."""
+from __future__ import annotations
+
+import socket
+import time
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from fsw.interface import ActuatorCmd, CommandAck, FswEvent, FswOutputs, Telemetry
+from fsw.mavlink.bridge import MavlinkBridge
+from fsw.params import ParamStore
+
+ORIGIN = (47.397742, 8.545594, 488.0)
+
+
+def _telemetry(state: str = "IDLE", primary: str | None = None) -> Telemetry:
+    z = np.zeros(3)
+    return Telemetry(state, False, True, z, z, z, z, z, 0, False, 0, 0.9, primary, 0.0, home_m=z, battery_v=16.0,
+                     gps_fix_type=3, gps_satellites=10, sensors_healthy=(("imu", True), ("baro", True), ("gps", True)))
+
+
+def _outputs(tm: Telemetry, events=(), acks=()) -> FswOutputs:
+    return FswOutputs(ActuatorCmd("thrust", np.zeros(3)), None, tm, tuple(events), tuple(acks))
+
+
+class Station:
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.port = self.sock.getsockname()[1]
+        self.mav = mavlink2.MAVLink(None, srcSystem=245, srcComponent=190)
+        self.mav.robust_parsing = True
+        self.to: tuple[str, int] | None = None
+
+    def send(self, msg) -> None:
+        self.sock.sendto(msg.pack(self.mav), self.to)
+
+    def read(self, seconds: float) -> list:
+        out, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            try:
+                data = self.sock.recv(65535)
+            except socket.timeout:
+                continue
+            out += self.mav.parse_buffer(data) or []
+        return out
+
+
+@pytest.fixture
+def rig():
+    station = Station()
+    bridge = MavlinkBridge(0, ParamStore(), ORIGIN, gcs_port=station.port, bind_port=0)
+    station.to = ("127.0.0.1", bridge.endpoint.bound_port)
+    yield station, bridge
+    bridge.close()
+    station.sock.close()
+
+
+def test_keepalive_heartbeats_flow_while_no_tick_runs(rig):
+    """With the simulation stalled (no tick for 1.6 s of wall time) the keepalive thread still sends a
+    HEARTBEAT at least every 0.7 s, so a ground station's 3 s link-lost timeout cannot fire."""
+    station, bridge = rig
+    bridge.after_tick(0.0, _outputs(_telemetry()))
+    station.read(0.05)
+    bridge.start_keepalive()
+    beats = [m for m in station.read(1.6) if m.get_type() == "HEARTBEAT"]
+    assert len(beats) >= 2
+
+
+def test_a_command_is_acked_after_the_tick_that_decides_it(rig):
+    """RTL arrives before a tick: no ack yet; the tick's CommandAck (refused) becomes COMMAND_ACK DENIED
+    with the reason in a STATUSTEXT."""
+    station, bridge = rig
+    station.send(station.mav.command_long_encode(1, 1, 20, 0, 0, 0, 0, 0, 0, 0, 0))
+    time.sleep(0.05)
+    commands, heartbeats = bridge.before_tick(0.0)
+    assert [c.name for c in commands] == ["rtl"] and heartbeats == 0
+    assert not [m for m in station.read(0.1) if m.get_type() == "COMMAND_ACK"]
+    bridge.after_tick(0.0, _outputs(_telemetry(), acks=[CommandAck(commands[0].seq, "rtl", False, "on the ground")]))
+    msgs = station.read(0.2)
+    (ack,) = [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+    assert (ack.command, ack.result) == (20, mavlink2.MAV_RESULT_DENIED)
+    assert any("on the ground" in m.text for m in msgs if m.get_type() == "STATUSTEXT")
+
+
+def test_transitions_and_faults_become_status_texts(rig):
+    """An accepted transition sends "STATE: reason"; a fault "Fault ID (source): reason" (CRITICAL); entering
+    SAFE_MODE names the primary fault."""
+    station, bridge = rig
+    events = [
+        FswEvent(1.0, "fault", "HB_TIMEOUT", {"fault_id": "HB_TIMEOUT", "source": "gps1", "reason": "gps1 silent"}),
+        FswEvent(1.0, "transition", "EMERGENCY", {"src": "CRUISE", "dst": "EMERGENCY", "accepted": True,
+                                                  "reason": "HB_TIMEOUT: gps1 silent"}),
+        FswEvent(1.0, "transition", "SAFE_MODE", {"src": "EMERGENCY", "dst": "SAFE_MODE", "accepted": True,
+                                                  "reason": "next event"}),
+        FswEvent(1.0, "transition", "CRUISE", {"src": "CRUISE", "dst": "CRUISE", "accepted": False, "reason": "x"}),
+    ]
+    bridge.after_tick(1.0, _outputs(_telemetry("SAFE_MODE", "HB_TIMEOUT"), events))
+    texts = [(m.severity, m.text) for m in station.read(0.2) if m.get_type() == "STATUSTEXT"]
+    assert (2, "Fault HB_TIMEOUT (gps1): gps1 silent") in texts
+    assert (2, "EMERGENCY: HB_TIMEOUT: gps1 silent") in texts
+    assert (2, "SAFE_MODE: HB_TIMEOUT, controlled descent") in texts
+    assert len(texts) == 3
+
+
+def test_failure_requests_are_checked_against_mavlinks_enums(rig):
+    """A defined FAILURE_UNIT/FAILURE_TYPE is accepted and queued for the simulator host once; an undefined
+    unit is UNSUPPORTED and queues nothing."""
+    _station, bridge = rig
+    result, text = bridge.inject_failure(4, 1, 0)
+    assert result == 0 and "SENSOR_GPS OFF" in text and "all instances" in text
+    assert bridge.inject_failure(77, 1, 0)[0] == 3
+    (request,) = bridge.take_failure_requests()
+    assert (request.unit, request.type, request.instance) == (4, 1, 0)
+    assert bridge.take_failure_requests() == ()
