@@ -183,7 +183,8 @@ class SensorFrames:
 
 # -- Per-tick traffic ------------------------------------------------------------------------
 
-COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission")
+COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
+                 "set_current")
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,12 +192,14 @@ class Command:
     """An operator command (a GCS or a scenario's operator script): one of COMMAND_NAMES.
 
     ``hold`` pauses the flight where it is (PX4's AUTO.LOITER); ``mission_start`` resumes.
-    ``set_mission`` replaces the mission with ``waypoints_m`` (ENU m about home; empty clears it).
+    ``set_mission`` replaces the mission with ``waypoints_m`` (ENU m about home; empty clears it);
+    ``set_current`` makes waypoint ``index`` (0-based) the active one.
     """
 
     name: str
     seq: int = 0
     waypoints_m: tuple[Vec3, ...] = ()
+    index: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -273,6 +276,7 @@ class Telemetry:
     holding: bool = False         # paused in place (hold); a mission_start resumes
     home_m: np.ndarray | None = None        # where the vehicle armed (ENU m), None before
     mission_count: int = 0                  # waypoints in the current mission
+    waypoints_reached: tuple[int, ...] = ()  # indices reached (a follower: those its leader passed)
     battery_v: float | None = None          # the latest battery voltage (V)
     gps_fix_type: int = 0                   # the aiding GPS's fix (0 none, 3 3-D, 6 RTK fixed)
     gps_satellites: int = 0

@@ -145,6 +145,7 @@ class FlightSoftware:
         self._last_gps: dict[int, GpsFix] = {}           # latest fix per receiver, for telemetry
         self.holding = False                              # hold latch: pause in place (AUTO.LOITER)
         self._landing_at_home = False                     # LAND began at the end of a return home
+        self._reached: set[int] = set()                   # waypoints this vehicle reached itself
         self._hold_point_m: np.ndarray | None = None
         self._params_seen = p.version
         self.rate_group_telemetry = self.driver.telemetry
@@ -288,6 +289,11 @@ class FlightSoftware:
         state = self.fsm.state
         if cmd.name == "set_mission":
             return self._set_mission(cmd.waypoints_m)
+        if cmd.name == "set_current":
+            if not 0 <= cmd.index < len(self.mission.waypoints):
+                return False, f"rejected: no waypoint {cmd.index} in a mission of {len(self.mission.waypoints)}"
+            self.mission.index = cmd.index
+            return True, f"current waypoint {cmd.index}"
         if cmd.name == "hold":
             if state not in HOLDABLE:
                 return False, f"rejected: hold pauses TAKEOFF, CRUISE or WAYPOINT_TRACK, not {state.name}"
@@ -330,6 +336,7 @@ class FlightSoftware:
             return False, "rejected: a waypoint is not finite"
         self.mission.waypoints = points
         self.mission.index = 0
+        self._reached = set()
         if points.shape[0] == 0 and self.fsm.state in HOLDABLE:
             self._start_hold()
         return True, f"mission of {points.shape[0]} waypoints loaded"
@@ -425,6 +432,7 @@ class FlightSoftware:
     def _advance_mission(self, t_s: float, pos: np.ndarray, leader: LeaderView | None) -> None:
         if self._flies_own_mission:
             if self.mission.update(pos):
+                self._reached.add(self.mission.index - 1)
                 self._events.append(FswEvent(t_s, "waypoint_reached", str(self.mission.index - 1)))
             progress = self.mission.index
         else:
@@ -579,10 +587,16 @@ class FlightSoftware:
             primary_fault=primary.fault_id if primary is not None else None,
             nis_max_ratio=self._nis_max_ratio(),
             holding=self.holding, home_m=self.home_m, mission_count=len(self.mission.waypoints),
+            waypoints_reached=self._waypoints_reached(g.wp_index),
             battery_v=self.battery.voltage_v,
             gps_fix_type=fix.fix_type if fix is not None else 0,
             gps_satellites=fix.satellites if fix is not None else 0,
             sensors_healthy=self._sensors_healthy())
+
+    def _waypoints_reached(self, wp_index: int) -> tuple[int, ...]:
+        if self._flies_own_mission:
+            return tuple(sorted(self._reached))
+        return tuple(range(min(wp_index, len(self.mission.waypoints))))   # a follower: what its leader passed
 
     def _sensors_healthy(self) -> tuple[tuple[str, bool], ...]:
         """Per sensor kind: some instance is enabled in the estimator and not in a heartbeat outage."""

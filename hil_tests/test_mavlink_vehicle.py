@@ -258,3 +258,17 @@ def test_a_gcs_gone_while_disarmed_on_the_ground_raises_nothing():
     finally:
         gcs.close()
         flight.close()
+
+
+def test_set_current_skips_to_a_later_waypoint(link):
+    """MISSION_SET_CURRENT 2 on the launch mission (4 waypoints) while holding, then mission start: the
+    vehicle flies waypoint 2 first (MISSION_CURRENT seq 2 once taken), never reports waypoints 0 and 1
+    reached, and reaches 2 and 3."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    gcs.send(gcs.mav.mission_set_current_encode(1, 1, 2))
+    gcs.await_message("MISSION_CURRENT", within_s=1, where=lambda m: m.seq == 2)
+    assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
+    gcs.await_message("MISSION_ITEM_REACHED", within_s=40, where=lambda m: m.seq == 3)
+    assert flight.runner.telemetry[0].waypoints_reached == (2, 3)
+    assert gcs.take("MISSION_ITEM_REACHED", lambda m: m.seq in (0, 1)) is None

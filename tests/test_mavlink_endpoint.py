@@ -18,7 +18,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.mavlink import modes
-from fsw.mavlink.endpoint import KEEPALIVE_S, MavlinkEndpoint, VehicleSnapshot
+from fsw.mavlink.endpoint import KEEPALIVE_S, MavlinkEndpoint, VehicleSnapshot, thrust_attitude
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
 from fsw.params import ParamStore
 
@@ -59,6 +59,7 @@ class FakePort:
         self.commands: list[str] = []
         self.targets: list[Any] = []
         self.gcs_heartbeats = 0
+        self.currents: list[int] = []
         self.refusals: dict[str, str] = {}
         self.missions: list[tuple] = []
         self.injections: list[tuple[int, int, int]] = []
@@ -84,6 +85,9 @@ class FakePort:
 
     def gcs_heartbeat(self) -> None:
         self.gcs_heartbeats += 1
+
+    def set_current(self, waypoint: int) -> None:
+        self.currents.append(waypoint)
 
 
 class Client:
@@ -646,3 +650,30 @@ def test_tap_sees_every_datagram_in_and_out(rig):
         assert endpoint.counters.datagrams_in == 1 and endpoint.counters.datagrams_out == 1
     finally:
         endpoint.close()
+
+
+def test_set_current_jumps_to_the_first_waypoint_at_or_after_the_item(rig):
+    """MISSION_SET_CURRENT 1 on [waypoint, DO_CHANGE_SPEED, waypoint] asks the port for waypoint 1 (item 2,
+    the first waypoint at or after item 1); item 9 does not exist: refused with a STATUSTEXT and the
+    unchanged MISSION_CURRENT, and the port is not asked."""
+    client, port, endpoint = rig
+    items = [mission_item(client, 0, WAYPOINTS_ENU[0]),
+             client.mav.mission_item_int_encode(1, 1, 1, 2, 178, 0, 1, 1, 5.0, -1, 0, 0, 0, 0.0, 0),
+             mission_item(client, 2, WAYPOINTS_ENU[1])]
+    upload(client, endpoint, items)
+    exchange(client, endpoint, client.mav.mission_set_current_encode(1, 1, 1))
+    assert port.currents == [1]
+    msgs = exchange(client, endpoint, client.mav.mission_set_current_encode(1, 1, 9))
+    assert port.currents == [1]
+    assert any("no such waypoint" in t.text for t in of_type(msgs, "STATUSTEXT"))
+    assert of_type(msgs, "MISSION_CURRENT")
+
+
+def test_attitude_follows_the_thrust_direction():
+    """The point-mass plant's attitude is its thrust's: straight up is level; tilted 30° toward the east
+    rolls +30°; tilted 30° toward the north pitches −30° (nose down); no upward thrust reads level."""
+    c, s30 = math.cos(math.radians(30)), math.sin(math.radians(30))
+    assert thrust_attitude((0.0, 0.0, 11.8)) == (0.0, 0.0)
+    assert thrust_attitude((s30, 0.0, c)) == pytest.approx((math.radians(30), 0.0))
+    assert thrust_attitude((0.0, s30, c)) == pytest.approx((0.0, -math.radians(30)))
+    assert thrust_attitude((1.0, 0.0, 0.0)) == (0.0, 0.0) and thrust_attitude(None) == (0.0, 0.0)

@@ -49,6 +49,7 @@ class MavlinkBridge:
         self.params = params
         self._lock = threading.Lock()
         self._telemetry: Telemetry | None = None
+        self._thrust: Vec3 | None = None
         self._t_s = 0.0
         self._texts: list[tuple[int, str]] = []
         self._queued: list[Command] = []
@@ -74,6 +75,7 @@ class MavlinkBridge:
         with self._lock:
             self._t_s = t_s
             self._telemetry = outputs.telemetry
+            self._thrust = (_vec(outputs.actuator.value) if outputs.actuator.mode == "thrust" else None)
             self._texts.extend(_event_texts(outputs))
             for ack in outputs.acks:
                 ticket = self._tickets.pop(ack.seq, None)
@@ -114,15 +116,14 @@ class MavlinkBridge:
         if tm is None:
             return VehicleSnapshot(self._t_s, "IDLE", False, True, None, None, None, 0.0, 0.0, 0, 0, 0, 0, (),
                                    {}, texts)
-        reached = min(tm.wp_index, tm.mission_count)
         return VehicleSnapshot(
             t_s=self._t_s, state=tm.state, armed=tm.armed, landed=tm.landed,
             pos_enu_m=_vec(tm.nav_pos_m), vel_enu_mps=_vec(tm.nav_vel_mps), home_enu_m=_vec(tm.home_m),
             battery_v=tm.battery_v or 0.0, battery_remaining=tm.battery_remaining or 0.0,
             gps_fix_type=tm.gps_fix_type, gps_sats=tm.gps_satellites,
             mission_seq=min(tm.wp_index, max(tm.mission_count - 1, 0)), mission_count=tm.mission_count,
-            mission_items_reached=tuple(range(reached)), sensors_healthy=dict(tm.sensors_healthy),
-            statustexts=texts, holding=tm.holding)
+            mission_items_reached=tm.waypoints_reached, sensors_healthy=dict(tm.sensors_healthy),
+            statustexts=texts, holding=tm.holding, thrust_enu_n=self._thrust)
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -138,6 +139,10 @@ class MavlinkBridge:
     def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None:
         self._next_seq += 1
         self._queued.append(Command("set_mission", self._next_seq, tuple(waypoints_enu_m)))
+
+    def set_current(self, waypoint: int) -> None:
+        self._next_seq += 1
+        self._queued.append(Command("set_current", self._next_seq, index=waypoint))
 
     def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]:
         if unit not in _UNITS or type not in _TYPES or instance < 0:

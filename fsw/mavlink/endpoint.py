@@ -118,6 +118,7 @@ class VehicleSnapshot:
     sensors_healthy: Mapping[str, bool]
     statustexts: tuple[tuple[int, str], ...] = ()
     holding: bool = False
+    thrust_enu_n: Vec3 | None = None      # the commanded total thrust (the point-mass plant's attitude)
 
 
 class VehiclePort(Protocol):
@@ -131,6 +132,8 @@ class VehiclePort(Protocol):
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> tuple[bool, str] | int: ...
 
     def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None: ...
+
+    def set_current(self, waypoint: int) -> None: ...
 
     def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]: ...
 
@@ -421,7 +424,8 @@ class MavlinkEndpoint:
                                   -1, _remaining_pct(snap), 0, 0, 0, 0, 0, 0)
 
     def _send_attitude(self, snap: VehicleSnapshot) -> None:
-        self._mav.attitude_send(self._time_boot_ms(snap), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        roll_rad, pitch_rad = thrust_attitude(snap.thrust_enu_n)
+        self._mav.attitude_send(self._time_boot_ms(snap), roll_rad, pitch_rad, 0.0, 0.0, 0.0, 0.0)
 
     def _global(self, enu_m: Vec3) -> tuple[int, int, int]:
         """ENU -> (lat degE7, lon degE7, alt mm AMSL)."""
@@ -489,7 +493,7 @@ class MavlinkEndpoint:
         nav = self._nav_seqs(snap)
         if not nav:
             return MISSION_STATE_NONE
-        if all(k in snap.mission_items_reached for k in range(len(nav))):
+        if len(nav) - 1 in snap.mission_items_reached:      # the last waypoint (some may have been skipped)
             return MISSION_STATE_COMPLETE
         if snap.state in ("CRUISE", "WAYPOINT_TRACK") or snap.mission_items_reached:
             return MISSION_STATE_ACTIVE
@@ -738,10 +742,17 @@ class MavlinkEndpoint:
         self._mission_ack(self._sender(msg), MISSION_ACCEPTED)
 
     def _on_mission_set_current(self, msg: Any) -> None:
-        """The port cannot jump to an item yet: answer with the unchanged current item."""
+        """Jump to item ``seq``: the port flies the first waypoint at or after it; the MISSION_CURRENT
+        naming it goes out once the flight software has taken it (the next update). An item that
+        does not exist is refused with a STATUSTEXT and the unchanged MISSION_CURRENT."""
         snap = self._snapshot()
-        self._text(SEV_WARNING, f"Set current mission item {msg.seq}: not supported")
-        self._send_mission_current(snap)
+        nav = self._nav_seqs(snap)
+        waypoint = next((i for i, seq in enumerate(nav) if seq >= msg.seq), None)
+        if not 0 <= msg.seq < self._total_items(snap) or waypoint is None:
+            self._text(SEV_WARNING, f"Set current mission item {msg.seq}: no such waypoint")
+            self._send_mission_current(snap)
+            return
+        self.port.set_current(waypoint)
 
     # ---- parameters --------------------------------------------------------------------------
     def _send_param(self, name: str) -> None:
@@ -804,6 +815,18 @@ def _clamp_int(value: float, lo: int, hi: int) -> int:
 
 def _remaining_pct(snap: VehicleSnapshot) -> int:
     return _clamp_int(snap.battery_remaining * 100.0, 0, 100)
+
+
+def thrust_attitude(thrust_enu_n: Vec3 | None) -> tuple[float, float]:
+    """(roll, pitch) rad, MAVLink's NED convention at yaw 0 (facing north), of a vehicle whose body
+    up axis points along the thrust: the attitude the point-mass plant implies. Level when there is
+    no upward thrust. Thrust toward the east rolls right (+), toward the north pitches nose down (−)."""
+    if thrust_enu_n is None:
+        return 0.0, 0.0
+    east, north, up = thrust_enu_n
+    if not all(map(math.isfinite, (east, north, up))) or up <= 0.0:
+        return 0.0, 0.0
+    return math.atan2(east, math.hypot(north, up)), math.atan2(-north, up)
 
 
 def _is_integer_param(name: str) -> bool:
