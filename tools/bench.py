@@ -1,10 +1,13 @@
-"""Real-time factors of the shipped scenarios, measured side by side in one run.
+"""Real-time factors of the shipped scenarios and of the three ways to reach the flight software,
+measured side by side in one run.
 
     .venv/bin/python tools/bench.py [--repeat N]
 
-Prints, per scenario, the simulated seconds flown, the best wall time of N runs and the
-real-time factor, and the ratio of each factor to debris3d's. Figures vary ±15 % between
-identical runs on shared machines: compare the ratios, not the absolute times.
+Prints, per scenario and transport, the simulated seconds flown, the best wall time of N runs,
+the real-time factor, and its ratio to debris3d flown in memory. Transports: ``direct`` (in
+memory), ``virtual`` (the CAN lockstep over python-can virtual buses in one process) and
+``process`` (one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1). Figures
+vary ±15 % between identical runs on shared machines: compare the ratios, not the times.
 """
 from __future__ import annotations
 
@@ -14,30 +17,37 @@ import time
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
 
-SCENARIOS = ("scenarios/debris3d.toml", "scenarios/mission_single.toml", "scenarios/corridor2d.toml")
+RUNS = (
+    ("scenarios/debris3d.toml", "direct"), ("scenarios/mission_single.toml", "direct"),
+    ("scenarios/corridor2d.toml", "direct"),
+    ("scenarios/mission_single.toml", "virtual"), ("scenarios/mission_single.toml", "process"),
+    ("scenarios/debris3d.toml", "virtual"), ("scenarios/debris3d.toml", "process"),
+)
 
 
-def best_factor(path: str, repeat: int) -> tuple[float, float]:
+def best_wall(path: str, transport: str, repeat: int) -> tuple[float, float]:
     scenario = load_scenario(path)
-    best_wall, sim = float("inf"), 0.0
+    best, sim = float("inf"), 0.0
     for _ in range(repeat):
-        start = time.perf_counter()
-        record = LockstepRunner(scenario).run()
-        best_wall = min(best_wall, time.perf_counter() - start)
+        runner = LockstepRunner(scenario, bus="direct" if transport == "direct" else "virtual",
+                                fsw_process=transport == "process")
+        start = time.perf_counter()        # process start-up (about 1 s) is not flight time
+        record = runner.run()
+        best = min(best, time.perf_counter() - start)
         sim = record.sim_time_s
-    return sim, best_wall
+    return sim, best
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=2)
     args = parser.parse_args()
-    rows = [(path, *best_factor(path, args.repeat)) for path in SCENARIOS]
-    reference = rows[0][1] / rows[0][2]
-    print(f"{'scenario':<30}{'sim s':>8}{'wall s':>9}{'x real time':>13}{'vs debris3d':>13}")
-    for path, sim, wall in rows:
+    rows = [(path, transport, *best_wall(path, transport, args.repeat)) for path, transport in RUNS]
+    reference = rows[0][2] / rows[0][3]
+    print(f"{'scenario':<30}{'transport':>10}{'sim s':>8}{'wall s':>9}{'x real time':>13}{'vs debris3d':>13}")
+    for path, transport, sim, wall in rows:
         factor = sim / wall
-        print(f"{path:<30}{sim:>8.1f}{wall:>9.2f}{factor:>13.1f}{factor / reference:>13.2f}")
+        print(f"{path:<30}{transport:>10}{sim:>8.1f}{wall:>9.2f}{factor:>13.1f}{factor / reference:>13.2f}")
 
 
 if __name__ == "__main__":
