@@ -18,8 +18,11 @@ run: $(STAMP)
 corridor: $(STAMP)
 	$(VENV)/bin/fsil run scenarios/corridor2d.toml --json runs/corridor2d/summary.json --plot runs/corridor2d/trajectories.png
 
+# Two workers, one test file each at a time (a file's tests share its fixed ports); then the
+# wall-clock tests alone, so that no other test's load stalls their real-time loops.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime"
+	$(PY) -m pytest -q -m realtime
 
 clean:
 	rm -rf runs .pytest_cache

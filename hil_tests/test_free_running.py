@@ -12,7 +12,11 @@ met such a freeze.
 """
 import json
 
+import pytest
+
 from simhost.cli import main
+
+pytestmark = pytest.mark.realtime   # wall-clock timing: run alone (see the Makefile)
 
 SCENARIO = "scenarios/mission_single.toml"
 PERIOD_S = 0.01

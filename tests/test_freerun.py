@@ -33,6 +33,8 @@ from simhost.fsw_process import FswProcessError, FswProcesses, _Child
 from simhost.runner import vehicle_configs
 from simhost.scenario.loader import load_scenario
 
+pytestmark = pytest.mark.realtime   # wall-clock timing: run alone (see the Makefile)
+
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "mission_single.toml"
 PERIOD_S = 1.0 / BASE_RATE_HZ
 GROUPS = [("rg_100hz", 1), ("rg_50hz", 2), ("rg_10hz", 10), ("rg_1hz", 100)]
