@@ -4,10 +4,12 @@ The harness calls :meth:`FlightSoftware.tick` on every 100 Hz base tick; the
 rate-group driver runs the groups due, fastest first, each member in this order:
 
 rg_100hz  ingest     sensor frames -> heartbeats, battery monitor; radio frames -> neighbour table;
-                     operator commands queued
+                     GCS heartbeats -> the link monitor (watched while armed); operator commands queued
           navigate   Navigator.step(frames) -> nav solution; each innovation's NIS -> FDIR
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
-          mode       commands, guidance events, recovery actions and a TICK -> the flight-phase machine
+          mode       commands (hold, mission upload and set-current here, the rest as machine events),
+                     guidance events, recovery actions and a TICK -> the flight-phase machine; a
+                     parameter change re-derives the launch-time settings first (tick start)
           actuate    LQR on the latest velocity set-point (SAFE_MODE's descent computed here, so a
                      hung 50 Hz group cannot stop it); land detector
 rg_50hz   guidance   the phase's set-point: takeoff climb, mission (APF + formation + consensus),

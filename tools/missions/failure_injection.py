@@ -8,7 +8,8 @@ Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4
 
 Steps: connect, wait for health OK, read SYS_FAILURE_EN; with it 0, show that an injection is
 refused (FailureError DENIED, or DISABLED when MAVSDK knows the parameter is 0 and does not
-send the command); set SYS_FAILURE_EN = 1; arm, take off to MIS_TAKEOFF_ALT; inject GPS OFF on
+send the command); set SYS_FAILURE_EN = 1; reconnect (MAVSDK's Failure plugin reads the
+parameter when it connects); arm, take off to MIS_TAKEOFF_ALT; inject GPS OFF on
 every instance (instance 0); then print every status text and flight-mode change until a status
 text names SAFE_MODE and the vehicle has landed and disarmed.
 
@@ -118,7 +119,27 @@ async def show_refusal(drone: System) -> None:
 
 
 async def run(url: str, grpc_port: int, skip_denied_check: bool) -> None:
-    check_grpc_port_free(grpc_port)
+    """Two sessions: MAVSDK's Failure plugin reads SYS_FAILURE_EN when it connects (and, in 3.x, does
+    not reliably follow a change made over the parameter protocol afterwards: measured, an inject
+    after set_param_int(1) was refused DISABLED in about one run in three). So the first session
+    shows the refusal and enables injection, the second connects afresh and flies."""
+    await session(url, grpc_port, lambda drone, watch: prepare(drone, skip_denied_check))
+    log("reconnecting, so that the Failure plugin reads SYS_FAILURE_EN = 1")
+    await session(url, grpc_port, fly_and_fail, wait_for_port_s=10.0)
+
+
+async def session(url: str, grpc_port: int, body, wait_for_port_s: float = 0.0) -> None:
+    """One mavsdk_server and System for ``body(drone, watch)``; ``wait_for_port_s``: how long the
+    previous session's server may take to release the gRPC port."""
+    deadline = asyncio.get_running_loop().time() + wait_for_port_s
+    while True:
+        try:
+            check_grpc_port_free(grpc_port)
+            break
+        except RuntimeError:
+            if asyncio.get_running_loop().time() >= deadline:
+                raise
+            await asyncio.sleep(0.2)
     drone = System(port=grpc_port)
     try:
         await drone.connect(system_address=url)
@@ -128,7 +149,10 @@ async def run(url: str, grpc_port: int, skip_denied_check: bool) -> None:
         watch = Watch()
         tasks = [asyncio.create_task(watch.status_texts(drone)), asyncio.create_task(watch.flight_modes(drone))]
         try:
-            await check_and_fail(drone, watch, skip_denied_check)
+            await wait_for(drone.telemetry.health(), lambda h: h.is_global_position_ok and h.is_home_position_ok,
+                           "health OK")
+            log("health OK: global position and home")
+            await body(drone, watch)
         except Exception:
             # A refusal's reason comes as a status text right after the ack: let it print.
             await asyncio.sleep(TEXT_GRACE_S)
@@ -148,10 +172,8 @@ def stop_server(drone: System) -> None:
     drone._stop_mavsdk_server()
 
 
-async def check_and_fail(drone: System, watch: Watch, skip_denied_check: bool) -> None:
-    await wait_for(drone.telemetry.health(), lambda h: h.is_global_position_ok and h.is_home_position_ok,
-                   "health OK")
-    log("health OK: global position and home")
+async def prepare(drone: System, skip_denied_check: bool) -> None:
+    """Show that an injection is refused while SYS_FAILURE_EN = 0, then set it to 1."""
     enabled, is_int = await read_param(drone, "SYS_FAILURE_EN")
     log(f"SYS_FAILURE_EN = {enabled:g} ({'INT32' if is_int else 'REAL32'})")
     if not skip_denied_check:
@@ -164,7 +186,6 @@ async def check_and_fail(drone: System, watch: Watch, skip_denied_check: bool) -
     if enabled < 0.5:
         raise RuntimeError(f"SYS_FAILURE_EN reads back {enabled:g} after setting it to 1")
     log("SYS_FAILURE_EN = 1")
-    await fly_and_fail(drone, watch)
 
 
 async def fly_and_fail(drone: System, watch: Watch) -> None:
