@@ -791,9 +791,9 @@ class MavlinkEndpoint:
             self._text(SEV_WARNING, f"Param refused: {error}")
             self._send_param(name)
             return
-        # The answer to the PARAM_SET, then the change notification PX4 also broadcasts. Measured with
-        # MAVSDK 3.17.4: with the answer alone its Failure plugin stays DISABLED after
-        # set_param_int("SYS_FAILURE_EN", 1); its parameter subscriptions fire on the second.
+        # The answer to the PARAM_SET, then the change notification PX4 also broadcasts (MAVSDK's
+        # parameter subscriptions may fire on it; its Failure plugin still does not follow a change
+        # reliably, see tools/missions/README.md).
         self._send_param(name)
         self._send_param(name)
 
