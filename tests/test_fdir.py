@@ -369,3 +369,29 @@ def test_a_replaced_policy_is_used():
     fm.register_sensor("gps1", 0.1, 0.0)
     assert fm.check(2.5, {}).actions == (RecoveryAction(ActionKind.LAND),)
     assert kinds(fm.report(Fault("X", "limit", "nav", 3.0, "unmatched"))) == [(NONE, None)]
+
+
+def test_reconfigure_takes_new_thresholds_at_once_and_keeps_history():
+    """After FD_WDG_MISSES 3 -> 5 the watchdog waits five missed deadlines; after FD_NIS_PFA 1e-7 -> 1e-3
+    an existing channel's threshold is chi2.isf(1e-3, window * dof); a sensor's heartbeat allowance
+    follows FD_SNS_JIT_MIN; nothing latched or recorded is lost."""
+    from scipy.stats import chi2
+
+    from fsw.fdir.manager import FdirManager
+    from fsw.params import ParamStore
+
+    params = ParamStore()
+    fdir = FdirManager.from_params(params, check_rate_hz=100.0)
+    fdir.register_rate_group("rg_50hz", 0.02, 0.0)
+    fdir.register_sensor("gps1", 0.1, 0.0)
+    fdir.nis("gps1:pos", 0.0, 1.0, 3)
+    window = fdir.config.kalman.window
+    params.set("FD_WDG_MISSES", 5)
+    params.set("FD_NIS_PFA", 1e-3)
+    params.set("FD_SNS_JIT_MIN", 0.4)
+    fdir.reconfigure(params)
+    assert fdir.watchdog.config.misses == 5
+    channel = fdir.kalman._channels["gps1:pos"]
+    assert channel.threshold == pytest.approx(chi2.isf(1e-3, window * 3)) and list(channel.samples) == [1.0]
+    assert fdir.heartbeat._sources["gps1"].jitter_s == pytest.approx(fdir.config.heartbeat.sensor_jitter_s(0.1))
+    assert fdir.heartbeat._sources["gps1"].jitter_s >= 0.4

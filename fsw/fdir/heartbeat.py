@@ -87,6 +87,9 @@ class HeartbeatMonitor:
             raise ValueError(f"{source}: period must be > 0 and jitter >= 0, got {period_s}, {jitter_s}")
         self._sources[source] = _Source(period_s, jitter_s, t_s, armed=not arm_on_first_beat)
 
+    def period_s(self, source: str) -> float:
+        return self._sources[source].period_s
+
     def is_registered(self, source: str) -> bool:
         return source in self._sources
 

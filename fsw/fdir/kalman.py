@@ -85,6 +85,16 @@ class KalmanDetector:
         self.config = config
         self._channels: dict[str, _Channel] = {}
 
+    def reconfigure(self, config: KalmanConfig) -> None:
+        """New window and false-alarm rate at once: each channel's threshold is recomputed and its
+        window keeps its newest samples."""
+        if config.window < 1 or not 0.0 < config.p_fa < 1.0:
+            raise ValueError(f"need window >= 1 and 0 < p_fa < 1, got {config}")
+        self.config = config
+        for ch in self._channels.values():
+            ch.threshold = chi2_threshold(config.window, ch.dof, config.p_fa)
+            ch.samples = deque(ch.samples, maxlen=config.window)
+
     def update(self, source: str, t_s: float, nis: float, dof: int) -> Fault | None:
         """One NIS value of ``source`` (``dof`` measurement dimensions) at ``t_s``."""
         ch = self._channel(source, dof)

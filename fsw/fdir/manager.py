@@ -103,13 +103,17 @@ class FdirManager:
         return cls(FdirConfig.from_params(params), params, check_rate_hz, policy)
 
     def reconfigure(self, params: Mapping[str, float]) -> None:
-        """Take changed parameters at once where a running detector can: the GCS link timeout
-        (COM_DL_LOSS_T, its history kept) and the default policy's
-        NAV_DLL_ACT. Watchdog, sensor-heartbeat and Kalman settings keep their launch values."""
+        """Take changed parameters at once, keeping every detector's history: the watchdog's miss
+        count, the sensors' jitter allowances and the GCS link timeout, the χ² window and
+        false-alarm rate, and the default policy's NAV_DLL_ACT."""
         self.config = FdirConfig.from_params(params)
+        self.watchdog.config = self.config.watchdog
         self.heartbeat.config = self.config.heartbeat
+        self.kalman.reconfigure(self.config.kalman)
         if self._default_policy:
             self.policy = default_policy(self.config.recovery)
+        for instance in self.health.instances:
+            self.heartbeat.retime(instance, self.config.heartbeat.sensor_jitter_s(self.heartbeat.period_s(instance)))
         if self.heartbeat.is_registered("gcs"):
             self.heartbeat.retime("gcs", self._gcs_jitter_s())
 

@@ -20,7 +20,8 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
     ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True),
     # Kalman (innovation) detector.
-    ParamDef("FD_NIS_WIN", 20, "samples", 1, 1000, "NIS sliding-window length per measurement channel"),
+    ParamDef("FD_NIS_WIN", 20, "samples", 1, 1000, "NIS sliding-window length per measurement channel",
+             integer=True),
     ParamDef("FD_NIS_PFA", 1e-7, "-", 1e-12, 0.5, "False-alarm probability per full NIS window"),
     # Limit checker.
     ParamDef("BAT_LOW_THR", 0.15, "-", 0.12, 0.5, "Battery remaining fraction below which it is low (RTL)"),

@@ -144,6 +144,11 @@ class SensorHealth:
         self._active: dict[str, str] = {}
         self._isolated: set[str] = set()
 
+    @property
+    def instances(self) -> tuple[str, ...]:
+        """Every declared instance, kind by kind."""
+        return tuple(i for members in self._instances.values() for i in members)
+
     def declare(self, instance: str) -> None:
         members = self._instances.setdefault(source_kind(instance), [])
         if instance not in members:
