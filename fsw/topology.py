@@ -54,6 +54,8 @@ BASE_RATE_HZ = 100.0
 CONTROL_RATE_HZ = 50.0
 SENSOR_PERIODS_S = {"imu1": 0.01, "imu2": 0.01, "gps1": 0.1, "gps2": 0.1, "baro1": 0.02, "battery1": 0.1}
 RADIO_PERIOD_S = 1.0 / CONTROL_RATE_HZ
+_SENSORS_BY_KIND = {kind: tuple(n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind)
+                    for kind in ("imu", "baro", "gps")}
 
 COMMAND_EVENTS = {"arm": Event.ARM, "disarm": Event.DISARM, "takeoff": Event.TAKEOFF,
                   "mission_start": Event.MISSION_START, "rtl": Event.RTL, "land": Event.LAND,
@@ -601,15 +603,14 @@ class FlightSoftware:
         return tuple(range(min(wp_index, len(self.mission.waypoints))))   # a follower: what its leader passed
 
     def _sensors_healthy(self) -> tuple[tuple[str, bool], ...]:
-        """Per sensor kind: some instance is enabled in the estimator and not in a heartbeat outage."""
+        """Per sensor kind: some instance heard and not in a heartbeat outage (GPS: and aiding)."""
         sol = self._sol
         aiding = sol.aiding if sol is not None else ()
-        def alive(kind: str) -> bool:
-            names = [n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind]
-            return any(not self.fdir.heartbeat.in_outage(n) and self.fdir.heartbeat.last_fresh_s(n) is not None
-                       for n in names)
-        gps_ok = alive("gps") and any(a.startswith("gps") for a in aiding)
-        return (("imu", alive("imu")), ("baro", alive("baro")), ("gps", gps_ok))
+        hb = self.fdir.heartbeat
+        alive = {kind: any(not hb.in_outage(n) and hb.last_fresh_s(n) is not None for n in names)
+                 for kind, names in _SENSORS_BY_KIND.items()}
+        gps_ok = alive["gps"] and any(a.startswith("gps") for a in aiding)
+        return (("imu", alive["imu"]), ("baro", alive["baro"]), ("gps", gps_ok))
 
     def _nis_max_ratio(self) -> float:
         return self.fdir.kalman.largest_ratio()
