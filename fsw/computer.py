@@ -25,6 +25,7 @@ arguments, 1 on a fault of the process itself. Diagnostics go to stderr, never t
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import queue
 import signal
@@ -37,13 +38,13 @@ from typing import BinaryIO, Sequence
 import can
 
 from fsw.bus.can_node import CanNode
-from fsw.launch import BASE_RATE_HZ, launch
+from fsw.interface import DEFAULT_ORIGIN_LLA
+from fsw.launch import BASE_RATE_HZ, launch, mavlink_link
 from fsw.mavlink.bridge import MavlinkBridge
 from fsw.rig import (RigFinal, RigHello, RigReport, RigStop, RigTick, config_from_json, read_message,
                      write_message)
 from fsw.scheduler import WallClock
 
-DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)   # PX4 SITL's default home (Zurich)
 _LOOPBACK_HOSTS = ("127.0.0.1", "localhost")
 
 
@@ -88,7 +89,9 @@ class FlightComputer:
         self.node, self.software, self.bridge = node, software, bridge
         self.rig_in, self.rig_out = rig_in, rig_out
         self.wait_s = wait_s
-        self._mavlink_tap: list[tuple[float, str, bytes]] = []
+        # Appended by the bridge (also from its keepalive thread), drained here: a deque, whose
+        # append and popleft are atomic, so no datagram is lost between the two.
+        self._mavlink_tap: collections.deque[tuple[float, str, bytes]] = collections.deque()
         self._stop = threading.Event()
         self.clock_stats: dict = {}
 
@@ -104,7 +107,9 @@ class FlightComputer:
             tick = self._next_rig_tick() if self.rig_in is not None else None
             if self.rig_in is not None and tick is None:
                 return                                  # RigStop or end of input
-            t_s = (tick.tick if tick is not None else 0) / BASE_RATE_HZ
+            # Without a rig the next tick is not known before its SYNC: poll at the last tick's time.
+            last = self.node.last_sync_tick if self.node.last_sync_tick is not None else 0
+            t_s = (tick.tick if tick is not None else last) / BASE_RATE_HZ
             if tick is not None:
                 for rate_hz, hung in tick.hangs:
                     self.software.hang_rate_group(rate_hz, hung)
@@ -253,13 +258,17 @@ class FlightComputer:
             self.bridge.after_tick(t_s, outputs)
             failures = self.bridge.take_failure_requests()
         if self.rig_out is not None:
-            tap, self._mavlink_tap = tuple(self._mavlink_tap), []
+            tap = _drain(self._mavlink_tap)
             write_message(self.rig_out, RigReport(tick, outputs, failures, tap))
         else:
             self._mavlink_tap.clear()
 
     def final(self) -> RigFinal:
         return RigFinal(tuple(self.software.rate_group_report()), dict(self.clock_stats))
+
+
+def _drain(queue: collections.deque) -> tuple:
+    return tuple(queue.popleft() for _ in range(len(queue)))
 
 
 def _lateness_stats(ticks_run: list[int], lateness: list[float], busy: list[float], period_s: float,
@@ -317,7 +326,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _origin(text: str | None) -> tuple[float, float, float]:
     if text is None:
-        return DEFAULT_ORIGIN
+        return DEFAULT_ORIGIN_LLA
     parts = text.split(",")
     if len(parts) != 3:
         raise ValueError(f"--origin {text}: expected lat_deg,lon_deg,alt_m")
@@ -354,11 +363,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     computer = FlightComputer(CanNode(software, bus), software, None, rig_in, rig_out, args.wait_s)
     try:
         if args.mavlink != "off":
-            bridge = MavlinkBridge(args.vehicle, software.params, origin, gcs_port=gcs_port,
-                                   bind_port=args.mavlink_bind, tap=computer.tap if rig else None)
+            bridge = mavlink_link(software, origin, gcs_port=gcs_port, bind_port=args.mavlink_bind,
+                                  tap=computer.tap if rig else None)
             computer.bridge = bridge
-            bridge.endpoint.preload_mission(config.waypoints_m)
-            bridge.start_keepalive()
         if rig_out is not None:
             write_message(rig_out, RigHello(args.vehicle, os.getpid(),
                                             bridge.endpoint.bound_port if bridge is not None else 0))

@@ -27,10 +27,15 @@ software-hang fault hook a test harness may use; nothing else is published.
 
 def mavlink_link(software: FlightSoftware, origin_lla: tuple[float, float, float], gcs_port: int | None = None,
                  bind_port: int | None = None, tap=None) -> MavlinkBridge:
-    """The vehicle's MAVLink endpoint (PX4-compatible; see fsw.mavlink): call ``before_tick(t)``
-    for the commands and GCS heartbeats to put in the tick's inputs, ``after_tick(t, outputs)``
-    after it. ``origin_lla`` is home (lat deg, lon deg, alt m WGS-84)."""
-    return MavlinkBridge(software.vid, software.params, origin_lla, gcs_port=gcs_port, bind_port=bind_port, tap=tap)
+    """The vehicle's MAVLink endpoint (PX4-compatible; see fsw.mavlink), open, with its launch
+    mission downloadable and its wall-clock keepalive running: call ``before_tick(t)`` for the
+    commands and GCS heartbeats to put in the tick's inputs, ``after_tick(t, outputs)`` after it,
+    ``close()`` at the end. ``origin_lla`` is home (lat deg, lon deg, alt m WGS-84)."""
+    bridge = MavlinkBridge(software.vid, software.params, origin_lla, gcs_port=gcs_port, bind_port=bind_port,
+                           tap=tap)
+    bridge.endpoint.preload_mission(software.config.waypoints_m)
+    bridge.start_keepalive()
+    return bridge
 
 
 def serve_on_bus(software: FlightSoftware, bus: can.BusABC) -> CanNode:

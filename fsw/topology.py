@@ -305,10 +305,11 @@ class FlightSoftware:
             if target is not None and (target.shape != (3,) or not np.all(np.isfinite(target))):
                 return False, "rejected: the hold point is not a finite ENU point"
             self._start_hold()
+            climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
             if target is not None:      # a reposition: fly to the point and hold there
                 self._hold_point_m = target
-                return True, "flying to the hold point"
-            return True, "holding position"
+                return True, "flying to the hold point" + (" after the takeoff climb" if climbing else "")
+            return True, "holding at MIS_TAKEOFF_ALT once the climb ends" if climbing else "holding position"
         if cmd.name == "mission_start" and self.mission.waypoints.shape[0] == 0:
             return False, "rejected: no mission loaded"
         if cmd.name == "mission_start" and self.holding and state in HOLDABLE:
@@ -586,7 +587,8 @@ class FlightSoftware:
             landed=self.land.landed,
             nav_pos_m=sol.pos_m if ready else None, nav_vel_mps=sol.vel_mps if ready else None,
             v_des_mps=g.v_des, v_consensus_mps=g.v_cons, v_cmd_mps=g.v_cmd, wp_index=g.wp_index,
-            mission_complete=g.wp_index >= len(self.mission.waypoints), neighbor_count=g.neighbors,
+            mission_complete=len(self.mission.waypoints) > 0 and g.wp_index >= len(self.mission.waypoints),
+            neighbor_count=g.neighbors,
             battery_remaining=self.battery.remaining,
             primary_fault=primary.fault_id if primary is not None else None,
             nis_max_ratio=self._nis_max_ratio(),

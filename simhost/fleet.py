@@ -17,13 +17,14 @@ same request to its children. ``FleetTick.mavlink`` and the lockstep's tap feed 
 """
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
 
 from fsw.interface import Command, FailureRequest, FswInputs, FswOutputs, NeighborMsg, SensorFrames
-from fsw.launch import BASE_RATE_HZ, FlightSoftware, MavlinkBridge, serve_on_bus
+from fsw.launch import BASE_RATE_HZ, FlightSoftware, MavlinkBridge, mavlink_link, serve_on_bus
 from fsw.rig import RigTick
 from simhost.can.lockstep import CanLockstep
 from simhost.can.transports import BusConfig, open_bus
@@ -58,19 +59,24 @@ class _Bridges:
     """The in-process MAVLink endpoints (one per vehicle) and their taps."""
 
     def __init__(self, vehicles: Sequence[FlightSoftware], options: MavlinkOptions | None) -> None:
-        self._taps: list[list] = [[] for _ in vehicles]
+        # Appended from the tick and the keepalive thread, drained after the tick: deques (atomic ops).
+        self._taps: list[collections.deque] = [collections.deque() for _ in vehicles]
         self.bridges: list[MavlinkBridge] | None = None
         if options is None:
             return
         self.bridges = []
+        try:
+            self._open(vehicles, options)
+        except BaseException:
+            self.close()        # the endpoints opened before the one that failed (a port in use)
+            raise
+
+    def _open(self, vehicles: Sequence[FlightSoftware], options: MavlinkOptions) -> None:
         for i, sw in enumerate(vehicles):
             vid = sw.vid
-            bridge = MavlinkBridge(vid, sw.params, options.origin_lla, gcs_port=options.gcs_port_base + vid,
-                                   bind_port=options.bind_port_base + vid,
-                                   tap=lambda d, t, data, i=i: self._taps[i].append((t, d, data)))
-            bridge.endpoint.preload_mission(sw.config.waypoints_m)
-            bridge.start_keepalive()
-            self.bridges.append(bridge)
+            self.bridges.append(mavlink_link(sw, options.origin_lla, gcs_port=options.gcs_port_base + vid,
+                                             bind_port=options.bind_port_base + vid,
+                                             tap=lambda d, t, data, i=i: self._taps[i].append((t, d, data))))
 
     def before(self, i: int, t_s: float) -> tuple[tuple[Command, ...], int]:
         return self.bridges[i].before_tick(t_s) if self.bridges is not None else ((), 0)
@@ -79,7 +85,8 @@ class _Bridges:
         if self.bridges is None:
             return (), ()
         self.bridges[i].after_tick(t_s, out)
-        tap, self._taps[i] = tuple(self._taps[i]), []
+        queue = self._taps[i]
+        tap = tuple(queue.popleft() for _ in range(len(queue)))
         return self.bridges[i].take_failure_requests(), tap
 
     def close(self) -> None:
@@ -124,7 +131,12 @@ class VirtualBusFleet:
         self.can = CanLockstep(sim, ids)
         self.can.tap = can_tap
         self.nodes = [serve_on_bus(v, b) for v, b in zip(vehicles, fc)]
-        self._links = _Bridges(vehicles, mavlink)
+        try:
+            self._links = _Bridges(vehicles, mavlink)
+        except BaseException:
+            for bus in self._buses:
+                bus.shutdown()
+            raise
 
     def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
             commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
@@ -157,7 +169,11 @@ class ProcessFleet:
     def __init__(self, processes: FswProcesses, ids: Sequence[int], can_tap: CanTap | None = None) -> None:
         self.processes = processes
         buses = processes.start()
-        self.can = CanLockstep(buses, ids)
+        try:
+            self.can = CanLockstep(buses, ids)
+        except BaseException:
+            processes.close()
+            raise
         self.can.tap = can_tap
         self._finals: list | None = None
 

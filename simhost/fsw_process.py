@@ -25,18 +25,18 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import can
 
-from fsw.interface import VehicleConfig
+from fsw.interface import DEFAULT_ORIGIN_LLA, VehicleConfig
 from fsw.rig import RigFinal, RigHello, RigReport, RigStop, RigTick, config_to_json, read_message, write_message
 from simhost.can.socketcand_hub import SocketcandHub
 from simhost.can.transports import BusConfig, open_bus
 
-DEFAULT_ORIGIN_LLA = (47.397742, 8.545594, 488.0)
 
 
 class FswProcessError(RuntimeError):
@@ -159,8 +159,9 @@ class FswProcesses:
         threads = [threading.Thread(target=read, args=(c,), daemon=True) for c in self._children]
         for thread in threads:
             thread.start()
+        deadline = time.monotonic() + self.options.startup_timeout_s
         for thread in threads:
-            thread.join(self.options.startup_timeout_s)
+            thread.join(max(0.0, deadline - time.monotonic()))
         for child in self._children:
             message = results.get(child.vehicle_id)
             if not isinstance(message, RigHello):
@@ -261,13 +262,23 @@ class FswProcesses:
         if hasattr(self, "_finals"):          # free-running: the reader thread takes it
             self._reader_done[child.vehicle_id].wait(self.options.wait_s)
             return self._finals.get(child.vehicle_id)
-        while True:
-            try:
-                message = read_message(child.process.stdout)
-            except (OSError, ValueError):
-                return None
-            if message is None or isinstance(message, RigFinal):
-                return message
+        # Lockstep: read on a thread so that a child alive but stuck cannot hold stop() for ever.
+        found: list[RigFinal | None] = [None]
+
+        def read() -> None:
+            while True:
+                try:
+                    message = read_message(child.process.stdout)
+                except (OSError, ValueError):
+                    return
+                if message is None or isinstance(message, RigFinal):
+                    found[0] = message
+                    return
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        reader.join(self.options.wait_s)
+        return found[0]
 
     def close(self) -> None:
         """Kill what still runs, close the buses and the hub. Idempotent; safe from atexit."""

@@ -139,7 +139,7 @@ class LockstepRunner:
         if fsw_process:
             bus = "socketcand"
         if bus not in ("direct", "virtual", "socketcand"):
-            raise ValueError(f"bus {bus!r} is not one of direct, virtual")
+            raise ValueError(f"bus {bus!r} is not one of direct, virtual (or socketcand with fsw_process)")
         if bus == "socketcand" and not fsw_process:
             raise ValueError("bus 'socketcand' carries the lockstep between processes: use fsw_process=True")
         if bus != "direct" and scenario.plant != "point_mass":

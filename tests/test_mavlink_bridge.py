@@ -39,13 +39,18 @@ class Station:
         self.sock.sendto(msg.pack(self.mav), self.to)
 
     def read(self, seconds: float) -> list:
+        return [msg for _, msg in self.read_timed(seconds)]
+
+    def read_timed(self, seconds: float) -> list:
+        """(wall arrival s, message) pairs for ``seconds`` of wall time."""
         out, end = [], time.monotonic() + seconds
         while time.monotonic() < end:
             try:
                 data = self.sock.recv(65535)
             except socket.timeout:
                 continue
-            out += self.mav.parse_buffer(data) or []
+            now = time.monotonic()
+            out += [(now, msg) for msg in self.mav.parse_buffer(data) or []]
         return out
 
 
@@ -59,15 +64,20 @@ def rig():
     station.sock.close()
 
 
+@pytest.mark.realtime   # wall-clock gaps: run alone (see the Makefile)
 def test_keepalive_heartbeats_flow_while_no_tick_runs(rig):
     """With the simulation stalled (no tick for 1.6 s of wall time) the keepalive thread still sends a
     HEARTBEAT at least every 0.7 s, so a ground station's 3 s link-lost timeout cannot fire."""
     station, bridge = rig
     bridge.after_tick(0.0, _outputs(_telemetry()))
     station.read(0.05)
+    start = time.monotonic()
     bridge.start_keepalive()
-    beats = [m for m in station.read(1.6) if m.get_type() == "HEARTBEAT"]
-    assert len(beats) >= 2
+    arrivals = [start] + [t for t, m in station.read_timed(1.6) if m.get_type() == "HEARTBEAT"]
+    gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
+    # KEEPALIVE_S 0.5 checked every KEEPALIVE_PERIOD_S 0.2: a gap of at most 0.7 s, plus 0.2 s of slack
+    # for the host (this VM was measured freezing every process for up to 0.17 s)
+    assert len(gaps) >= 2 and max(gaps) < 0.7 + 0.2, gaps
 
 
 def test_a_command_is_acked_after_the_tick_that_decides_it(rig):

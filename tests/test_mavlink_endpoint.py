@@ -677,3 +677,18 @@ def test_attitude_follows_the_thrust_direction():
     assert thrust_attitude((s30, 0.0, c)) == pytest.approx((math.radians(30), 0.0))
     assert thrust_attitude((0.0, s30, c)) == pytest.approx((0.0, -math.radians(30)))
     assert thrust_attitude((1.0, 0.0, 0.0)) == (0.0, 0.0) and thrust_attitude(None) == (0.0, 0.0)
+
+
+def test_reposition_relative_altitude_frames_are_above_home_and_others_refused(rig):
+    """DO_REPOSITION in GLOBAL_RELATIVE_ALT_INT (6) with z = 20 m goes to 20 m above home (the origin), not
+    20 m AMSL; a local or body frame (MAV_FRAME_LOCAL_NED 1) is DENIED with a STATUSTEXT."""
+    client, port, endpoint = rig
+    lat_deg, lon_deg, _ = enu_to_lla(ORIGIN, 0.0, 100.0, 0.0)
+    msg = client.mav.command_int_encode(1, 1, 6, 192, 0, 0, -1, 0, 0, math.nan,
+                                        round(lat_deg * 1e7), round(lon_deg * 1e7), 20.0)
+    (ack,) = acks(exchange(client, endpoint, msg))
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED
+    assert port.targets[-1] == pytest.approx((0.0, 100.0, 20.0), abs=0.01)
+    msgs = exchange(client, endpoint, client.mav.command_int_encode(1, 1, 1, 192, 0, 0, -1, 0, 0, math.nan, 0, 0, 5.0))
+    assert acks(msgs)[0].result == mavlink2.MAV_RESULT_DENIED and len(port.targets) == 1
+    assert any("frame 1" in t.text for t in of_type(msgs, "STATUSTEXT"))

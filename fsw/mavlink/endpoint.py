@@ -527,13 +527,21 @@ class MavlinkEndpoint:
         self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.param7))
 
     def _on_command_int(self, msg: Any) -> None:
+        z = msg.z
+        if msg.command == M.MAV_CMD_DO_REPOSITION and msg.frame in FRAME_GLOBAL_REL and math.isfinite(z):
+            z += self.origin.alt_m     # above home (on the ground at the origin's altitude) -> AMSL
+        elif msg.command == M.MAV_CMD_DO_REPOSITION and msg.frame not in FRAME_GLOBAL_ABS:
+            self._mav.command_ack_send(msg.command, RESULT_DENIED, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+            self._text(SEV_WARNING, f"Reposition in frame {msg.frame} refused: use GLOBAL(_INT) or "
+                                    "GLOBAL_RELATIVE_ALT(_INT)")
+            return
         self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x),
-                                     float(msg.y), msg.z))
+                                     float(msg.y), z))
 
     def _command_table(self) -> dict[int, Callable[[tuple[float, ...]], tuple[int, Callable[[], None] | None]]]:
         """MAV_CMD id -> handler returning (MAV_RESULT, what to send after the ack or None).
-        Any id not here is acked UNSUPPORTED. A handler answering RESULT_PENDING leaves the ack
-        to :meth:`resolve`."""
+        Any id not here is acked UNSUPPORTED. A handler answering a ``_Deferred`` (the port's
+        ticket) leaves the ack to :meth:`resolve`."""
         return {
             M.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
             M.MAV_CMD_NAV_TAKEOFF: lambda p: self._cmd_port("takeoff"),   # altitude: MIS_TAKEOFF_ALT, port-side

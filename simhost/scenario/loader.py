@@ -11,9 +11,8 @@ import numpy as np
 from fsw.params import ParamError, ParamStore
 from simhost.metrics import METRICS
 from simhost.scenario.errors import ScenarioError
-from fsw.interface import COMMAND_NAMES
+from fsw.interface import COMMAND_NAMES, DEFAULT_ORIGIN_LLA
 
-DEFAULT_ORIGIN_LLA = (47.397742, 8.545594, 488.0)   # PX4 SITL's default home (Zurich), WGS-84
 OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current"))   # no arguments
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)

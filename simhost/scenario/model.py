@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fsw.interface import DEFAULT_ORIGIN_LLA
+
 
 @dataclass(frozen=True)
 class WindSpec:
@@ -88,7 +90,7 @@ class Scenario:
     operator: tuple[OperatorCommand, ...] = field(default=())
     sensor_params: dict[str, float] = field(default_factory=dict)
     recovery: tuple[RecoveryRowSpec, ...] | None = None
-    origin_lla: tuple[float, float, float] = (47.397742, 8.545594, 488.0)   # home: lat deg, lon deg, alt m
+    origin_lla: tuple[float, float, float] = DEFAULT_ORIGIN_LLA   # home: lat deg, lon deg, alt m (WGS-84)
     serve_autostart: bool = False        # under `fsil serve`, run the [[operator]] script too
 
     @property
