@@ -321,24 +321,10 @@ class FreeRunner:
         w, record, ids = self.world, self.world.record, self.world.scenario.vehicle_ids
         t = k * w.dt_s
         command = w._command
-        pos, vel = w.plant.pos, w.plant.vel
-        obstacle, wall, separation = w.contacts.measure(pos)
-        for ev in w.contacts.events(t, wall) + w.waypoints.update(t, pos):
-            record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
-        accel = (vel - w._prev_vel) / w.dt_s       # the IMU's delta-velocity over the tick just ended
-        w._prev_vel = vel.copy()
-        thrust = w._thrust_magnitudes(command)
-        commands = w.operator.due(t)
-        w._t_now = t
-        frames, hangs = [], []
-        for i in range(len(ids)):
-            sample = w.sensors[i].sample(t, pos[i], vel[i], accel[i], float(thrust[i]), w.dt_s)
-            filtered, hung = w._apply_faults(record, i, t, sample)
-            frames.append(filtered)
-            hangs.append(hung)
-        self.processes.send([RigTick(k, tuple(w._rx[i]), tuple(commands.get(vid, ())), tuple(hangs[i]))
-                             for i, vid in enumerate(ids)])
-        self.can.publish(frames)
+        sensed = w.sense(t)              # the world's half is the lockstep runner's own
+        self.processes.send([RigTick(k, tuple(w._rx[i]), sensed.commands[i], tuple(sensed.hangs[i]))
+                             for i in range(len(ids))])
+        self.can.publish(sensed.frames)
         for i, arrival in enumerate(self.can.collect()):
             command[i] = arrival.command.value
             self._tallies[i].command(arrival, wall_s)
@@ -346,10 +332,8 @@ class FreeRunner:
                 raise FswProcessError(f"vehicle {ids[i]} flight software: no actuator command on CAN for "
                                       f"{self.options.dead_after_s:g} s (wall time)")
         w._rx = self._take_reports(record, k, t)
-        record.append(t, pos_m=pos, vel_mps=vel, wind_mps=w._wind_now, actuator=command,
-                      obstacle_clearance_m=obstacle, wall_clearance_m=wall, separation_m=separation,
-                      **w._telemetry_channels(record, w.telemetry))
-        self._step_plant(k, t)
+        w.record_row(t, sensed)
+        w.step_plant(k, t)
 
     def _take_reports(self, record: FlightRecord, k: int, t: float) -> list[tuple[NeighborMsg, ...]]:
         """The reports received so far: events and acks to the record, the latest telemetry per
@@ -369,20 +353,6 @@ class FreeRunner:
             taps.append(tuple(d for report in reports for d in report.mavlink))
         w._take_answers(record, t, FleetTick(w._command, [], failures, taps))
         return deliver_radio(sent, w.plant.pos, w.scenario.radio_range_m)
-
-    def _step_plant(self, k: int, t: float) -> None:
-        """As the lockstep: on plant ticks, integrate with the commands held; ground contacts recorded."""
-        w, record, ids = self.world, self.world.record, self.world.scenario.vehicle_ids
-        if k % w.plant_every != 0:
-            return
-        for _ in range(w.substeps):
-            w._wind_now = w.wind.step()
-            airborne = w.plant.pos[:, 2] > 0.0
-            w.plant.step(w.dt_plant_s, w._command, w._wind_now)
-            impact = w.world.enforce(w.plant.state)
-            for i in np.nonzero(airborne & (impact > 0.0))[0]:
-                record.event(t + w.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
-                             {"speed_mps": float(impact[i])})
 
     # -- the report ----------------------------------------------------------------------------------
     def _report(self, record: FlightRecord, finals: list) -> None:

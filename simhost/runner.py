@@ -17,6 +17,7 @@ Nothing here reads the wall clock except to report the run's real-time factor.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -74,6 +75,17 @@ def build_world(scenario: Scenario) -> World:
     c = scenario.corridor
     walls = CorridorWalls(c.x_half_m, c.y_half_m, c.clamp_m) if c is not None else None
     return World(centers, radii, walls, scenario.ground, scenario.vehicle_radius_m)
+
+
+@dataclass(slots=True)
+class Sensed:
+    """The world's inputs of one tick: per vehicle its filtered sensor frames, the rate-group hangs
+    due and the operator's commands; the monitors' (obstacle, wall, separation) clearances."""
+
+    frames: list
+    hangs: list[tuple]
+    commands: list[tuple]
+    clearances: tuple
 
 
 class Operator:
@@ -258,27 +270,9 @@ class LockstepRunner:
 
     def _tick(self, t: float) -> None:
         record, ids = self.record, self.scenario.vehicle_ids
-        command = self._command
-        pos, vel = self.plant.pos, self.plant.vel
-        obstacle, wall, separation = self.contacts.measure(pos)
-        for ev in self.contacts.events(t, wall) + self.waypoints.update(t, pos):
-            record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
-        # The IMU reports the mean acceleration over the tick just ended (a delta-velocity, as real
-        # IMUs integrate it), so the flight software's prediction over that tick matches the plant's.
-        accel = (vel - self._prev_vel) / self.dt_s
-        self._prev_vel = vel.copy()
-        thrust = self._thrust_magnitudes(command)
-        commands = self.operator.due(t)
-        self._t_now = t
-        hangs: list[tuple] = []
-        frames = []
-        for i in range(len(ids)):
-            sample = self.sensors[i].sample(t, pos[i], vel[i], accel[i], float(thrust[i]), self.dt_s)
-            filtered, hung = self._apply_faults(record, i, t, sample)
-            frames.append(filtered)
-            hangs.append(hung)
-        answer = self.fleet.fly(self.k, frames, self._rx, [tuple(commands.get(vid, ())) for vid in ids], hangs)
-        command[:] = answer.actuators
+        sensed = self.sense(t)
+        answer = self.fleet.fly(self.k, sensed.frames, self._rx, sensed.commands, sensed.hangs)
+        self._command[:] = answer.actuators
         self._take_answers(record, t, answer)
         sent = []
         for i, out in enumerate(answer.outputs):
@@ -286,19 +280,55 @@ class LockstepRunner:
             self._record_fsw(record, ids[i], out)
             if out.radio_tx is not None:
                 sent.append(out.radio_tx)
-        self._rx = self.radio.deliver(sent, pos) if sent else [() for _ in ids]
-        record.append(t, pos_m=pos, vel_mps=vel, wind_mps=self._wind_now, actuator=command,
-                      obstacle_clearance_m=obstacle, wall_clearance_m=wall, separation_m=separation,
-                      **self._telemetry_channels(record, self.telemetry))
-        if self.k % self.plant_every == 0:
-            for _ in range(self.substeps):
-                self._wind_now = self.wind.step()
-                airborne = self.plant.pos[:, 2] > 0.0
-                self.plant.step(self.dt_plant_s, command, self._wind_now)
-                impact = self.world.enforce(self.plant.state)
-                for i in np.nonzero(airborne & (impact > 0.0))[0]:
-                    record.event(t + self.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
-                                 {"speed_mps": float(impact[i])})
+        self._rx = self.radio.deliver(sent, self.plant.pos) if sent else [() for _ in ids]
+        self.record_row(t, sensed)
+        self.step_plant(self.k, t)
+
+    # -- the world's half of a tick, shared with the free-running loop (simhost.freerun) -------------
+    def sense(self, t: float) -> Sensed:
+        """Monitors, then every vehicle's sensors (through its fault injector) at ``t``, and the
+        operator's commands due."""
+        record, ids = self.record, self.scenario.vehicle_ids
+        pos, vel = self.plant.pos, self.plant.vel
+        clearances = self.contacts.measure(pos)
+        for ev in self.contacts.events(t, clearances[1]) + self.waypoints.update(t, pos):
+            record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
+        # The IMU reports the mean acceleration over the tick just ended (a delta-velocity, as real
+        # IMUs integrate it), so the flight software's prediction over that tick matches the plant's.
+        accel = (vel - self._prev_vel) / self.dt_s
+        self._prev_vel = vel.copy()
+        thrust = self._thrust_magnitudes(self._command)
+        due = self.operator.due(t)
+        self._t_now = t
+        frames, hangs = [], []
+        for i in range(len(ids)):
+            sample = self.sensors[i].sample(t, pos[i], vel[i], accel[i], float(thrust[i]), self.dt_s)
+            filtered, hung = self._apply_faults(record, i, t, sample)
+            frames.append(filtered)
+            hangs.append(hung)
+        return Sensed(frames, hangs, [tuple(due.get(vid, ())) for vid in ids], clearances)
+
+    def record_row(self, t: float, sensed: Sensed) -> None:
+        """The flight record's sample at ``t``: true state, commands held, wind, clearances, telemetry."""
+        obstacle, wall, separation = sensed.clearances
+        self.record.append(t, pos_m=self.plant.pos, vel_mps=self.plant.vel, wind_mps=self._wind_now,
+                           actuator=self._command, obstacle_clearance_m=obstacle, wall_clearance_m=wall,
+                           separation_m=separation, **self._telemetry_channels(self.record, self.telemetry))
+
+    def step_plant(self, k: int, t: float) -> None:
+        """On plant ticks, integrate with the commands held (wind drawn per plant step); the hard
+        constraints apply and ground contacts are recorded with their impact speed."""
+        if k % self.plant_every != 0:
+            return
+        ids = self.scenario.vehicle_ids
+        for _ in range(self.substeps):
+            self._wind_now = self.wind.step()
+            airborne = self.plant.pos[:, 2] > 0.0
+            self.plant.step(self.dt_plant_s, self._command, self._wind_now)
+            impact = self.world.enforce(self.plant.state)
+            for i in np.nonzero(airborne & (impact > 0.0))[0]:
+                self.record.event(t + self.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
+                                  {"speed_mps": float(impact[i])})
 
     def _apply_faults(self, record: FlightRecord, i: int, t: float, frames):
         """The injector's filtered frames and the rate-group hangs due (applied by the fleet)."""
