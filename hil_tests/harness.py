@@ -12,6 +12,8 @@ happened instead (the states visited, the faults latched) if the deadline passes
 from __future__ import annotations
 
 import dataclasses
+import json
+from pathlib import Path
 from typing import Callable, Iterable
 
 from simhost.faults.spec import FaultSpec, parse_fault
@@ -19,7 +21,15 @@ from simhost.fleet import MavlinkOptions
 from simhost.record import RecordEvent
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
-from simhost.sinks.summary import build_summary
+from simhost.sinks.summary import WALL_CLOCK_FIELDS, build_summary
+
+
+def summary_without_wall_clock(path) -> dict:
+    """A JSON summary file without its wall-clock fields: what two runs of one seed must share."""
+    data = json.loads(Path(path).read_text())
+    for key in WALL_CLOCK_FIELDS:
+        data.pop(key)
+    return data
 
 
 class Flight:

@@ -1,15 +1,8 @@
 """Lockstep over the CAN bus: the flight software flown through the ICD's frames, SYNC and ACK."""
 import json
 
+from harness import summary_without_wall_clock as _summary
 from simhost.cli import main
-from simhost.sinks.summary import WALL_CLOCK_FIELDS
-
-
-def _summary(path):
-    data = json.loads(path.read_text())
-    for key in WALL_CLOCK_FIELDS:
-        data.pop(key)
-    return data
 
 
 def test_mission_over_the_bus_flies_like_the_direct_one(tmp_path):
@@ -30,6 +23,12 @@ def test_kinematic_plant_is_refused_on_the_bus(capsys):
     """corridor2d's ideal velocity loop steps its velocity in one tick (beyond the ICD's ±16 g): refused, exit 2."""
     assert main(["run", "scenarios/corridor2d.toml", "--quiet", "--bus", "virtual"]) == 2
     assert "--bus virtual" in capsys.readouterr().err
+
+
+def test_kinematic_plant_is_refused_across_processes(capsys):
+    """corridor2d with --fsw-process is refused the same way (exit 2, naming --fsw-process), not a traceback."""
+    assert main(["run", "scenarios/corridor2d.toml", "--quiet", "--fsw-process"]) == 2
+    assert "--fsw-process" in capsys.readouterr().err
 
 
 def test_debris3d_across_processes_equals_the_one_process_run(tmp_path):

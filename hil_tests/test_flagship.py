@@ -1,13 +1,13 @@
 """The seed's scenarios flown in the loop: debris3d (the flagship) and corridor2d."""
-import json
 
 import numpy as np
 import pytest
 
+from harness import summary_without_wall_clock
 from simhost.cli import main
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
-from simhost.sinks.summary import WALL_CLOCK_FIELDS, build_summary
+from simhost.sinks.summary import build_summary
 
 
 @pytest.fixture(scope="module")
@@ -51,11 +51,6 @@ def test_corridor2d_reaches_its_goal_without_contact():
     assert v["min_wall_clearance_m"] > 0 and v["min_obstacle_clearance_m"] > 0
 
 
-def _without_wall_clock(path):
-    data = json.loads(path.read_text())
-    for key in WALL_CLOCK_FIELDS:
-        data.pop(key)
-    return data
 
 
 def test_same_seed_same_summary_bit_for_bit(tmp_path):
@@ -63,7 +58,7 @@ def test_same_seed_same_summary_bit_for_bit(tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     assert main(["run", "scenarios/debris3d.toml", "--quiet", "--json", str(a)]) == 0
     assert main(["run", "scenarios/debris3d.toml", "--quiet", "--json", str(b)]) == 0
-    assert _without_wall_clock(a) == _without_wall_clock(b)
+    assert summary_without_wall_clock(a) == summary_without_wall_clock(b)
 
 
 def test_another_seed_gives_other_wind(debris3d):

@@ -101,27 +101,29 @@ def _write_buses(record, tlog_dir: str | None, candump_path: str | None) -> list
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    if args.clock == "wall":
-        if not args.fsw_process:
-            raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
-                              "keeps its own clock in its own process)")
-        from simhost.freerun import run_free
-        return run_free(args)
+    if args.clock == "wall" and not args.fsw_process:
+        raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
+                          "keeps its own clock in its own process)")
     if args.candump and args.bus == "direct" and not args.fsw_process:
         raise _UsageError("fsil run: --candump records the CAN bus: add --bus virtual or --fsw-process")
     if args.seed is not None and not 0 <= args.seed < 2**32:
         raise _UsageError(f"fsil run: --seed {args.seed} is outside [0, 2^32)")
     if args.plot is not None and not args.plot.lower().endswith(".png"):
         raise _UsageError(f"fsil run: --plot {args.plot}: must end in .png")
-    if args.bus != "direct" and scenario.plant != "point_mass":
-        raise _UsageError(f"fsil run: --bus {args.bus}: {scenario.path} flies the {scenario.plant} plant, whose "
+    if (args.bus != "direct" or args.fsw_process) and scenario.plant != "point_mass":
+        over = "--fsw-process" if args.fsw_process else f"--bus {args.bus}"
+        raise _UsageError(f"fsil run: {over}: {scenario.path} flies the {scenario.plant} plant, whose "
                           "one-step velocity changes exceed the IMU range the CAN ICD carries; fly it --bus direct")
     faults = tuple(parse_fault(text) for text in args.fault)
     for spec in faults:
         check_vehicle(spec, scenario.n_vehicles)
     show_progress = not args.quiet and sys.stderr.isatty()
-    runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus,
-                            fsw_process=args.fsw_process, capture_buses=bool(args.candump))
+    if args.clock == "wall":
+        from simhost.freerun import FreeRunner     # the free-running loop, only when asked for
+        runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump))
+    else:
+        runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus,
+                                fsw_process=args.fsw_process, capture_buses=bool(args.candump))
     record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
     if show_progress:
         sys.stderr.write("\n")
@@ -134,6 +136,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     written = _write_buses(record, None, args.candump)
     if not args.quiet:
         print(format_table(summary))
+        if record.free_running is not None:
+            from simhost.freerun import format_free_running
+            print(format_free_running(record.free_running))
         for label, path in [("summary", args.json), ("plot", args.plot)] + written:
             if path:
                 print(f"{label}: {path}")

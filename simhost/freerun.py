@@ -13,10 +13,9 @@ Interface
   ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
 - :class:`FreeRunOptions` (``dead_after_s``, ``realtime``), :class:`TickPacer`, :class:`RealtimeThreads`,
   :func:`lateness_summary`, :func:`deliver_radio`, :func:`format_free_running`.
-- :func:`run_free` ``(args) -> int``: ``fsil run SCENARIO --clock wall --fsw-process [--seed N]
-  [--fault SPEC]... [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]``; exit status 0 when
-  every check passes, 1 when one fails, 2 on bad input (also ``--clock wall`` without
-  ``--fsw-process``: the in-process flight software has no clock of its own beside the simulator).
+- :func:`format_free_running` ``(record.free_running) -> str``: the lines ``fsil run --clock wall
+  --fsw-process`` prints under its table (simhost.cli flies it; ``--clock wall`` without
+  ``--fsw-process`` is refused there: the in-process flight software has no clock of its own).
 
 The simulator's loop (base tick k, simulated time ``t_k = k · 0.01 s`` = wall time since the loop
 started, absolute deadlines): the monitors measure the true state; every vehicle's sensor suite
@@ -57,7 +56,7 @@ Tolerated lateness (what the flight software does with it; defaults of the param
   ``dead_after_s`` wall seconds (default 10), or whose process dies, stops the run with
   :class:`~simhost.fsw_process.FswProcessError`.
 
-Reported (``record.free_running``, also put in the JSON summary by :func:`run_free`):
+Reported (``record.free_running``, also in the JSON summary's ``free_running``):
 ``simulator`` (the loop's tick lateness: ticks, late_ticks — more than one period late —,
 p50/p99/max s), ``can`` (frames sent, received, dropped, commands received, samples unsent) and
 ``vehicles[vid]`` = ``record.final[vid]["free_running"]``: ``fsw_clock`` (the flight computer's
@@ -75,11 +74,9 @@ which command flies which tick depends on the host's scheduling.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import gc
 import os
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -90,17 +87,15 @@ import numpy as np
 from fsw.interface import NeighborMsg, Telemetry
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
-from simhost.faults.spec import FaultSpec, check_vehicle, parse_fault
+from simhost.faults.spec import FaultSpec
 from simhost.fleet import FleetTick, MavlinkOptions
 from simhost.fsw_process import FswProcessError, FswProcessOptions
 from simhost.radio import RadioLink
 from simhost.record import FlightRecord
 from simhost.runner import LockstepRunner
-from simhost.scenario import load_scenario
 from simhost.scenario.model import Scenario
 
 ProgressFn = Callable[[float, float], None]
-EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 
 # What the record shows for a vehicle whose flight computer has not reported yet: it boots IDLE,
 # disarmed, on the ground, with no estimate.
@@ -361,28 +356,12 @@ class FreeRunner:
         for i, vid in enumerate(ids):
             clock = finals[i].clock if finals[i] is not None else {}
             vehicles[str(vid)] = record.final[vid]["free_running"] = self._tallies[i].summary(clock)
-        # FlightRecord declares no field for it yet (a hook for simhost/record.py); the summary of
-        # run_free carries it.
         record.free_running = {
             "clock": "wall", "base_period_s": self.world.dt_s,
             "simulator": {**lateness_summary(self.sim_lateness_s, self.world.dt_s), "realtime": self.realtime},
             "can": dataclasses.asdict(self.can.stats),
             "vehicles": vehicles,
         }
-
-
-# ---- the CLI ---------------------------------------------------------------------------------------
-def _refuse(message: str) -> int:
-    print(f"error: {message}", file=sys.stderr)
-    return EXIT_BAD_INPUT
-
-
-def _progress_bar(stream) -> ProgressFn:
-    def show(t_s: float, total_s: float) -> None:
-        frac = 0.0 if total_s <= 0 else min(1.0, t_s / total_s)
-        stream.write(f"\r[{'#' * int(30 * frac)}{'.' * (30 - int(30 * frac))}] {t_s:7.1f} / {total_s:.1f} s")
-        stream.flush()
-    return show
 
 
 def format_free_running(free: dict) -> str:
@@ -402,48 +381,3 @@ def format_free_running(free: dict) -> str:
                      f"commands held {v['held_ticks']} ticks (longest {v['held_max_run']}), "
                      f"report lag {v['report_lag_ticks']['p50']:.0f}..{v['report_lag_ticks']['max']} ticks")
     return "\n".join(lines)
-
-
-def run_free(args: argparse.Namespace) -> int:
-    """``fsil run SCENARIO --clock wall --fsw-process``: fly free-running, print and write the summary."""
-    from simhost.sinks.summary import build_summary, format_table, write_json
-
-    if not getattr(args, "fsw_process", False):
-        return _refuse("fsil run: --clock wall needs --fsw-process (a free-running flight computer keeps its own "
-                       "clock, which the in-process flight software, ticked by the simulator's loop, cannot)")
-    scenario = load_scenario(args.scenario)
-    if scenario.plant != "point_mass":
-        return _refuse(f"fsil run: --clock wall: {scenario.path} flies the {scenario.plant} plant, whose one-step "
-                       "velocity changes exceed the IMU range the CAN ICD carries")
-    if args.seed is not None and not 0 <= args.seed < 2**32:
-        return _refuse(f"fsil run: --seed {args.seed} is outside [0, 2^32)")
-    plot = getattr(args, "plot", None)
-    if plot is not None and not plot.lower().endswith(".png"):
-        return _refuse(f"fsil run: --plot {plot}: must end in .png")
-    faults = tuple(parse_fault(text) for text in getattr(args, "fault", []))
-    for spec in faults:
-        check_vehicle(spec, scenario.n_vehicles)
-    quiet = getattr(args, "quiet", False)
-    show_progress = not quiet and sys.stderr.isatty()
-    runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump))
-    record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
-    if show_progress:
-        sys.stderr.write("\n")
-    summary = build_summary(record)
-    if args.json:
-        write_json(summary, args.json)
-    if plot:
-        from simhost.sinks.plot import write_plot
-        write_plot(record, plot)
-    if args.candump:
-        from simhost.sinks.candump import write_candump
-        frames = write_candump(record, args.candump)
-    if not quiet:
-        print(format_table(summary))
-        print(format_free_running(record.free_running))
-        for label, path in (("summary", args.json), ("plot", plot)):
-            if path:
-                print(f"{label}: {path}")
-        if args.candump:
-            print(f"candump: {args.candump} ({frames} frames)")
-    return EXIT_PASS if summary["passed"] else EXIT_FAIL

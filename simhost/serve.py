@@ -91,9 +91,7 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
     runner.end_conditions = False
     flag.install()
     try:
-        for vid in scenario.vehicle_ids:
-            announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
-                     f"-> 127.0.0.1:{options.gcs_port_base + vid}")
+        _announce_links(scenario, options, announce)
         if options.fsw_process:
             pids = " ".join(str(pid) for pid in runner.fleet.processes.pids)
             announce(f"flight software processes: {pids}")
@@ -102,6 +100,12 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
         return _paced(runner, options.speed, stop_event)
     finally:
         flag.restore()
+
+
+def _announce_links(scenario: Scenario, options: ServeOptions, announce: Callable[[str], None]) -> None:
+    for vid in scenario.vehicle_ids:
+        announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
+                 f"-> 127.0.0.1:{options.gcs_port_base + vid}")
 
 
 def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
@@ -115,9 +119,7 @@ def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOpt
     runner.world.end_conditions = False
     flag.install()
     try:
-        for vid in scenario.vehicle_ids:
-            announce(f"vehicle {vid}: MAVLink system {vid + 1} on udp 127.0.0.1:{options.bind_port_base + vid} "
-                     f"-> 127.0.0.1:{options.gcs_port_base + vid}")
+        _announce_links(scenario, options, announce)
         announce(f"flight software processes: {' '.join(str(p) for p in runner.processes.pids)}")
         announce(f"serving {scenario.name} free-running (wall clock); Ctrl-C or SIGTERM stops")
         record = runner.run()

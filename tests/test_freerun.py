@@ -7,7 +7,6 @@ python-can virtual bus and a pipe standing in for the rig link; every test opens
 """
 from __future__ import annotations
 
-import argparse
 import gc
 import os
 import subprocess
@@ -28,7 +27,8 @@ from fsw.interface import ActuatorCmd, BaroSample, FswInputs, ImuSample, Neighbo
 from fsw.launch import BASE_RATE_HZ, launch
 from fsw.rig import RigReport, RigStop, RigTick, read_message, write_message
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
-from simhost.freerun import TickPacer, _VehicleTally, deliver_radio, lateness_summary, run_free
+from simhost.cli import main as cli_main
+from simhost.freerun import TickPacer, _VehicleTally, deliver_radio, lateness_summary
 from simhost.fsw_process import FswProcessError, FswProcesses, _Child
 from simhost.runner import vehicle_configs
 from simhost.scenario.loader import load_scenario
@@ -322,9 +322,7 @@ def test_radio_delivers_only_the_frames_sent_this_tick_within_range():
 
 def test_wall_clock_without_fsw_process_is_refused(capsys):
     """--clock wall in process is refused with exit status 2 and a message naming --fsw-process."""
-    args = argparse.Namespace(scenario=str(SCENARIO), seed=None, fault=[], fsw_process=False, json=None,
-                              plot=None, candump=None, quiet=True, clock="wall", bus="direct")
-    assert run_free(args) == 2
+    assert cli_main(["run", str(SCENARIO), "--clock", "wall", "--quiet"]) == 2
     assert "--fsw-process" in capsys.readouterr().err
 
 
