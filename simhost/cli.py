@@ -1,25 +1,30 @@
 """The ``fsil`` command.
 
-``fsil run SCENARIO [--seed N] [--fault SPEC]... [--bus direct|virtual] [--fsw-process] [--clock lockstep|wall]
-[--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]`` flies a scenario in lockstep and prints its summary.
-``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be repeated.
+``fsil run SCENARIO [--seed N] [--fault SPEC]... [--param NAME=VALUE]... [--bus direct|virtual] [--fsw-process]
+[--clock lockstep|wall] [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]`` flies a scenario in lockstep
+and prints its summary. ``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be
+repeated. ``--param`` sets one of the flight software's parameters at launch, over the scenario's
+``[fsw.params]`` (e.g. the wider timing allowances a free-running flight on a general-purpose host needs:
+see simhost.freerun); a name not in the table, or a value outside its range, is refused.
 ``--fsw-process`` runs one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1.
 Exit status: 0 when every check of the scenario passes, 1 when one fails, 2 on bad input, 130 when
 interrupted (Ctrl-C: the flight-software processes are stopped first).
 
-``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process] [--duration S] [--seed N] [--json PATH]
-[--tlog DIR] [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink
+``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process] [--clock lockstep|wall]
+[--param NAME=VALUE]... [--duration S] [--seed N] [--json PATH] [--tlog DIR] [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink
 endpoint open (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from typing import Sequence
 
+from fsw.params import ParamError, ParamStore
 from simhost.faults.spec import FaultSpecError, check_vehicle, parse_fault
 from simhost.runner import LockstepRunner
-from simhost.scenario import ScenarioError, load_scenario
+from simhost.scenario import Scenario, ScenarioError, load_scenario
 from simhost.sinks.summary import build_summary, format_table, write_json
 
 EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -52,6 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fault", action="append", default=[], metavar="SPEC",
                      help="inject a fault: [vN/]UNIT:TYPE[:INSTANCE]@T[+D], e.g. gps:off:1@20 or task:hang:50@30 "
                           "(repeatable; units gps accel gyro baro battery task)")
+    _add_param_option(run)
     run.add_argument("--bus", choices=("direct", "virtual"), default="direct",
                      help="how the flight software meets the simulator: in memory (direct) or over one "
                           "python-can virtual CAN bus per vehicle with the ICD's frames, SYNC and ACK (virtual)")
@@ -73,12 +79,40 @@ def _parser() -> argparse.ArgumentParser:
     srv.add_argument("--fsw-process", action="store_true", help="one flight-software process per vehicle")
     srv.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
                      help="lockstep paced to the wall clock (default) or free-running (needs --fsw-process)")
+    _add_param_option(srv)
     srv.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     srv.add_argument("--seed", type=int, help="override the scenario's seed")
     srv.add_argument("--json", metavar="PATH", help="write the JSON summary here when stopped")
     srv.add_argument("--tlog", metavar="DIR", help="write each vehicle's MAVLink traffic to DIR/vehicleN.tlog")
     srv.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (--fsw-process)")
     return p
+
+
+def _add_param_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a flight-software parameter at launch, over the scenario's [fsw.params] "
+                             "(repeatable; e.g. FD_WDG_MISSES=30)")
+
+
+def _load(command: str, path: str, param_texts: Sequence[str]) -> Scenario:
+    """The scenario with the command line's ``--param`` values laid over its ``[fsw.params]``.
+
+    Each is checked against the parameter table (name, number, whole number for INT32, range) before
+    anything flies; the first bad one is refused with its text and the reason."""
+    scenario = load_scenario(path)
+    overrides: dict[str, float] = {}
+    for text in param_texts:
+        name, sep, value = text.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ParamError("expected NAME=VALUE")
+            ParamStore({name.strip(): value.strip()})
+        except ParamError as exc:
+            raise _UsageError(f"fsil {command}: --param {text}: {exc}") from None
+        overrides[name.strip()] = float(value)
+    if not overrides:
+        return scenario
+    return dataclasses.replace(scenario, params={**scenario.params, **overrides})
 
 
 def _check_seed(command: str, seed: int | None) -> None:
@@ -100,7 +134,7 @@ def _write_buses(record, tlog_dir: str | None, candump_path: str | None) -> list
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario = _load("run", args.scenario, args.param)
     if args.clock == "wall" and not args.fsw_process:
         raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
                           "keeps its own clock in its own process)")
@@ -147,7 +181,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     from simhost.serve import DEFAULT_SERVE_DURATION_S, ServeOptions, serve
-    scenario = load_scenario(args.scenario)
+    scenario = _load("serve", args.scenario, args.param)
     _check_seed("serve", args.seed)
     if not 0.01 <= args.speed <= 1000.0:
         raise _UsageError(f"fsil serve: --speed {args.speed} is outside [0.01, 1000]")

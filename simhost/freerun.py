@@ -11,6 +11,7 @@ Interface
   ``run(progress=None) -> FlightRecord``: the same record as :class:`~simhost.runner.LockstepRunner`
   (the summary sink, the plot and the candump read it unchanged), plus ``record.final[vid]
   ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
+- :data:`GENERAL_PURPOSE_HOST_PARAMS`: the timing allowances for a host that is not real-time (below).
 - :class:`FreeRunOptions` (``dead_after_s``, ``realtime``), :class:`TickPacer`, :class:`RealtimeThreads`,
   :func:`lateness_summary`, :func:`deliver_radio`, :func:`format_free_running`.
 - :func:`format_free_running` ``(record.free_running) -> str``: the lines ``fsil run --clock wall
@@ -50,6 +51,16 @@ Tolerated lateness (what the flight software does with it; defaults of the param
 - The flight computer's own stalls skip ticks (no burst): each skipped cycle tick is a slip of its
   rate group; the 100 Hz group misses its watchdog deadline (``FD_WDG_MISSES`` = 3) when 40 ms pass
   between two of its cycles, i.e. 3 skipped base ticks raise WDG_MISSED (EMERGENCY).
+- On a general-purpose host these are a flight computer's allowances for a process that is not one:
+  the host freezes every process at once (measured on 2-core CI VMs: 30-170 ms, several times in
+  a 40 s flight), and each freeze is a stall of both sides that the defaults call a sensor and a
+  software fault. :data:`GENERAL_PURPOSE_HOST_PARAMS` widens exactly the timing allowances to
+  0.3 s (IMU and baro timeouts, the sensor heartbeat jitter floor, 30 watchdog misses: a stall of
+  up to 29 base ticks, 0.29 s, is ridden out; it stays inside EKF_HORIZON, so every late sample is
+  still fused): ``fsil run --clock wall --fsw-process --param EKF_IMU_TOUT=0.3 --param
+  EKF_BARO_TOUT=0.35 --param FD_SNS_JIT_MIN=0.3 --param FD_WDG_MISSES=30``. The price is a real
+  sensor loss or hang found after 0.3 s instead of 50 ms; the detectors themselves are tested in
+  lockstep, at the defaults.
 - The simulator side: an actuator command that has not arrived by the simulator's tick is held
   (the vehicle keeps its last command, as an ESC keeps its last set-point; zero thrust before the
   first); the ticks flown on a held command are counted. A vehicle that sends no command for
@@ -103,6 +114,16 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
                            v_des_mps=np.zeros(3), v_consensus_mps=np.zeros(3), v_cmd_mps=np.zeros(3),
                            wp_index=0, mission_complete=False, neighbor_count=0, battery_remaining=None,
                            primary_fault=None, nis_max_ratio=0.0)
+
+
+# Launch parameters for flying free-running on a host that is not real-time (see the docstring):
+# every timing allowance 0.3 s, still inside the estimator's replay window EKF_HORIZON (0.5 s).
+GENERAL_PURPOSE_HOST_PARAMS: dict[str, float] = {
+    "EKF_IMU_TOUT": 0.3,      # s, IMU silent this long: unhealthy (default 0.05)
+    "EKF_BARO_TOUT": 0.35,    # s, baro (default 0.2)
+    "FD_SNS_JIT_MIN": 0.3,    # s, heartbeat allowance floor: IMU 0.31 s, baro 0.32 s, GPS 0.4 s
+    "FD_WDG_MISSES": 30,      # 100 Hz group: 30 missed deadlines (default 3)
+}
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,12 +1,13 @@
 """The JSON summary of a run, and the table printed at the end of ``fsil run``.
 
 Fields (a contract that later issues extend, never break):
-``scenario, seed, sim_time_s, wall_time_s, realtime_factor, passed,
+``scenario, seed, params, sim_time_s, wall_time_s, realtime_factor, passed,
 checks[{name, metric, op, passed, value, limit}],
 vehicles[{id, waypoints_reached, waypoints_total, collisions, min_obstacle_clearance_m, min_wall_clearance_m,
 final_state, states, first_fault, faults, safe_mode_t_s, touchdown_speed_mps, airborne_at_end,
 home_distance_m, max_nis_ratio, scheduler}], swarm{min_separation_m, formation_rms_error_m},
-metrics{...}, faults_injected[...], events[...]``.
+metrics{...}, faults_injected[...], events[...]``. ``params``: the values the flight software was launched with
+in place of the table's defaults (the scenario's ``[fsw.params]`` with ``--param`` laid over them).
 ``wall_time_s``, ``realtime_factor``, ``rate_group_max_time_s`` and ``free_running`` (null in lockstep:
 the simulator's and each flight computer's lateness and slips, see simhost.freerun) are the only
 wall-clock fields.
@@ -32,6 +33,7 @@ def build_summary(rec: FlightRecord) -> dict[str, Any]:
     return {
         "scenario": rec.scenario.name,
         "seed": rec.seed,
+        "params": dict(sorted(rec.scenario.params.items())),
         "sim_time_s": round(rec.sim_time_s, 9),
         "wall_time_s": wall,
         "realtime_factor": rec.sim_time_s / wall if wall > 0 else None,
