@@ -188,7 +188,7 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current")
+                 "set_current", "set_speed")
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,12 +198,18 @@ class Command:
     ``hold`` pauses the flight where it is (PX4's AUTO.LOITER); ``mission_start`` resumes.
     ``set_mission`` replaces the mission with ``waypoints_m`` (ENU m about home; empty clears it);
     ``set_current`` makes waypoint ``index`` (0-based) the active one.
+    ``set_mission`` may carry ``leg_speeds_mps``, one per waypoint: the cruise speed (m/s) the mission
+    changes to on the way to it (MAVLink's DO_CHANGE_SPEED items; NaN: no change, 0: back to
+    MPC_XY_CRUISE). ``set_speed`` flies the mission at ``speed_mps`` (m/s; 0: back to MPC_XY_CRUISE)
+    from now until its next change.
     """
 
     name: str
     seq: int = 0
     waypoints_m: tuple[Vec3, ...] = ()
     index: int = 0
+    leg_speeds_mps: tuple[float, ...] = ()
+    speed_mps: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -42,11 +42,11 @@ from fsw.fsm import behavior_for, motors_armed
 from fsw.guidance import apf
 from fsw.guidance.land import LandDetector
 from fsw.guidance.laws import FollowerApf3d, LeaderApf3d, LeaderView, ObstacleMap, SoloApf2d
-from fsw.guidance.mission import WaypointSequencer
+from fsw.guidance.mission import BACK_TO_DEFAULT, WaypointSequencer
 from fsw.guidance.phase import PhaseGuidance
 from fsw.interface import (ActuatorCmd, Command, CommandAck, FswEvent, FswInputs, FswOutputs, GpsFix,
                            NeighborMsg, SensorFrames, Telemetry, VehicleConfig)
-from fsw.params import ParamStore
+from fsw.params import PARAM_TABLE, ParamStore
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
 from fsw.scheduler import RateGroupDriver, standard_rate_groups
 
@@ -69,6 +69,7 @@ COMMAND_GOALS = {
     "rtl": frozenset({State.RETURN_TO_HOME}), "land": frozenset({State.LAND, State.SAFE_MODE}),
 }
 # The phases a hold can pause (airborne, flying toward or along the mission).
+_CRUISE_MAX_MPS = PARAM_TABLE["MPC_XY_CRUISE"].max    # the fastest a mission or a GCS may ask for
 HOLDABLE = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
 _HOLD_ENDS = frozenset({State.IDLE, State.RETURN_TO_HOME, State.LAND, State.EMERGENCY, State.SAFE_MODE})
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
@@ -292,12 +293,14 @@ class FlightSoftware:
         here; the rest are events of the flight-phase machine."""
         state = self.fsm.state
         if cmd.name == "set_mission":
-            return self._set_mission(cmd.waypoints_m)
+            return self._set_mission(cmd.waypoints_m, cmd.leg_speeds_mps)
         if cmd.name == "set_current":
             if not 0 <= cmd.index < len(self.mission.waypoints):
                 return False, f"rejected: no waypoint {cmd.index} in a mission of {len(self.mission.waypoints)}"
-            self.mission.index = cmd.index
+            self.mission.jump(cmd.index)
             return True, f"current waypoint {cmd.index}"
+        if cmd.name == "set_speed":
+            return self._set_speed(cmd.speed_mps)
         if cmd.name == "hold":
             if state not in HOLDABLE:
                 return False, f"rejected: hold pauses TAKEOFF, CRUISE or WAYPOINT_TRACK, not {state.name}"
@@ -333,18 +336,32 @@ class FlightSoftware:
         self.holding = True
         self._hold_point_m = None     # taken where guidance first holds
 
-    def _set_mission(self, waypoints_m: tuple) -> tuple[bool, str]:
+    def _set_mission(self, waypoints_m: tuple, leg_speeds_mps: tuple = ()) -> tuple[bool, str]:
         """Replace the mission; it starts again from its first waypoint. An empty mission while
         flying one holds the vehicle where it is, so that it does not count as complete."""
         points = np.asarray(waypoints_m, dtype=float).reshape(-1, 3)
         if not np.all(np.isfinite(points)):
             return False, "rejected: a waypoint is not finite"
-        self.mission.waypoints = points
-        self.mission.index = 0
+        if leg_speeds_mps and len(leg_speeds_mps) != points.shape[0]:
+            return False, f"rejected: {len(leg_speeds_mps)} leg speeds for {points.shape[0]} waypoints"
+        if not all(math.isnan(v) or self._speed_ok(v) for v in leg_speeds_mps):
+            return False, f"rejected: a leg speed is outside (0, {_CRUISE_MAX_MPS:g}] m/s"
+        self.mission.load(points, tuple(float(v) for v in leg_speeds_mps))
         self._reached = set()
         if points.shape[0] == 0 and self.fsm.state in HOLDABLE:
             self._start_hold()
         return True, f"mission of {points.shape[0]} waypoints loaded"
+
+    @staticmethod
+    def _speed_ok(speed_mps: float) -> bool:
+        return speed_mps == BACK_TO_DEFAULT or 0.0 < speed_mps <= _CRUISE_MAX_MPS
+
+    def _set_speed(self, speed_mps: float) -> tuple[bool, str]:
+        if not self._speed_ok(speed_mps):
+            return False, f"rejected: {speed_mps:g} m/s is outside (0, {_CRUISE_MAX_MPS:g}]"
+        self.mission.set_speed(None if speed_mps == BACK_TO_DEFAULT else float(speed_mps))
+        return True, (f"cruise speed {speed_mps:g} m/s" if speed_mps != BACK_TO_DEFAULT
+                      else "cruise speed back to MPC_XY_CRUISE")
 
     def _motors_idle(self) -> ActuatorCmd:
         mode = "velocity" if self.config.control == "velocity" else "thrust"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -272,3 +273,57 @@ def test_set_current_skips_to_a_later_waypoint(link):
     gcs.await_message("MISSION_ITEM_REACHED", within_s=40, where=lambda m: m.seq == 3)
     assert flight.runner.telemetry[0].waypoints_reached == (2, 3)
     assert gcs.take("MISSION_ITEM_REACHED", lambda m: m.seq in (0, 1)) is None
+
+
+def _ground_speeds_by_leg(flight: Flight) -> dict[int, float]:
+    """The true horizontal ground speed (m/s) flown toward each waypoint, from the flight record: the
+    median over the middle third of the leg's time, clear of the turn before and the arrival after."""
+    rec = flight.runner.record
+    speed = np.hypot(rec["vel_mps"][:, 0, 0], rec["vel_mps"][:, 0, 1])
+    leg = rec["fsw_wp_index"][:, 0]
+    flying = np.isin(rec["fsw_state"][:, 0], [rec.state_names.index(s) for s in ("CRUISE", "WAYPOINT_TRACK")])
+    out = {}
+    for k in np.unique(leg[flying]):
+        ticks = np.flatnonzero(flying & (leg == k))
+        third = len(ticks) // 3
+        out[int(k)] = float(np.median(speed[ticks[third:len(ticks) - third]]))
+    return out
+
+
+def test_mission_speed_items_set_each_legs_cruise_speed(link):
+    """A mission of [wp0, DO_CHANGE_SPEED 6 m/s, wp1, DO_CHANGE_SPEED -2, wp2], as MAVSDK writes speed_m_s:
+    the leg to wp0 is flown at MPC_XY_CRUISE (3 m/s), the leg to wp1 at 6 m/s, the leg to wp2 at
+    3 m/s again (each within 0.5 m/s: the wind's gusts, σ 2 m/s, are fought off by the velocity loop), and
+    every waypoint is reached."""
+    flight, gcs = link
+    (lat0, lon0), (lat1, lon1), (lat2, lon2) = _lla(30.0, 0.0), _lla(30.0, 40.0), _lla(0.0, 40.0)
+    speed = lambda seq, v: gcs.mav.mission_item_int_encode(1, 1, seq, 2, 178, 0, 1, 1, v, -1, 0, 0, 0, math.nan, 0)
+    items = [gcs.waypoint(0, lat0, lon0, 8.0), speed(1, 6.0), gcs.waypoint(2, lat1, lon1, 8.0), speed(3, -2.0),
+             gcs.waypoint(4, lat2, lon2, 8.0)]
+    assert gcs.upload(items).type == 0
+    _airborne(flight, gcs)
+    assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
+    gcs.await_message("MISSION_ITEM_REACHED", within_s=60, where=lambda m: m.seq == 4)
+    fastest = _ground_speeds_by_leg(flight)
+    assert fastest[0] == pytest.approx(3.0, abs=0.5)
+    assert fastest[1] == pytest.approx(6.0, abs=0.5)
+    assert fastest[2] == pytest.approx(3.0, abs=0.5)
+    assert flight.runner.telemetry[0].waypoints_reached == (0, 1, 2)
+
+
+def test_change_speed_command_speeds_up_the_mission_in_flight(link):
+    """COMMAND_LONG DO_CHANGE_SPEED (ground speed 5 m/s, as MAVSDK's set_current_speed), sent as the vehicle
+    reaches the launch mission's first waypoint, is ACCEPTED after the next tick: the first leg was flown
+    at MPC_XY_CRUISE (3 m/s), the second at 5 m/s (each within 0.5). Speed 0 is DENIED with the reason
+    in a STATUSTEXT and changes nothing."""
+    flight, gcs = link
+    _airborne(flight, gcs)
+    assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
+    gcs.await_message("MISSION_ITEM_REACHED", within_s=30, where=lambda m: m.seq == 0)
+    assert gcs.command(178, 1, 5.0, -1).result == ACCEPTED
+    assert gcs.command(178, 1, 0.0, -1).result == DENIED
+    assert any("Speed change refused" in t for t in gcs.texts())
+    gcs.await_message("MISSION_ITEM_REACHED", within_s=30, where=lambda m: m.seq == 1)
+    speeds = _ground_speeds_by_leg(flight)
+    assert speeds[0] == pytest.approx(3.0, abs=0.5)
+    assert speeds[1] == pytest.approx(5.0, abs=0.5)

@@ -62,6 +62,8 @@ class FakePort:
         self.currents: list[int] = []
         self.refusals: dict[str, str] = {}
         self.missions: list[tuple] = []
+        self.leg_speeds: list[tuple] = []
+        self.speeds: list[float] = []
         self.injections: list[tuple[int, int, int]] = []
 
     def snapshot(self) -> VehicleSnapshot:
@@ -76,8 +78,13 @@ class FakePort:
             return False, self.refusals[name]
         return True, ""
 
-    def set_mission(self, waypoints_enu_m: tuple) -> None:
+    def set_mission(self, waypoints_enu_m: tuple, leg_speeds_mps: tuple = ()) -> None:
         self.missions.append(waypoints_enu_m)
+        self.leg_speeds.append(leg_speeds_mps)
+
+    def set_speed(self, speed_mps: float) -> tuple[bool, str]:
+        self.speeds.append(speed_mps)
+        return True, ""
 
     def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]:
         self.injections.append((unit, type, instance))
@@ -508,6 +515,66 @@ def test_download_returns_what_was_uploaded(rig):
         assert (got.seq, got.command, got.frame, got.x, got.y) == (want.seq, want.command, want.frame, want.x, want.y)
         assert got.z == pytest.approx(want.z, abs=1e-3)
     assert len(port.missions[0]) == 4      # the DO_CHANGE_SPEED is not a waypoint
+
+
+def speed_item(client: Client, seq: int, speed_mps: float, speed_type: float = 1.0) -> Any:
+    """A DO_CHANGE_SPEED mission item as MAVSDK writes one (frame MISSION, ground speed, no throttle)."""
+    return client.mav.mission_item_int_encode(1, 1, seq, 2, 178, 0, 1, speed_type, speed_mps, -1, 0, 0, 0,
+                                              math.nan, 0)
+
+
+def test_mission_speed_changes_reach_the_port_per_leg(rig):
+    """[speed 5, wp0, wp1, speed -2 (default), speed 50, wp2, speed -1 (none), wp3, speed 9]: the legs
+    change to 5, -, 20 (50 limited to MPC_XY_CRUISE's maximum; the later item of a pair wins), - m/s;
+    the last change, after the last waypoint, changes nothing. A mission with no change gives ()."""
+    client, port, endpoint = rig
+    wp = [mission_item(client, 0, p) for p in WAYPOINTS_ENU]
+    items = [speed_item(client, 0, 5.0), wp[0], wp[1], speed_item(client, 0, -2.0), speed_item(client, 0, 50.0),
+             wp[2], speed_item(client, 0, -1.0), wp[3], speed_item(client, 0, 9.0)]
+    (ack,) = of_type(upload(client, endpoint, [replace_seq(m, i) for i, m in enumerate(items)]), "MISSION_ACK")
+    assert ack.type == mavlink2.MAV_MISSION_ACCEPTED
+    legs = port.leg_speeds[-1]
+    assert legs[0] == 5.0 and math.isnan(legs[1]) and legs[2] == 20.0 and math.isnan(legs[3])
+    upload(client, endpoint, [mission_item(client, i, p) for i, p in enumerate(WAYPOINTS_ENU)])
+    assert port.leg_speeds[-1] == ()
+
+
+@pytest.mark.parametrize("speed_type, speed, error", [
+    (7.0, 5.0, mavlink2.MAV_MISSION_INVALID_PARAM1),
+    (math.nan, 5.0, mavlink2.MAV_MISSION_INVALID_PARAM1),
+    (1.0, 0.0, mavlink2.MAV_MISSION_INVALID_PARAM2),
+    (1.0, -3.0, mavlink2.MAV_MISSION_INVALID_PARAM2),
+    (1.0, math.nan, mavlink2.MAV_MISSION_INVALID_PARAM2),
+])
+def test_a_bad_speed_item_ends_the_upload_and_keeps_the_mission(rig, speed_type, speed, error):
+    """A DO_CHANGE_SPEED of an unknown speed type, or of no speed (0, NaN, a negative other than -1 and -2),
+    is refused with the parameter's MISSION_ACK error; the previous mission stays."""
+    client, port, endpoint = rig
+    upload(client, endpoint, [mission_item(client, i, p) for i, p in enumerate(WAYPOINTS_ENU)])
+    items = [mission_item(client, 0, WAYPOINTS_ENU[0]), speed_item(client, 1, speed, speed_type)]
+    (ack,) = of_type(upload(client, endpoint, items), "MISSION_ACK")
+    assert ack.type == error
+    assert len(port.missions) == 1 and len(endpoint.mission_items) == 4
+
+
+@pytest.mark.parametrize("params, result, asked", [
+    ((1, 6.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [6.0]),
+    ((0, 6.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [6.0]),        # airspeed: the same for a multicopter
+    ((1, 35.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [20.0]),      # limited to MPC_XY_CRUISE's maximum
+    ((1, -2.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [0.0]),       # back to MPC_XY_CRUISE
+    ((1, -1.0, -1), mavlink2.MAV_RESULT_ACCEPTED, []),          # no change: nothing asked
+    ((2, 1.0, -1), mavlink2.MAV_RESULT_UNSUPPORTED, []),        # climb speed: not adjustable
+    ((1, 0.0, -1), mavlink2.MAV_RESULT_DENIED, []),
+    ((1, math.nan, -1), mavlink2.MAV_RESULT_DENIED, []),
+    ((9, 5.0, -1), mavlink2.MAV_RESULT_DENIED, []),
+])
+def test_change_speed_command_asks_the_port_for_the_cruise_speed(rig, params, result, asked):
+    """COMMAND_LONG DO_CHANGE_SPEED (MAVSDK set_current_speed: ground speed, param2 m/s) is acked with
+    the result shown and passes the port the speed shown (m/s; 0 = the default)."""
+    client, port, endpoint = rig
+    (ack,) = acks(exchange(client, endpoint, command(client, 178, *params)))
+    assert (ack.command, ack.result) == (178, result)
+    assert port.speeds == asked
 
 
 def replace_seq(msg: Any, seq: int) -> Any:

@@ -1,6 +1,7 @@
 """Guidance laws: the desired velocity v_des (ENU, m/s) for each role (seed §3).
 
-- :class:`LeaderApf3d`: unit-vector command at the cruise speed toward the active
+- :class:`LeaderApf3d`: unit-vector command at the cruise speed (MPC_XY_CRUISE, or the mission's
+  speed: :meth:`WaypointSequencer.cruise_speed`) toward the active
   waypoint (the last one approached with the quadratic attraction so the leader
   stops on it), plus 3-D obstacle repulsion (eta).
 - :class:`FollowerApf3d`: the leader's velocity plus k_follow times the error to
@@ -45,10 +46,11 @@ class LeaderApf3d:
     def desired_velocity(self, pos: np.ndarray) -> np.ndarray:
         p = self.p
         target = self.mission.target
+        cruise_mps = self.mission.cruise_speed(p["MPC_XY_CRUISE"])
         if self.mission.on_final_leg:
-            v_att = apf.quadratic_attraction(pos, target, p["APF_K_ATT"], p["MPC_XY_CRUISE"])
+            v_att = apf.quadratic_attraction(pos, target, p["APF_K_ATT"], cruise_mps)
         else:
-            v_att = apf.cone_attraction(pos, target, p["MPC_XY_CRUISE"])
+            v_att = apf.cone_attraction(pos, target, cruise_mps)
         v_rep = apf.sphere_repulsion(pos, self.obstacles.centers, self.obstacles.radii,
                                      p["APF_ETA"], p["APF_RHO0"], p["APF_CLIP"])
         return v_att + v_rep
@@ -84,7 +86,7 @@ class SoloApf2d:
     def desired_velocity(self, pos: np.ndarray) -> np.ndarray:
         p = self.p
         goal = self.mission.target
-        v = apf.quadratic_attraction(pos, goal, p["APF_K_ATT"], p["MPC_XY_CRUISE"])
+        v = apf.quadratic_attraction(pos, goal, p["APF_K_ATT"], self.mission.cruise_speed(p["MPC_XY_CRUISE"]))
         v = v + apf.sphere_repulsion(pos, self.obstacles.centers, self.obstacles.radii,
                                      p["APF_K_AVOID_2D"], p["APF_RHO0"], p["APF_CLIP"])
         v = v + apf.wall_repulsion(pos, self.x_half_m, self.y_half_m,

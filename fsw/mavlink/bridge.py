@@ -136,9 +136,18 @@ class MavlinkBridge:
             self._queued.append(Command(name, seq))
         return seq
 
-    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None:
+    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = ()) -> None:
         self._next_seq += 1
-        self._queued.append(Command("set_mission", self._next_seq, tuple(waypoints_enu_m)))
+        self._queued.append(Command("set_mission", self._next_seq, tuple(waypoints_enu_m),
+                                    leg_speeds_mps=tuple(leg_speeds_mps)))
+
+    def set_speed(self, speed_mps: float) -> int:
+        """Queue the speed change for the next tick; its seq is the endpoint's ticket."""
+        seq = self._next_seq
+        self._next_seq += 1
+        self._tickets[seq] = seq
+        self._queued.append(Command("set_speed", seq, speed_mps=float(speed_mps)))
+        return seq
 
     def set_current(self, waypoint: int) -> None:
         self._next_seq += 1

@@ -48,7 +48,8 @@ Tap = Callable[[str, float, bytes], None]
 RESULT_ACCEPTED, RESULT_TEMP_REJECTED, RESULT_DENIED, RESULT_UNSUPPORTED, RESULT_FAILED = 0, 1, 2, 3, 4
 # MAV_MISSION_RESULT
 MISSION_ACCEPTED, MISSION_ERROR, MISSION_UNSUPPORTED_FRAME, MISSION_UNSUPPORTED = 0, 1, 2, 3
-MISSION_NO_SPACE, MISSION_INVALID_PARAM5, MISSION_INVALID_PARAM6, MISSION_INVALID_PARAM7 = 4, 10, 11, 12
+MISSION_NO_SPACE, MISSION_INVALID_PARAM1, MISSION_INVALID_PARAM2 = 4, 6, 7
+MISSION_INVALID_PARAM5, MISSION_INVALID_PARAM6, MISSION_INVALID_PARAM7 = 10, 11, 12
 MISSION_INVALID_SEQUENCE = 13
 # MAV_SEVERITY
 SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
@@ -66,6 +67,11 @@ MISSION_COMMANDS = frozenset({16, 22, 20, 178, 21})   # + NAV_RTL, DO_CHANGE_SPE
 FRAME_GLOBAL_ABS = frozenset({0, 5})                  # GLOBAL, GLOBAL_INT: z is AMSL
 FRAME_GLOBAL_REL = frozenset({3, 6})                  # GLOBAL_RELATIVE_ALT(_INT): z above home
 FRAME_MISSION = 2
+# DO_CHANGE_SPEED: param1 speed type (0 air, 1 ground: both the horizontal cruise speed of a multicopter;
+# 2 climb, 3 descent: not adjustable here), param2 m/s, -1 no change, -2 back to the default.
+SPEED_TYPES_CRUISE, SPEED_TYPES = frozenset({0, 1}), frozenset({0, 1, 2, 3})
+SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0
+SPEED_MAX_MPS = PARAM_TABLE["MPC_XY_CRUISE"].max     # faster requests are flown at this (PX4 limits too)
 
 # MAV_STATE_* stay in modes; MAV_SYS_STATUS_SENSOR bits:
 SENSOR_GYRO, SENSOR_ACCEL, SENSOR_MAG, SENSOR_BARO, SENSOR_GPS = 0x1, 0x2, 0x4, 0x8, 0x20
@@ -131,7 +137,9 @@ class VehiclePort(Protocol):
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> tuple[bool, str] | int: ...
 
-    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...]) -> None: ...
+    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = ()) -> None: ...
+
+    def set_speed(self, speed_mps: float) -> tuple[bool, str] | int: ...
 
     def set_current(self, waypoint: int) -> None: ...
 
@@ -553,6 +561,7 @@ class MavlinkEndpoint:
             M.MAV_CMD_SET_MESSAGE_INTERVAL: self._cmd_set_interval,
             M.MAV_CMD_INJECT_FAILURE: self._cmd_inject_failure,
             M.MAV_CMD_DO_REPOSITION: self._cmd_reposition,
+            M.MAV_CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
         }
 
     def _dispatch_command(self, msg: Any, params: tuple[float, ...]) -> None:
@@ -614,6 +623,22 @@ class MavlinkEndpoint:
             return RESULT_DENIED, None
         alt = alt_m if math.isfinite(alt_m) else here_alt
         return self._cmd_port("goto", lla_to_enu(self.origin, lat, lon, alt))
+
+    def _cmd_change_speed(self, p: tuple[float, ...]) -> tuple[Any, None]:
+        """DO_CHANGE_SPEED: the cruise speed from now until the mission's next change (PX4 in a mission).
+        Air and ground speed are one for a multicopter; climb and descent speeds are not adjustable."""
+        speed_type, speed = (round(p[0]) if math.isfinite(p[0]) else -1), p[1]
+        if speed_type not in SPEED_TYPES_CRUISE:
+            return (RESULT_UNSUPPORTED if speed_type in SPEED_TYPES else RESULT_DENIED), None
+        if speed == SPEED_NO_CHANGE:
+            return RESULT_ACCEPTED, None
+        if not (speed == SPEED_DEFAULT or (math.isfinite(speed) and speed > 0.0)):
+            self._pending_texts.append((SEV_WARNING, f"Speed change refused: {speed:g} m/s"))
+            return RESULT_DENIED, None
+        answer = self.port.set_speed(0.0 if speed == SPEED_DEFAULT else min(speed, SPEED_MAX_MPS))
+        if isinstance(answer, int) and not isinstance(answer, bool):
+            return _Deferred(answer, "set_speed"), None
+        return (RESULT_ACCEPTED if answer[0] else RESULT_DENIED), None
 
     def _cmd_set_interval(self, p: tuple[float, ...]) -> tuple[int, None]:
         msg_id = round(p[0]) if math.isfinite(p[0]) else -1
@@ -714,7 +739,8 @@ class MavlinkEndpoint:
         self._items = items
         self._reached_sent = set()
         self._last_mission_seq = None
-        self.port.set_mission(tuple(self._item_enu(it) for it in items if it.command in MISSION_NAV_WITH_POSITION))
+        self.port.set_mission(tuple(self._item_enu(it) for it in items if it.command in MISSION_NAV_WITH_POSITION),
+                              _leg_speeds(items))
 
     def _item_enu(self, item: MissionItem) -> Vec3:
         alt_m = item.z + self.origin.alt_m if item.frame in FRAME_GLOBAL_REL else item.z
@@ -847,10 +873,34 @@ def _param_id(raw: Any) -> str:
     return text.split("\x00", 1)[0]
 
 
+def _leg_speeds(items: tuple[MissionItem, ...]) -> tuple[float, ...]:
+    """The cruise speed each NAV waypoint's leg changes to (m/s; NaN none, 0 back to the default),
+    from the DO_CHANGE_SPEED items met on the way to it; () when the mission changes none."""
+    legs: list[float] = []
+    pending = math.nan
+    for item in items:
+        if item.command == 178 and round(item.params[0]) in SPEED_TYPES_CRUISE:
+            speed = item.params[1]
+            if speed == SPEED_DEFAULT:
+                pending = 0.0
+            elif speed > 0.0:
+                pending = min(speed, SPEED_MAX_MPS)
+        elif item.command in MISSION_NAV_WITH_POSITION:
+            legs.append(pending)
+            pending = math.nan
+    return tuple(legs) if any(not math.isnan(v) for v in legs) else ()
+
+
 def _item_error(item: MissionItem) -> int | None:
     """The MAV_MISSION_RESULT refusing an item, or None if it is acceptable."""
     if item.command not in MISSION_COMMANDS:
         return MISSION_UNSUPPORTED
+    if item.command == 178:
+        if not (math.isfinite(item.params[0]) and round(item.params[0]) in SPEED_TYPES):
+            return MISSION_INVALID_PARAM1
+        speed = item.params[1]
+        if not (speed in (SPEED_NO_CHANGE, SPEED_DEFAULT) or (math.isfinite(speed) and speed > 0.0)):
+            return MISSION_INVALID_PARAM2
     if item.command in (20, 178):     # NAV_RTL, DO_CHANGE_SPEED: no position
         ok_frames = FRAME_GLOBAL_ABS | FRAME_GLOBAL_REL | {FRAME_MISSION}
         return None if item.frame in ok_frames else MISSION_UNSUPPORTED_FRAME
