@@ -1,6 +1,8 @@
 """Lockstep over the CAN bus: the flight software flown through the ICD's frames, SYNC and ACK."""
 import json
 
+import pytest
+
 from harness import summary_without_wall_clock as _summary
 from simhost.cli import main
 
@@ -76,3 +78,40 @@ def test_candump_of_a_run_has_every_sync_and_ack(tmp_path):
     assert all(not f.is_rx for f in syncs) and all(f.is_rx for f in acks)
     assert all(abs(f.timestamp * 100 - round(f.timestamp * 100)) < 1e-6 for f in syncs)
     assert {f.channel for f in frames} == {"vcan0"}
+
+
+def test_a_rigs_own_socketcand_server_by_configuration_alone(tmp_path):
+    """`--fsw-process --can socketcand:127.0.0.1:PORT:rig{N}` flies over a socketcand server the rig
+    already runs (a SocketcandHub standing in for the daemon, serving channel rig0) instead of a
+    private hub: every frame of the flight crosses that server (its counters: more than one SYNC, one
+    ACK and one IMU frame per tick), and the summary equals the in-process --bus virtual one."""
+    from simhost.can.socketcand_hub import SocketcandHub
+
+    daemon = SocketcandHub("127.0.0.1", 0, ["rig0"])
+    port = daemon.start()
+    one, rig = tmp_path / "one.json", tmp_path / "rig.json"
+    try:
+        assert main(["run", "scenarios/mission_single.toml", "--quiet", "--fsw-process", "--json", str(rig),
+                     "--can", f"socketcand:127.0.0.1:{port}:rig{{N}}"]) == 0
+        frames = daemon.stats().frames_received
+    finally:
+        daemon.stop()
+    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(one)]) == 0
+    ticks = round(json.loads(rig.read_text())["sim_time_s"] / 0.01)
+    assert frames > 3 * ticks
+    assert _summary(one) == _summary(rig)
+
+
+@pytest.mark.parametrize("args, reason", [
+    (["--fsw-process", "--can", "virtual:v{N}"], "virtual buses live in one process"),
+    (["--fsw-process", "--can", "socketcan:vcan0"], "need a bus each: put {N}"),
+    (["--fsw-process", "--can", "socketcand:10.0.0.7:29536:vcan{N}"], "not a loopback"),
+    (["--fsw-process", "--can", "socketcand:127.0.0.1:vcan{N}"], "expected socketcand:HOST:PORT:CHANNEL"),
+    (["--fsw-process", "--can", "pcan:PCAN_USBBUS{N}"], "is not one of"),
+    (["--can", "socketcan:vcan{N}"], "add --fsw-process"),
+])
+def test_bad_rig_buses_are_refused_before_anything_starts(args, reason, capsys):
+    """debris3d (7 vehicles) with a --can that cannot give each flight computer its own bus across
+    processes, or without --fsw-process: exit 2 with the reason, no process started."""
+    assert main(["run", "scenarios/debris3d.toml", "--quiet", *args]) == 2
+    assert reason in capsys.readouterr().err

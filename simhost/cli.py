@@ -6,13 +6,16 @@ and prints its summary. ``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (s
 repeated. ``--param`` sets one of the flight software's parameters at launch, over the scenario's
 ``[fsw.params]`` (e.g. the wider timing allowances a free-running flight on a general-purpose host needs:
 see simhost.freerun); a name not in the table, or a value outside its range, is refused.
-``--fsw-process`` runs one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1.
+``--fsw-process`` runs one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1, or with
+``--can TEMPLATE`` over a rig's own buses (``socketcan:vcan{N}``, ``socketcand:HOST:PORT:CHANNEL{N}`` for a
+socketcand daemon; ``{N}`` is the vehicle id).
 Exit status: 0 when every check of the scenario passes, 1 when one fails, 2 on bad input, 130 when
 interrupted (Ctrl-C: the flight-software processes are stopped first).
 
-``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process] [--clock lockstep|wall]
-[--param NAME=VALUE]... [--duration S] [--seed N] [--json PATH] [--tlog DIR] [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink
-endpoint open (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
+``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process [--can TEMPLATE]]
+[--clock lockstep|wall] [--param NAME=VALUE]... [--duration S] [--seed N] [--json PATH] [--tlog DIR]
+[--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink endpoint open
+(vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
 """
 from __future__ import annotations
 
@@ -22,7 +25,9 @@ import sys
 from typing import Sequence
 
 from fsw.params import ParamError, ParamStore
+from simhost.can.transports import rig_buses
 from simhost.faults.spec import FaultSpecError, check_vehicle, parse_fault
+from simhost.fsw_process import FswProcessOptions
 from simhost.runner import LockstepRunner
 from simhost.scenario import Scenario, ScenarioError, load_scenario
 from simhost.sinks.summary import build_summary, format_table, write_json
@@ -63,6 +68,7 @@ def _parser() -> argparse.ArgumentParser:
                           "python-can virtual CAN bus per vehicle with the ICD's frames, SYNC and ACK (virtual)")
     run.add_argument("--fsw-process", action="store_true",
                      help="one flight-software process per vehicle (python -m fsw), over a socketcand hub")
+    _add_can_option(run)
     run.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
                      help="lockstep (SYNC/ACK, simulated time) or wall (free-running, needs --fsw-process)")
     run.add_argument("--json", metavar="PATH", help="write the JSON summary here")
@@ -77,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     srv.add_argument("--bind-port", type=int, default=14580,
                      help="vehicle 0's own UDP port (+N; default 14580 as PX4 SITL)")
     srv.add_argument("--fsw-process", action="store_true", help="one flight-software process per vehicle")
+    _add_can_option(srv)
     srv.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
                      help="lockstep paced to the wall clock (default) or free-running (needs --fsw-process)")
     _add_param_option(srv)
@@ -86,6 +93,24 @@ def _parser() -> argparse.ArgumentParser:
     srv.add_argument("--tlog", metavar="DIR", help="write each vehicle's MAVLink traffic to DIR/vehicleN.tlog")
     srv.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (--fsw-process)")
     return p
+
+
+def _add_can_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--can", metavar="TEMPLATE",
+                        help="with --fsw-process: the rig's own CAN buses instead of a private socketcand hub, "
+                             "{N} = vehicle id: socketcan:vcan{N} or socketcand:HOST:PORT:CHANNEL{N}")
+
+
+def _check_can(command: str, args: argparse.Namespace, scenario: Scenario) -> None:
+    if args.can is None:
+        return
+    if not args.fsw_process:
+        raise _UsageError(f"fsil {command}: --can {args.can}: the buses are for flight-software processes: "
+                          "add --fsw-process")
+    try:
+        rig_buses(args.can, scenario.vehicle_ids)
+    except ValueError as exc:
+        raise _UsageError(f"fsil {command}: --can {exc}") from None
 
 
 def _add_param_option(parser: argparse.ArgumentParser) -> None:
@@ -135,6 +160,7 @@ def _write_buses(record, tlog_dir: str | None, candump_path: str | None) -> list
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load("run", args.scenario, args.param)
+    _check_can("run", args, scenario)
     if args.clock == "wall" and not args.fsw_process:
         raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
                           "keeps its own clock in its own process)")
@@ -153,11 +179,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         check_vehicle(spec, scenario.n_vehicles)
     show_progress = not args.quiet and sys.stderr.isatty()
     if args.clock == "wall":
-        from simhost.freerun import FreeRunner     # the free-running loop, only when asked for
-        runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump))
+        from simhost.freerun import FreeRunner, FreeRunOptions     # the free-running loop, only when asked for
+        runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump),
+                            options=FreeRunOptions(can_bus=args.can))
     else:
         runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus,
-                                fsw_process=args.fsw_process, capture_buses=bool(args.candump))
+                                fsw_process=args.fsw_process, capture_buses=bool(args.candump),
+                                process_options=FswProcessOptions(can_bus=args.can))
     record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
     if show_progress:
         sys.stderr.write("\n")
@@ -182,6 +210,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_serve(args: argparse.Namespace) -> int:
     from simhost.serve import DEFAULT_SERVE_DURATION_S, ServeOptions, serve
     scenario = _load("serve", args.scenario, args.param)
+    _check_can("serve", args, scenario)
     _check_seed("serve", args.seed)
     if not 0.01 <= args.speed <= 1000.0:
         raise _UsageError(f"fsil serve: --speed {args.speed} is outside [0.01, 1000]")
@@ -203,7 +232,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     if not 0 < duration <= 36_000:
         raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
     options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
-                           fsw_process=args.fsw_process, clock=args.clock,
+                           fsw_process=args.fsw_process, clock=args.clock, can_bus=args.can,
                            duration_s=duration, seed=args.seed, capture_buses=bool(args.tlog or args.candump))
     result = serve(scenario, options, announce=lambda line: print(line, flush=True))
     summary = build_summary(result.record)

@@ -130,12 +130,14 @@ GENERAL_PURPOSE_HOST_PARAMS: dict[str, float] = {
 class FreeRunOptions:
     """``dead_after_s``: wall seconds without an actuator command after which a vehicle's flight
     computer is declared dead (also how long it may wait for the first rig message).
+    ``can_bus``: a ``--can`` template for a rig's own buses (:func:`simhost.can.transports.rig_buses`).
     ``realtime``: run the simulator's threads at SCHED_FIFO ``rt_priority`` where permitted (the
     flight computers ask for it themselves, at their WallClock's priority 50)."""
 
     dead_after_s: float = 10.0
     realtime: bool = True
     rt_priority: int = 40
+    can_bus: str | None = None     # the rig's own buses (FswProcessOptions.can_bus); None: a private hub
 
 
 class RealtimeThreads:
@@ -279,7 +281,8 @@ class FreeRunner:
         self.world = LockstepRunner(scenario, seed, extra_faults, fsw_process=True, capture_buses=capture_buses,
                                     mavlink=mavlink,
                                     process_options=FswProcessOptions(clock="wall",
-                                                                      wait_s=self.options.dead_after_s))
+                                                                      wait_s=self.options.dead_after_s,
+                                                                      can_bus=self.options.can_bus))
         self.stop = stop
         self.processes = self.world.fleet.processes
         try:

@@ -2,10 +2,11 @@
 
 Interface:
 - :class:`FswProcessOptions` ``(clock="lockstep", mavlink=False, gcs_port_base=14540,
-  bind_port_base=14580, origin_lla=..., startup_timeout_s=30, wait_s=10)``.
+  bind_port_base=14580, origin_lla=..., startup_timeout_s=30, wait_s=10, can_bus=None)``.
 - :class:`FswProcesses` ``(configs, params, options)``: ``start() -> list[can.BusABC]`` starts a
-  :class:`~simhost.can.socketcand_hub.SocketcandHub` on 127.0.0.1 with one channel per vehicle,
-  launches ``python -m fsw --rig stdio`` per vehicle on its channel, waits for every
+  :class:`~simhost.can.socketcand_hub.SocketcandHub` on 127.0.0.1 with one channel per vehicle
+  (or, with ``can_bus``, uses the rig's buses: :func:`~simhost.can.transports.rig_buses`),
+  launches ``python -m fsw --rig stdio`` per vehicle on its bus, waits for every
   :class:`~fsw.rig.RigHello`, and returns the simulator's end of each bus (vehicle order).
   ``send(ticks)`` writes one :class:`~fsw.rig.RigTick` per vehicle; ``reports() ->
   list[RigReport]`` reads one per vehicle; ``stop() -> list[RigFinal | None]`` sends RigStop,
@@ -35,7 +36,7 @@ import can
 from fsw.interface import DEFAULT_ORIGIN_LLA, VehicleConfig
 from fsw.rig import RigFinal, RigHello, RigReport, RigStop, RigTick, config_to_json, read_message, write_message
 from simhost.can.socketcand_hub import SocketcandHub
-from simhost.can.transports import BusConfig, open_bus
+from simhost.can.transports import BusConfig, open_bus, rig_buses
 
 
 
@@ -55,6 +56,7 @@ class FswProcessOptions:
     origin_lla: tuple[float, float, float] = DEFAULT_ORIGIN_LLA
     startup_timeout_s: float = 30.0
     wait_s: float = 10.0
+    can_bus: str | None = None     # a --can template ({N}: vehicle id) for a rig's own buses; None: a private hub
 
 
 class _Child:
@@ -111,19 +113,23 @@ class FswProcesses:
 
     def start(self) -> list[can.BusABC]:
         ids = [c.vehicle_id for c in self.configs]
-        self.hub = SocketcandHub("127.0.0.1", 0, [self.channel(vid) for vid in ids])
-        port = self.hub.start()
+        if self.options.can_bus is not None:
+            buses = rig_buses(self.options.can_bus, ids)
+        else:
+            self.hub = SocketcandHub("127.0.0.1", 0, [self.channel(vid) for vid in ids])
+            port = self.hub.start()
+            buses = [BusConfig("socketcand", self.channel(vid), "127.0.0.1", port) for vid in ids]
         try:
-            for config in self.configs:
-                self._children.append(self._launch(config, port))
+            for config, bus in zip(self.configs, buses):
+                self._children.append(self._launch(config, bus))
             self._await_hellos()
-            self._buses = [open_bus(BusConfig("socketcand", self.channel(vid), "127.0.0.1", port)) for vid in ids]
+            self._buses = [open_bus(bus) for bus in buses]
         except BaseException:
             self.close()
             raise
         return list(self._buses)
 
-    def _launch(self, config: VehicleConfig, hub_port: int) -> _Child:
+    def _launch(self, config: VehicleConfig, bus: BusConfig) -> _Child:
         vid = config.vehicle_id
         opts = self.options
         config_path = Path(self._dir.name) / f"vehicle{vid}.json"
@@ -131,7 +137,7 @@ class FswProcesses:
         stderr_path = Path(self._dir.name) / f"vehicle{vid}.stderr"
         lat, lon, alt = opts.origin_lla
         argv = [sys.executable, "-m", "fsw", "--vehicle", str(vid), "--config", str(config_path),
-                "--can", f"socketcand:127.0.0.1:{hub_port}:{self.channel(vid)}", "--rig", "stdio",
+                "--can", bus.spec, "--rig", "stdio",
                 "--clock", opts.clock, "--origin", f"{lat!r},{lon!r},{alt!r}", "--wait-s", str(opts.wait_s)]
         if opts.mavlink:
             argv += ["--mavlink", str(opts.gcs_port_base + vid), "--mavlink-bind", str(opts.bind_port_base + vid)]

@@ -16,6 +16,7 @@ Nothing here reads the wall clock except to report the run's real-time factor.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -166,8 +167,8 @@ class LockstepRunner:
         if fsw_process:
             options = process_options or FswProcessOptions()
             if mavlink is not None:
-                options = FswProcessOptions(options.clock, True, mavlink.gcs_port_base, mavlink.bind_port_base,
-                                            mavlink.origin_lla, options.startup_timeout_s, options.wait_s)
+                options = dataclasses.replace(options, mavlink=True, gcs_port_base=mavlink.gcs_port_base,
+                                              bind_port_base=mavlink.bind_port_base, origin_lla=mavlink.origin_lla)
             self.vehicles = []
             self.fleet = ProcessFleet(FswProcesses(configs, dict(scenario.params), options), ids, can_tap)
         else:

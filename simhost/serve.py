@@ -40,6 +40,7 @@ class ServeOptions:
     duration_s: float = DEFAULT_SERVE_DURATION_S
     seed: int | None = None
     capture_buses: bool = False
+    can_bus: str | None = None        # with fsw_process: the rig's own buses (a --can template); None: a private hub
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +88,8 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
     runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process,
                             bus="virtual" if options.fsw_process else "direct", mavlink=mavlink,
                             capture_buses=options.capture_buses,
-                            process_options=FswProcessOptions(wait_s=30.0) if options.fsw_process else None)
+                            process_options=(FswProcessOptions(wait_s=30.0, can_bus=options.can_bus)
+                                             if options.fsw_process else None))
     runner.end_conditions = False
     flag.install()
     try:
@@ -111,11 +113,11 @@ def _announce_links(scenario: Scenario, options: ServeOptions, announce: Callabl
 def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
                   announce: Callable[[str], None]) -> ServeResult:
     """Free-running flight computers (``--clock wall``): the simulator on the wall clock at x1."""
-    from simhost.freerun import FreeRunner      # the free-running loop, only when asked for
+    from simhost.freerun import FreeRunner, FreeRunOptions      # the free-running loop, only when asked for
     if options.speed != 1.0:
         raise ValueError(f"serve --clock wall runs in real time; --speed {options.speed:g} is not 1")
     runner = FreeRunner(scenario, seed=options.seed, capture_buses=options.capture_buses, mavlink=mavlink,
-                        stop=flag.event)
+                        stop=flag.event, options=FreeRunOptions(can_bus=options.can_bus))
     runner.world.end_conditions = False
     flag.install()
     try:

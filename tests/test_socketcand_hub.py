@@ -312,3 +312,17 @@ def test_throughput_of_10000_frames_between_two_clients(connect) -> None:
     transmit.join(timeout=RECV_TIMEOUT_S)
     assert [int.from_bytes(m.data, "big") for m in received] == list(range(n_frames))
     print(f"\nsocketcand hub: {n_frames} frames one way in {elapsed_s:.3f} s = {n_frames / elapsed_s:,.0f} frames/s")
+
+
+@pytest.mark.parametrize("text", ["socketcand:127.0.0.1:29536:vcan3", "socketcan:can0", "virtual:fsil-v2"])
+def test_a_bus_spec_reads_and_writes_the_flight_computers_can_form(text: str) -> None:
+    """BusConfig.parse and .spec are inverse on the `python -m fsw --can` forms."""
+    assert BusConfig.parse(text).spec == text
+
+
+def test_rig_buses_give_each_vehicle_its_own_channel() -> None:
+    """{N} becomes the vehicle id: socketcan:vcan{N} for vehicles 0, 1, 6 is vcan0, vcan1, vcan6."""
+    buses = transports.rig_buses("socketcan:vcan{N}", [0, 1, 6])
+    assert [(b.interface, b.channel) for b in buses] == [("socketcan", "vcan0"), ("socketcan", "vcan1"),
+                                                         ("socketcan", "vcan6")]
+    assert transports.rig_buses("socketcan:can0", [0])[0].channel == "can0"    # one vehicle: no {N} needed

@@ -6,6 +6,11 @@ Interface
   python-can interface to open, validated on construction (ValueError).
 - :func:`open_bus` ``(config) -> can.BusABC``: opens it. The caller owns the bus
   and calls ``shutdown()``.
+- ``BusConfig.parse(text)`` reads the ``python -m fsw --can`` form (``virtual:CHANNEL``,
+  ``socketcand:HOST:PORT:CHANNEL``, ``socketcan:CHANNEL``); ``config.spec`` writes it.
+- :func:`rig_buses` ``(template, vehicle_ids) -> list[BusConfig]``: the buses of a rig that has
+  its own (``fsil run --fsw-process --can TEMPLATE``): ``{N}`` in the template is the vehicle id,
+  e.g. ``socketcan:vcan{N}`` or ``socketcand:127.0.0.1:29536:vcan{N}`` (a socketcand daemon).
 
 Interfaces
 ----------
@@ -55,6 +60,28 @@ class BusConfig:
         elif self.host is not None or self.port is not None:
             raise ValueError(f"interface {self.interface!r} takes no host or port")
 
+    @classmethod
+    def parse(cls, text: str) -> BusConfig:
+        """The ``--can`` form; ValueError naming the text and what is wrong."""
+        parts = text.split(":")
+        try:
+            if parts[0] == "socketcand" and len(parts) == 4:
+                if not parts[2].isdigit() or not 1 <= int(parts[2]) <= 65535:
+                    raise ValueError(f"port {parts[2]!r} is not 1..65535")
+                return cls("socketcand", parts[3], parts[1], int(parts[2]))
+            if len(parts) == 2:
+                return cls(parts[0], parts[1])
+        except ValueError as exc:
+            raise ValueError(f"{text}: {exc}") from None
+        raise ValueError(f"{text}: expected socketcand:HOST:PORT:CHANNEL, socketcan:CHANNEL or virtual:CHANNEL")
+
+    @property
+    def spec(self) -> str:
+        """The ``--can`` form of this bus (what ``python -m fsw --can`` takes)."""
+        if self.interface == "socketcand":
+            return f"socketcand:{self.host}:{self.port}:{self.channel}"
+        return f"{self.interface}:{self.channel}"
+
 
 def _check_interface(interface: str) -> None:
     if interface == "udp_multicast":
@@ -72,6 +99,20 @@ def _check_endpoint(interface: str, host: str | None, port: int | None) -> None:
     require_loopback_ipv4(host)
     if not 1 <= port <= 65535:
         raise ValueError(f"port {port} is outside 1..65535")
+
+
+def rig_buses(template: str, vehicle_ids: list[int]) -> list[BusConfig]:
+    """One bus per vehicle from a ``--can`` template whose ``{N}`` is the vehicle id. Refused
+    (ValueError): a malformed or unsupported spec, ``virtual`` (it does not cross processes), and a
+    template without ``{N}`` for more than one vehicle (the ICD's ids are the same on every bus)."""
+    if "{N}" not in template and len(vehicle_ids) > 1:
+        raise ValueError(f"{template}: {len(vehicle_ids)} vehicles need a bus each: put {{N}} (the vehicle id) "
+                         "in the channel, e.g. socketcan:vcan{N}")
+    buses = [BusConfig.parse(template.replace("{N}", str(vid))) for vid in vehicle_ids]
+    if buses and buses[0].interface == "virtual":
+        raise ValueError(f"{template}: python-can's virtual buses live in one process; the flight-software "
+                         "processes need socketcand or socketcan")
+    return buses
 
 
 def open_bus(config: BusConfig) -> can.BusABC:
