@@ -201,7 +201,10 @@ class Command:
     ``set_mission`` may carry ``leg_speeds_mps``, one per waypoint: the cruise speed (m/s) the mission
     changes to on the way to it (MAVLink's DO_CHANGE_SPEED items; NaN: no change, 0: back to
     MPC_XY_CRUISE). ``set_speed`` flies the mission at ``speed_mps`` (m/s; 0: back to MPC_XY_CRUISE)
-    from now until its next change.
+    from now until its next change. ``end_action`` is what ``set_mission``'s mission does when its last
+    waypoint is reached: ``"rtl"`` return home (the scenarios' missions, and a MAVLink mission ending
+    in NAV_RTL), ``"land"`` land there (one ending in NAV_LAND), ``"hold"`` hold there (any other
+    MAVLink mission: PX4 loiters).
     """
 
     name: str
@@ -210,6 +213,7 @@ class Command:
     index: int = 0
     leg_speeds_mps: tuple[float, ...] = ()
     speed_mps: float = 0.0
+    end_action: str = "rtl"
 
 
 @dataclass(frozen=True, slots=True)
@@ -241,7 +245,8 @@ class FswEvent:
 
     kinds: ``transition`` (data: src, dst, event, guards, accepted), ``fault`` (data:
     fault_id, detector, source, reason), ``recovery`` (data: action, target, fault_id),
-    ``waypoint_reached`` (detail: the index), ``home_set``, ``touchdown``.
+    ``waypoint_reached`` (detail: the index), ``mission_hold`` (the last waypoint of a mission that
+    ends in a hold was reached), ``home_set``, ``touchdown``.
     """
 
     t_s: float

@@ -70,6 +70,7 @@ COMMAND_GOALS = {
 }
 # The phases a hold can pause (airborne, flying toward or along the mission).
 _CRUISE_MAX_MPS = PARAM_TABLE["MPC_XY_CRUISE"].max    # the fastest a mission or a GCS may ask for
+MISSION_END_ACTIONS = ("rtl", "land", "hold")
 HOLDABLE = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
 _HOLD_ENDS = frozenset({State.IDLE, State.RETURN_TO_HOME, State.LAND, State.EMERGENCY, State.SAFE_MODE})
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
@@ -144,6 +145,7 @@ class FlightSoftware:
         self._frame_ready = False
         self.home_m: np.ndarray | None = None
         self._phase_anchor_m: np.ndarray | None = None   # where TAKEOFF or LAND holds x, y
+        self._landing_at_mission_end = False             # LAND asked for by a mission ending in NAV_LAND
         self._history_seen = 0
         self._radio_links: set[str] = set()
         self._gcs_registered = False
@@ -293,7 +295,7 @@ class FlightSoftware:
         here; the rest are events of the flight-phase machine."""
         state = self.fsm.state
         if cmd.name == "set_mission":
-            return self._set_mission(cmd.waypoints_m, cmd.leg_speeds_mps)
+            return self._set_mission(cmd.waypoints_m, cmd.leg_speeds_mps, cmd.end_action)
         if cmd.name == "set_current":
             if not 0 <= cmd.index < len(self.mission.waypoints):
                 return False, f"rejected: no waypoint {cmd.index} in a mission of {len(self.mission.waypoints)}"
@@ -336,7 +338,8 @@ class FlightSoftware:
         self.holding = True
         self._hold_point_m = None     # taken where guidance first holds
 
-    def _set_mission(self, waypoints_m: tuple, leg_speeds_mps: tuple = ()) -> tuple[bool, str]:
+    def _set_mission(self, waypoints_m: tuple, leg_speeds_mps: tuple = (),
+                     end_action: str = "rtl") -> tuple[bool, str]:
         """Replace the mission; it starts again from its first waypoint. An empty mission while
         flying one holds the vehicle where it is, so that it does not count as complete."""
         points = np.asarray(waypoints_m, dtype=float).reshape(-1, 3)
@@ -346,7 +349,9 @@ class FlightSoftware:
             return False, f"rejected: {len(leg_speeds_mps)} leg speeds for {points.shape[0]} waypoints"
         if not all(math.isnan(v) or self._speed_ok(v) for v in leg_speeds_mps):
             return False, f"rejected: a leg speed is outside (0, {_CRUISE_MAX_MPS:g}] m/s"
-        self.mission.load(points, tuple(float(v) for v in leg_speeds_mps))
+        if end_action not in MISSION_END_ACTIONS:
+            return False, f"rejected: mission end {end_action!r} is not one of {MISSION_END_ACTIONS}"
+        self.mission.load(points, tuple(float(v) for v in leg_speeds_mps), end_action)
         self._reached = set()
         if points.shape[0] == 0 and self.fsm.state in HOLDABLE:
             self._start_hold()
@@ -462,7 +467,21 @@ class FlightSoftware:
         if progress >= 1 and self.fsm.state is State.CRUISE:
             self._raise(Event.FIRST_WAYPOINT_REACHED, "first waypoint reached")
         if progress >= len(self.mission.waypoints):
+            self._end_mission(t_s)
+
+    def _end_mission(self, t_s: float) -> None:
+        """The last waypoint is reached: return home, land there, or hold there (as PX4 loiters at the end
+        of a mission without a return). A follower ends as its leader's progress says."""
+        action = self.mission.end_action if self._flies_own_mission else "rtl"
+        if action == "rtl":
             self._raise(Event.MISSION_COMPLETE, "last waypoint reached")
+        elif action == "land":
+            self._landing_at_mission_end = True
+            self._raise(Event.LAND, "last waypoint reached: the mission ends in a landing")
+        elif not self.holding:
+            self._start_hold()
+            self._hold_point_m = self.mission.waypoints[-1].copy() if len(self.mission.waypoints) else None
+            self._events.append(FswEvent(t_s, "mission_hold", "last waypoint reached: holding there"))
 
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
         heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets]
@@ -591,6 +610,10 @@ class FlightSoftware:
                 self._phase_anchor_m = None
                 if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home_m is not None:
                     self._phase_anchor_m = self.home_m.copy()
+                elif rec.dst is State.LAND and rec.event is Event.LAND and self._landing_at_mission_end:
+                    self._phase_anchor_m = self.mission.waypoints[-1].copy()   # on the point, not short of it
+            if rec.event is Event.LAND:
+                self._landing_at_mission_end = False
         self._history_seen = len(self.fsm.history)
 
     def _telemetry(self) -> Telemetry:

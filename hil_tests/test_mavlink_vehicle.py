@@ -148,7 +148,9 @@ def test_garbage_and_truncated_datagrams_are_ignored(link):
 
 def test_mission_upload_start_progress_and_reached(link):
     """An uploaded 2-waypoint mission, started with DO_SET_MODE 4/4, reports MISSION_ITEM_REACHED for
-    both items and MISSION_CURRENT mission_state COMPLETE (5); then the vehicle returns home."""
+    both items and MISSION_CURRENT mission_state COMPLETE (5). Ending without NAV_RTL, the vehicle then
+    holds at the last waypoint as PX4 loiters: AUTO.LOITER (4.3) in its HEARTBEAT, within 1 m of the
+    waypoint 5 s later; RTL then brings it home."""
     flight, gcs = link
     (lat0, lon0), (lat1, lon1) = _lla(8.0, 0.0), _lla(8.0, 8.0)
     assert gcs.upload([gcs.waypoint(0, lat0, lon0, 6.0), gcs.waypoint(1, lat1, lon1, 6.0)]).type == 0
@@ -156,7 +158,31 @@ def test_mission_upload_start_progress_and_reached(link):
     assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
     gcs.await_message("MISSION_ITEM_REACHED", within_s=30, where=lambda m: m.seq == 1)
     gcs.await_message("MISSION_CURRENT", within_s=2, where=lambda m: m.mission_state == 5)
-    flight.await_state("RETURN_TO_HOME", within_s=2)
+    flight.await_time(flight.t_s + 5.0)
+    gcs.inbox.clear()
+    heartbeat = gcs.await_message("HEARTBEAT", within_s=2)
+    assert (heartbeat.custom_mode >> 16 & 0xFF, heartbeat.custom_mode >> 24) == (AUTO, LOITER)
+    assert flight.state() == "WAYPOINT_TRACK"
+    assert math.dist(flight.runner.record["pos_m"][-1, 0], (8.0, 8.0, 6.0)) < 1.0
+    assert gcs.command(20).result == ACCEPTED
+    flight.await_state("RETURN_TO_HOME", within_s=1)
+
+
+@pytest.mark.parametrize("last, then", [(20, "RETURN_TO_HOME"), (21, "LAND")])
+def test_a_mission_ending_in_rtl_or_land_does_so_by_itself(link, last, then):
+    """[wp0, wp1, NAV_RTL] returns home once wp1 is reached, and [wp0, wp1, NAV_LAND at wp1] lands there
+    (touching down within 1.5 m of wp1), with no command from the ground station."""
+    flight, gcs = link
+    (lat0, lon0), (lat1, lon1) = _lla(8.0, 0.0), _lla(8.0, 8.0)
+    end = gcs.waypoint(2, lat1, lon1, 6.0, command=last) if last == 21 else \
+        gcs.mav.mission_item_int_encode(1, 1, 2, 2, 20, 0, 1, 0, 0, 0, 0, 0, 0, math.nan, 0)
+    assert gcs.upload([gcs.waypoint(0, lat0, lon0, 6.0), gcs.waypoint(1, lat1, lon1, 6.0), end]).type == 0
+    _airborne(flight, gcs)
+    assert gcs.set_mode(AUTO, MISSION).result == ACCEPTED
+    flight.await_state(then, within_s=30)
+    if then == "LAND":
+        flight.await_event("touchdown", within_s=30)
+        assert math.dist(flight.runner.record["pos_m"][-1, 0, :2], (8.0, 8.0)) < 1.5
 
 
 def test_gcs_link_loss_returns_home_per_nav_dll_act():

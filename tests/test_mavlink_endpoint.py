@@ -63,6 +63,7 @@ class FakePort:
         self.refusals: dict[str, str] = {}
         self.missions: list[tuple] = []
         self.leg_speeds: list[tuple] = []
+        self.end_actions: list[str] = []
         self.speeds: list[float] = []
         self.injections: list[tuple[int, int, int]] = []
 
@@ -78,9 +79,10 @@ class FakePort:
             return False, self.refusals[name]
         return True, ""
 
-    def set_mission(self, waypoints_enu_m: tuple, leg_speeds_mps: tuple = ()) -> None:
+    def set_mission(self, waypoints_enu_m: tuple, leg_speeds_mps: tuple = (), end_action: str = "rtl") -> None:
         self.missions.append(waypoints_enu_m)
         self.leg_speeds.append(leg_speeds_mps)
+        self.end_actions.append(end_action)
 
     def set_speed(self, speed_mps: float) -> tuple[bool, str]:
         self.speeds.append(speed_mps)
@@ -537,6 +539,33 @@ def test_mission_speed_changes_reach_the_port_per_leg(rig):
     assert legs[0] == 5.0 and math.isnan(legs[1]) and legs[2] == 20.0 and math.isnan(legs[3])
     upload(client, endpoint, [mission_item(client, i, p) for i, p in enumerate(WAYPOINTS_ENU)])
     assert port.leg_speeds[-1] == ()
+
+
+@pytest.mark.parametrize("tail, action", [
+    ([], "hold"),                    # PX4 loiters at the end of a mission
+    ([20], "rtl"),                   # ... unless it ends in NAV_RTL
+    ([21], "land"),                  # ... or NAV_LAND
+    ([178, 20], "rtl"),              # a DO item between changes nothing
+    ([20, 16], "hold"),              # an RTL before the last waypoint is not the mission's end
+])
+def test_the_missions_end_is_read_from_the_items_after_its_last_waypoint(rig, tail, action):
+    """Two waypoints followed by the commands shown (NAV_RTL 20, NAV_LAND 21, DO_CHANGE_SPEED 178,
+    NAV_WAYPOINT 16) reach the port with the end action shown."""
+    client, port, endpoint = rig
+    items = [mission_item(client, 0, WAYPOINTS_ENU[0]), mission_item(client, 1, WAYPOINTS_ENU[1])]
+    for command in tail:
+        if command == 16:
+            items.append(mission_item(client, 0, WAYPOINTS_ENU[2]))
+        elif command == 178:
+            items.append(speed_item(client, 0, 4.0))
+        elif command == 21:          # as MAVSDK writes VehicleAction.LAND: at the item's position
+            items.append(mission_item(client, 0, WAYPOINTS_ENU[1], command=21))
+        else:
+            items.append(client.mav.mission_item_int_encode(1, 1, 0, 2, command, 0, 1, 0, 0, 0, math.nan, 0, 0,
+                                                            math.nan, 0))
+    (ack,) = of_type(upload(client, endpoint, [replace_seq(m, i) for i, m in enumerate(items)]), "MISSION_ACK")
+    assert ack.type == mavlink2.MAV_MISSION_ACCEPTED
+    assert port.end_actions[-1] == action
 
 
 @pytest.mark.parametrize("speed_type, speed, error", [

@@ -28,6 +28,7 @@ class WaypointSequencer:
     index: int = 0
     leg_speeds_mps: tuple[float, ...] = ()
     speed_mps: float | None = None
+    end_action: str = "rtl"          # at the last waypoint: "rtl", "land" or "hold" (fsw.interface.Command)
 
     @property
     def complete(self) -> bool:
@@ -45,10 +46,11 @@ class WaypointSequencer:
         """The speed to fly toward the active waypoint (m/s)."""
         return default_mps if self.speed_mps is None else self.speed_mps
 
-    def load(self, waypoints: np.ndarray, leg_speeds_mps: tuple[float, ...] = ()) -> None:
+    def load(self, waypoints: np.ndarray, leg_speeds_mps: tuple[float, ...] = (), end_action: str = "rtl") -> None:
         """A new mission, from its first waypoint, at the default speed until a change is met."""
         self.waypoints = waypoints
         self.leg_speeds_mps = tuple(leg_speeds_mps)
+        self.end_action = end_action
         self.index = 0
         self.speed_mps = None
         self._meet_change(0)

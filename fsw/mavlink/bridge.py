@@ -136,10 +136,11 @@ class MavlinkBridge:
             self._queued.append(Command(name, seq))
         return seq
 
-    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = ()) -> None:
+    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = (),
+                    end_action: str = "rtl") -> None:
         self._next_seq += 1
         self._queued.append(Command("set_mission", self._next_seq, tuple(waypoints_enu_m),
-                                    leg_speeds_mps=tuple(leg_speeds_mps)))
+                                    leg_speeds_mps=tuple(leg_speeds_mps), end_action=end_action))
 
     def set_speed(self, speed_mps: float) -> int:
         """Queue the speed change for the next tick; its seq is the endpoint's ticket."""

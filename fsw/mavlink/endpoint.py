@@ -137,7 +137,8 @@ class VehiclePort(Protocol):
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> tuple[bool, str] | int: ...
 
-    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = ()) -> None: ...
+    def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = (),
+                    end_action: str = "rtl") -> None: ...
 
     def set_speed(self, speed_mps: float) -> tuple[bool, str] | int: ...
 
@@ -740,7 +741,7 @@ class MavlinkEndpoint:
         self._reached_sent = set()
         self._last_mission_seq = None
         self.port.set_mission(tuple(self._item_enu(it) for it in items if it.command in MISSION_NAV_WITH_POSITION),
-                              _leg_speeds(items))
+                              _leg_speeds(items), _end_action(items))
 
     def _item_enu(self, item: MissionItem) -> Vec3:
         alt_m = item.z + self.origin.alt_m if item.frame in FRAME_GLOBAL_REL else item.z
@@ -889,6 +890,16 @@ def _leg_speeds(items: tuple[MissionItem, ...]) -> tuple[float, ...]:
             legs.append(pending)
             pending = math.nan
     return tuple(legs) if any(not math.isnan(v) for v in legs) else ()
+
+
+def _end_action(items: tuple[MissionItem, ...]) -> str:
+    """What the mission does at its last waypoint, as PX4: return home if a NAV_RTL follows it, land
+    there if a NAV_LAND does, otherwise hold there (PX4 loiters at the end of a mission)."""
+    nav = [i for i, item in enumerate(items) if item.command in MISSION_NAV_WITH_POSITION]
+    after = {item.command for item in items[nav[-1] + 1:]} if nav else set()
+    if 20 in after:
+        return "rtl"
+    return "land" if 21 in after else "hold"
 
 
 def _item_error(item: MissionItem) -> int | None:
