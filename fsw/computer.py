@@ -31,55 +31,17 @@ import queue
 import signal
 import sys
 import threading
-from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO, Sequence
 
-import can
 
 from fsw.bus.can_node import CanNode
 from fsw.interface import DEFAULT_ORIGIN_LLA
 from fsw.launch import BASE_RATE_HZ, launch, mavlink_link
 from fsw.mavlink.bridge import MavlinkBridge
-from fsw.rig import (RigFinal, RigHello, RigReport, RigStop, RigTick, config_from_json, read_message,
+from fsw.rig import (CanSpec, RigFinal, RigHello, RigReport, RigStop, RigTick, config_from_json, read_message,
                      write_message)
 from fsw.scheduler import WallClock
-
-_LOOPBACK_HOSTS = ("127.0.0.1", "localhost")
-
-
-@dataclass(frozen=True, slots=True)
-class CanSpec:
-    """A ``--can`` argument: python-can interface, channel, and socketcand's host and port."""
-
-    interface: str
-    channel: str
-    host: str | None = None
-    port: int | None = None
-
-    @classmethod
-    def parse(cls, text: str) -> CanSpec:
-        parts = text.split(":")
-        kind = parts[0]
-        if kind in ("virtual", "socketcan") and len(parts) == 2 and parts[1]:
-            return cls(kind, parts[1])
-        if kind == "socketcand" and len(parts) == 4 and parts[3]:
-            host, port_text, channel = parts[1], parts[2], parts[3]
-            if host not in _LOOPBACK_HOSTS and not host.startswith("127."):
-                raise ValueError(f"--can {text}: host {host!r} is not a loopback address")
-            if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
-                raise ValueError(f"--can {text}: port {port_text!r} is not 1..65535")
-            return cls(kind, channel, host, int(port_text))
-        raise ValueError(f"--can {text}: expected virtual:CHANNEL, socketcand:HOST:PORT:CHANNEL "
-                         "or socketcan:CHANNEL")
-
-    def open(self) -> can.BusABC:
-        if self.interface == "socketcand":
-            return can.Bus(interface="socketcand", channel=self.channel, host=self.host, port=self.port)
-        if self.interface == "virtual":
-            return can.Bus(interface="virtual", channel=self.channel, receive_own_messages=False)
-        return can.Bus(interface="socketcan", channel=self.channel)
-
 
 class FlightComputer:
     """The flight software, its CAN node, its MAVLink bridge and the rig link of one process."""
@@ -339,7 +301,10 @@ def _origin(text: str | None) -> tuple[float, float, float]:
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
-        can_spec = CanSpec.parse(args.can)
+        try:
+            can_spec = CanSpec.parse(args.can)
+        except ValueError as exc:
+            raise ValueError(f"--can {exc}") from None
         origin = _origin(args.origin)
         config, params = config_from_json(Path(args.config).read_text())
         if config.vehicle_id != args.vehicle:

@@ -39,6 +39,8 @@ _CORE: tuple[ParamDef, ...] = (
     ParamDef("MPC_TILTMAX_AIR", 45.0, "deg", 5.0, 89.0, "Largest tilt of the total thrust from vertical (PX4's limit)"),
     # Mission and guidance (seed §3).
     ParamDef("MPC_XY_CRUISE", 3.0, "m/s", 0.1, 20.0, "Leader cruise speed toward the active waypoint"),
+    ParamDef("MPC_XY_VEL_MAX", 12.0, "m/s", 0.1, 20.0,
+             "Fastest cruise a mission, DO_CHANGE_SPEED or MPC_XY_CRUISE may set (below FD_SPD_MAX's 15 m/s)"),
     ParamDef("NAV_ACC_RAD", 1.5, "m", 0.1, 50.0, "Waypoint acceptance radius"),
     ParamDef("APF_ETA", 30.0, "m^3/s", 0.0, 1e4, "3-D obstacle repulsion gain eta"),
     ParamDef("APF_K_AVOID_2D", 4.0, "m^3/s", 0.0, 1e4, "2-D obstacle repulsion gain k_avoid"),

@@ -19,20 +19,75 @@ supervisor died) also ends the FSW, so a crash leaves no orphan. In free-running
 (``--clock wall``) the same messages flow without the per-tick pairing.
 
 Interface: :func:`write_message` ``(stream, message)``, :func:`read_message` ``(stream) ->
-message | None`` (None at end of input), the message dataclasses, and
+message | None`` (None at end of input), the message dataclasses,
 :func:`config_to_json` / :func:`config_from_json` for the :class:`~fsw.interface.VehicleConfig`
-a flight computer is launched with. Times are simulated seconds; ``tick`` counts 0.01 s.
+a flight computer is launched with, and :class:`CanSpec`, the bus it is launched on (``python -m
+fsw --can``: ``virtual:CHANNEL``, ``socketcand:HOST:PORT:CHANNEL`` with HOST a loopback address,
+``socketcan:CHANNEL``; ``CanSpec.parse(text)``, ``spec.text``, ``spec.open()``). Times are simulated seconds; ``tick`` counts 0.01 s.
 """
 from __future__ import annotations
 
+import ipaddress
 import json
 import pickle
 import struct
 from dataclasses import asdict, dataclass, field
 from typing import Any, BinaryIO
 
+import can
+
 from fsw.interface import (Command, Corridor, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
                            SphereObstacle, VehicleConfig)
+
+@dataclass(frozen=True, slots=True)
+class CanSpec:
+    """A flight computer's bus (``python -m fsw --can``): python-can interface, channel, and for
+    socketcand the server's loopback host and TCP port."""
+
+    interface: str
+    channel: str
+    host: str | None = None
+    port: int | None = None
+
+    @classmethod
+    def parse(cls, text: str) -> CanSpec:
+        """ValueError naming the text and what is wrong with it."""
+        parts = text.split(":")
+        kind = parts[0]
+        if kind in ("virtual", "socketcan") and len(parts) == 2 and parts[1]:
+            return cls(kind, parts[1])
+        if kind == "socketcand" and len(parts) == 4 and parts[3]:
+            host, port_text, channel = parts[1], parts[2], parts[3]
+            if not _is_loopback(host):
+                raise ValueError(f"{text}: host {host!r} is not a loopback address")
+            if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+                raise ValueError(f"{text}: port {port_text!r} is not 1..65535")
+            return cls(kind, channel, host, int(port_text))
+        raise ValueError(f"{text}: expected virtual:CHANNEL, socketcand:HOST:PORT:CHANNEL or socketcan:CHANNEL")
+
+    @property
+    def text(self) -> str:
+        """The ``--can`` form (``CanSpec.parse(spec.text) == spec``)."""
+        if self.interface == "socketcand":
+            return f"socketcand:{self.host}:{self.port}:{self.channel}"
+        return f"{self.interface}:{self.channel}"
+
+    def open(self) -> can.BusABC:
+        if self.interface == "socketcand":
+            return can.Bus(interface="socketcand", channel=self.channel, host=self.host, port=self.port)
+        if self.interface == "virtual":
+            return can.Bus(interface="virtual", channel=self.channel, receive_own_messages=False)
+        return can.Bus(interface="socketcan", channel=self.channel)
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.IPv4Address(host).is_loopback
+    except ValueError:
+        return False
+
 
 _HEADER = struct.Struct("<I")
 MAX_MESSAGE_BYTES = 64 << 20

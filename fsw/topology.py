@@ -46,7 +46,7 @@ from fsw.guidance.mission import BACK_TO_DEFAULT, WaypointSequencer
 from fsw.guidance.phase import PhaseGuidance
 from fsw.interface import (ActuatorCmd, Command, CommandAck, FswEvent, FswInputs, FswOutputs, GpsFix,
                            NeighborMsg, SensorFrames, Telemetry, VehicleConfig)
-from fsw.params import PARAM_TABLE, ParamStore
+from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
 from fsw.scheduler import RateGroupDriver, standard_rate_groups
 
@@ -68,9 +68,8 @@ COMMAND_GOALS = {
     "disarm": frozenset({State.IDLE}), "takeoff": frozenset({State.TAKEOFF}),
     "rtl": frozenset({State.RETURN_TO_HOME}), "land": frozenset({State.LAND, State.SAFE_MODE}),
 }
+MISSION_END_ACTIONS = ("rtl", "land", "hold")    # what a mission does at its last waypoint (Command.end_action)
 # The phases a hold can pause (airborne, flying toward or along the mission).
-_CRUISE_MAX_MPS = PARAM_TABLE["MPC_XY_CRUISE"].max    # the fastest a mission or a GCS may ask for
-MISSION_END_ACTIONS = ("rtl", "land", "hold")
 HOLDABLE = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
 _HOLD_ENDS = frozenset({State.IDLE, State.RETURN_TO_HOME, State.LAND, State.EMERGENCY, State.SAFE_MODE})
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
@@ -348,7 +347,7 @@ class FlightSoftware:
         if leg_speeds_mps and len(leg_speeds_mps) != points.shape[0]:
             return False, f"rejected: {len(leg_speeds_mps)} leg speeds for {points.shape[0]} waypoints"
         if not all(math.isnan(v) or self._speed_ok(v) for v in leg_speeds_mps):
-            return False, f"rejected: a leg speed is outside (0, {_CRUISE_MAX_MPS:g}] m/s"
+            return False, "rejected: a leg speed is neither positive nor 0 (back to MPC_XY_CRUISE)"
         if end_action not in MISSION_END_ACTIONS:
             return False, f"rejected: mission end {end_action!r} is not one of {MISSION_END_ACTIONS}"
         self.mission.load(points, tuple(float(v) for v in leg_speeds_mps), end_action)
@@ -359,14 +358,21 @@ class FlightSoftware:
 
     @staticmethod
     def _speed_ok(speed_mps: float) -> bool:
-        return speed_mps == BACK_TO_DEFAULT or 0.0 < speed_mps <= _CRUISE_MAX_MPS
+        """A speed to fly (m/s, finite and positive) or BACK_TO_DEFAULT; MPC_XY_VEL_MAX limits it in flight."""
+        return speed_mps == BACK_TO_DEFAULT or 0.0 < speed_mps < math.inf
 
     def _set_speed(self, speed_mps: float) -> tuple[bool, str]:
+        if not self._flies_own_mission:
+            return False, "rejected: a follower flies at its leader's speed"
         if not self._speed_ok(speed_mps):
-            return False, f"rejected: {speed_mps:g} m/s is outside (0, {_CRUISE_MAX_MPS:g}]"
-        self.mission.set_speed(None if speed_mps == BACK_TO_DEFAULT else float(speed_mps))
-        return True, (f"cruise speed {speed_mps:g} m/s" if speed_mps != BACK_TO_DEFAULT
-                      else "cruise speed back to MPC_XY_CRUISE")
+            return False, f"rejected: {speed_mps:g} m/s is neither positive nor 0 (back to MPC_XY_CRUISE)"
+        if speed_mps == BACK_TO_DEFAULT:
+            self.mission.set_speed(None)
+            return True, "cruise speed back to MPC_XY_CRUISE"
+        self.mission.set_speed(float(speed_mps))
+        limit = self.params["MPC_XY_VEL_MAX"]
+        return True, f"cruise speed {min(speed_mps, limit):g} m/s" + (
+            f" (asked {speed_mps:g}: MPC_XY_VEL_MAX)" if speed_mps > limit else "")
 
     def _motors_idle(self) -> ActuatorCmd:
         mode = "velocity" if self.config.control == "velocity" else "thrust"

@@ -106,12 +106,12 @@ def test_a_rigs_own_socketcand_server_by_configuration_alone(tmp_path):
     (["--fsw-process", "--can", "virtual:v{N}"], "virtual buses live in one process"),
     (["--fsw-process", "--can", "socketcan:vcan0"], "need a bus each: put {N}"),
     (["--fsw-process", "--can", "socketcand:10.0.0.7:29536:vcan{N}"], "not a loopback"),
-    (["--fsw-process", "--can", "socketcand:127.0.0.1:vcan{N}"], "expected socketcand:HOST:PORT:CHANNEL"),
-    (["--fsw-process", "--can", "pcan:PCAN_USBBUS{N}"], "is not one of"),
+    (["--fsw-process", "--can", "socketcand:127.0.0.1:vcan{N}"], "socketcand:HOST:PORT:CHANNEL"),
+    (["--fsw-process", "--can", "pcan:PCAN_USBBUS{N}"], "expected virtual:CHANNEL"),
     (["--can", "socketcan:vcan{N}"], "add --fsw-process"),
 ])
 def test_bad_rig_buses_are_refused_before_anything_starts(args, reason, capsys):
     """debris3d (7 vehicles) with a --can that cannot give each flight computer its own bus across
-    processes, or without --fsw-process: exit 2 with the reason, no process started."""
+    processes, or without --fsw-process: exit 2 with the reason."""
     assert main(["run", "scenarios/debris3d.toml", "--quiet", *args]) == 2
     assert reason in capsys.readouterr().err

@@ -41,7 +41,7 @@ def test_a_bad_param_is_refused_before_anything_flies(text, reason, tmp_path, ca
 
 
 def test_serve_refuses_a_bad_param_too(capsys):
-    """`fsil serve --param` takes the same check: exit 2 before any port is opened."""
+    """`fsil serve --param` takes the same check: exit 2 with the reason."""
     assert main(["serve", SCENARIO, "--param", "FD_WDG_MISSES=0"]) == 2
     assert "outside [1, 100]" in capsys.readouterr().err
 

@@ -36,10 +36,23 @@ FULL_SEQUENCE = ["IDLE", "PRE_ARM", "ARMED", "TAKEOFF", "CRUISE", "WAYPOINT_TRAC
 
 
 # A host freeze, made on purpose: SIGSTOP to this process (the simulator) and every descendant (the
-# flight computer) but the freezer itself, held, then SIGCONT, whatever happens.
+# flight computer) but the freezer itself, held, then SIGCONT to each, whatever happens: a
+# SIGTERM, SIGHUP or SIGINT to the freezer mid-freeze raises in it, so its finally still runs, and
+# a process gone meanwhile does not keep the others stopped. (Run from an interactive shell, the
+# shell sees its foreground job stop and may take the terminal back: run it under make or CI.)
 FREEZER = """
 import os, signal, sys, time
 root, delay_s, count, freeze_s, gap_s = int(sys.argv[1]), *map(float, sys.argv[2:])
+def leave(signum, frame):
+    raise SystemExit(1)
+for signum in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
+    signal.signal(signum, leave)
+def send(pids, signum):
+    for pid in pids:
+        try:
+            os.kill(pid, signum)
+        except ProcessLookupError:
+            pass
 def family():
     parents = {}
     for pid in filter(str.isdigit, os.listdir("/proc")):
@@ -56,12 +69,10 @@ time.sleep(delay_s)
 for _ in range(int(count)):
     pids = family()
     try:
-        for pid in pids:
-            os.kill(pid, signal.SIGSTOP)
+        send(pids, signal.SIGSTOP)
         time.sleep(freeze_s)
     finally:
-        for pid in pids:
-            os.kill(pid, signal.SIGCONT)
+        send(pids, signal.SIGCONT)
     print(len(pids), flush=True)
     time.sleep(gap_s)
 """
@@ -77,8 +88,8 @@ def _host_freezes(delay_s, count, freeze_s, gap_s):
         yield lambda: sum(int(line) >= 2 for line in proc.communicate(timeout=60)[0].split())
     finally:
         if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+            proc.terminate()        # handled: a freeze under way ends with SIGCONT
+            proc.wait(timeout=10)
 
 
 def _fly(tmp_path, n):
@@ -117,8 +128,8 @@ def _assert_reported(summary):
 
 
 def _fly_a_fair_flight(tmp_path, freezes=None):
-    """Fly until a flight meets no host stall beyond the allowances (up to FLIGHTS), checking that an
-    unfair one ended in a timing fault on the ground; the fair flight's status and summary."""
+    """Fly until a flight passes or meets no host stall beyond the allowances (up to FLIGHTS), checking
+    that a failed unfair one ended in a timing fault on the ground; that flight's status and summary."""
     seen = []
     for n in range(FLIGHTS):
         if freezes is None:
@@ -130,7 +141,7 @@ def _fly_a_fair_flight(tmp_path, freezes=None):
         _assert_reported(summary)
         vehicle = summary["vehicles"][0]
         stalls = _stalls(summary["free_running"])
-        if not stalls:
+        if summary["passed"] or not stalls:
             return status, summary
         failed = [c["name"] for c in summary["checks"] if not c["passed"]]
         assert {f["fault_id"] for f in vehicle["faults"]} <= TIMING_FAULTS, vehicle["faults"]

@@ -90,8 +90,9 @@ import gc
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -118,12 +119,12 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
 
 # Launch parameters for flying free-running on a host that is not real-time (see the docstring):
 # every timing allowance 0.3 s, still inside the estimator's replay window EKF_HORIZON (0.5 s).
-GENERAL_PURPOSE_HOST_PARAMS: dict[str, float] = {
+GENERAL_PURPOSE_HOST_PARAMS: Mapping[str, float] = MappingProxyType({
     "EKF_IMU_TOUT": 0.3,      # s, IMU silent this long: unhealthy (default 0.05)
     "EKF_BARO_TOUT": 0.35,    # s, baro (default 0.2)
     "FD_SNS_JIT_MIN": 0.3,    # s, heartbeat allowance floor: IMU 0.31 s, baro 0.32 s, GPS 0.4 s
     "FD_WDG_MISSES": 30,      # 100 Hz group: 30 missed deadlines (default 3)
-}
+})
 
 
 @dataclass(frozen=True, slots=True)

@@ -526,17 +526,17 @@ def speed_item(client: Client, seq: int, speed_mps: float, speed_type: float = 1
 
 
 def test_mission_speed_changes_reach_the_port_per_leg(rig):
-    """[speed 5, wp0, wp1, speed -2 (default), speed 50, wp2, speed -1 (none), wp3, speed 9]: the legs
-    change to 5, -, 20 (50 limited to MPC_XY_CRUISE's maximum; the later item of a pair wins), - m/s;
-    the last change, after the last waypoint, changes nothing. A mission with no change gives ()."""
+    """[speed 5, wp0, wp1, speed -2 (default), speed 14, wp2, speed -1 (none), wp3, speed 9]: the legs
+    change to 5, -, 14 (the later item of a pair wins; the flight software limits it to MPC_XY_VEL_MAX),
+    - m/s; the last change, after the last waypoint, changes nothing. A mission with no change gives ()."""
     client, port, endpoint = rig
     wp = [mission_item(client, 0, p) for p in WAYPOINTS_ENU]
-    items = [speed_item(client, 0, 5.0), wp[0], wp[1], speed_item(client, 0, -2.0), speed_item(client, 0, 50.0),
+    items = [speed_item(client, 0, 5.0), wp[0], wp[1], speed_item(client, 0, -2.0), speed_item(client, 0, 14.0),
              wp[2], speed_item(client, 0, -1.0), wp[3], speed_item(client, 0, 9.0)]
     (ack,) = of_type(upload(client, endpoint, [replace_seq(m, i) for i, m in enumerate(items)]), "MISSION_ACK")
     assert ack.type == mavlink2.MAV_MISSION_ACCEPTED
     legs = port.leg_speeds[-1]
-    assert legs[0] == 5.0 and math.isnan(legs[1]) and legs[2] == 20.0 and math.isnan(legs[3])
+    assert legs[0] == 5.0 and math.isnan(legs[1]) and legs[2] == 14.0 and math.isnan(legs[3])
     upload(client, endpoint, [mission_item(client, i, p) for i, p in enumerate(WAYPOINTS_ENU)])
     assert port.leg_speeds[-1] == ()
 
@@ -589,7 +589,7 @@ def test_a_bad_speed_item_ends_the_upload_and_keeps_the_mission(rig, speed_type,
 @pytest.mark.parametrize("params, result, asked", [
     ((1, 6.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [6.0]),
     ((0, 6.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [6.0]),        # airspeed: the same for a multicopter
-    ((1, 35.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [20.0]),      # limited to MPC_XY_CRUISE's maximum
+    ((1, 35.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [35.0]),      # the flight software limits it (MPC_XY_VEL_MAX)
     ((1, -2.0, -1), mavlink2.MAV_RESULT_ACCEPTED, [0.0]),       # back to MPC_XY_CRUISE
     ((1, -1.0, -1), mavlink2.MAV_RESULT_ACCEPTED, []),          # no change: nothing asked
     ((2, 1.0, -1), mavlink2.MAV_RESULT_UNSUPPORTED, []),        # climb speed: not adjustable

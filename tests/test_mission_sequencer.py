@@ -8,6 +8,7 @@ from fsw.guidance.mission import WaypointSequencer
 
 NAN = math.nan
 DEFAULT = 3.0
+MAX = 12.0          # MPC_XY_VEL_MAX
 SQUARE = np.array([[10.0, 0.0, 5.0], [10.0, 10.0, 5.0], [0.0, 10.0, 5.0], [0.0, 0.0, 5.0]])
 
 
@@ -15,7 +16,7 @@ def _flown_speeds(seq: WaypointSequencer) -> list[float]:
     """The cruise speed on each leg as the sequencer passes every waypoint in turn."""
     speeds = []
     while not seq.complete:
-        speeds.append(seq.cruise_speed(DEFAULT))
+        speeds.append(seq.cruise_speed(DEFAULT, MAX))
         assert seq.update(seq.target.copy())
     return speeds
 
@@ -42,9 +43,9 @@ def test_a_jump_takes_the_last_change_before_the_target():
     seq = WaypointSequencer(SQUARE, acceptance_m=1.0)
     seq.load(SQUARE, (NAN, 5.0, NAN, NAN))
     seq.jump(2)
-    assert seq.cruise_speed(DEFAULT) == 5.0
+    assert seq.cruise_speed(DEFAULT, MAX) == 5.0
     seq.jump(0)
-    assert seq.cruise_speed(DEFAULT) == DEFAULT
+    assert seq.cruise_speed(DEFAULT, MAX) == DEFAULT
 
 
 def test_a_commanded_speed_holds_until_the_mission_changes_it():
@@ -54,4 +55,22 @@ def test_a_commanded_speed_holds_until_the_mission_changes_it():
     seq.set_speed(8.0)
     assert _flown_speeds(seq) == [8.0, 8.0, 4.0, 4.0]
     seq.load(SQUARE)
-    assert seq.cruise_speed(DEFAULT) == DEFAULT
+    assert seq.cruise_speed(DEFAULT, MAX) == DEFAULT
+
+
+def test_no_speed_exceeds_the_limit():
+    """A mission change to 18 m/s and a default of 15 are both flown at MPC_XY_VEL_MAX (12)."""
+    seq = WaypointSequencer(SQUARE, acceptance_m=1.0)
+    seq.load(SQUARE, (18.0, NAN, NAN, NAN))
+    assert seq.cruise_speed(DEFAULT, MAX) == MAX
+    seq.load(SQUARE)
+    assert seq.cruise_speed(15.0, MAX) == MAX
+
+
+def test_a_jump_replaces_a_commanded_speed_with_the_missions():
+    """set_speed(8), then MISSION_SET_CURRENT: the speed is the one the mission sets by the target (the
+    default here, the mission having none), as if the mission had been flown there."""
+    seq = WaypointSequencer(SQUARE, acceptance_m=1.0)
+    seq.set_speed(8.0)
+    seq.jump(2)
+    assert seq.cruise_speed(DEFAULT, MAX) == DEFAULT

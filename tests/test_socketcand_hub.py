@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 import can
 import pytest
 
+from fsw.rig import CanSpec
 from simhost.can import transports
 from simhost.can.socketcand_hub import SocketcandHub
 from simhost.can.transports import BusConfig, open_bus
@@ -316,8 +317,17 @@ def test_throughput_of_10000_frames_between_two_clients(connect) -> None:
 
 @pytest.mark.parametrize("text", ["socketcand:127.0.0.1:29536:vcan3", "socketcan:can0", "virtual:fsil-v2"])
 def test_a_bus_spec_reads_and_writes_the_flight_computers_can_form(text: str) -> None:
-    """BusConfig.parse and .spec are inverse on the `python -m fsw --can` forms."""
+    """BusConfig.parse and .spec are inverse on the `python -m fsw --can` forms, and what the supervisor
+    hands a child is what the child's parser (fsw.rig.CanSpec) reads."""
     assert BusConfig.parse(text).spec == text
+    assert CanSpec.parse(BusConfig.parse(text).spec).text == text
+
+
+@pytest.mark.parametrize("host", ["127.evil.example", "10.0.0.7", "::1"])
+def test_a_socketcand_spec_names_a_loopback_address(host: str) -> None:
+    """A socketcand host that is not 127.0.0.0/8 or localhost is refused by the one grammar."""
+    with pytest.raises(ValueError, match="loopback|expected"):
+        CanSpec.parse(f"socketcand:{host}:29536:vcan0")
 
 
 def test_rig_buses_give_each_vehicle_its_own_channel() -> None:

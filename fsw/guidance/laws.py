@@ -46,7 +46,7 @@ class LeaderApf3d:
     def desired_velocity(self, pos: np.ndarray) -> np.ndarray:
         p = self.p
         target = self.mission.target
-        cruise_mps = self.mission.cruise_speed(p["MPC_XY_CRUISE"])
+        cruise_mps = self.mission.cruise_speed(p["MPC_XY_CRUISE"], p["MPC_XY_VEL_MAX"])
         if self.mission.on_final_leg:
             v_att = apf.quadratic_attraction(pos, target, p["APF_K_ATT"], cruise_mps)
         else:
@@ -86,7 +86,8 @@ class SoloApf2d:
     def desired_velocity(self, pos: np.ndarray) -> np.ndarray:
         p = self.p
         goal = self.mission.target
-        v = apf.quadratic_attraction(pos, goal, p["APF_K_ATT"], self.mission.cruise_speed(p["MPC_XY_CRUISE"]))
+        cruise_mps = self.mission.cruise_speed(p["MPC_XY_CRUISE"], p["MPC_XY_VEL_MAX"])
+        v = apf.quadratic_attraction(pos, goal, p["APF_K_ATT"], cruise_mps)
         v = v + apf.sphere_repulsion(pos, self.obstacles.centers, self.obstacles.radii,
                                      p["APF_K_AVOID_2D"], p["APF_RHO0"], p["APF_CLIP"])
         v = v + apf.wall_repulsion(pos, self.x_half_m, self.y_half_m,

@@ -42,9 +42,10 @@ class WaypointSequencer:
     def on_final_leg(self) -> bool:
         return self.index >= len(self.waypoints) - 1
 
-    def cruise_speed(self, default_mps: float) -> float:
-        """The speed to fly toward the active waypoint (m/s)."""
-        return default_mps if self.speed_mps is None else self.speed_mps
+    def cruise_speed(self, default_mps: float, max_mps: float) -> float:
+        """The speed to fly toward the active waypoint (m/s): the mission's or the default, at most
+        ``max_mps`` (MPC_XY_VEL_MAX, as PX4 limits a mission's speed)."""
+        return min(default_mps if self.speed_mps is None else self.speed_mps, max_mps)
 
     def load(self, waypoints: np.ndarray, leg_speeds_mps: tuple[float, ...] = (), end_action: str = "rtl") -> None:
         """A new mission, from its first waypoint, at the default speed until a change is met."""

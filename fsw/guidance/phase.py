@@ -24,9 +24,12 @@ class PhaseGuidance:
     def __init__(self, params: ParamStore) -> None:
         self.p = params
 
+    def _cruise_mps(self) -> float:
+        return min(self.p["MPC_XY_CRUISE"], self.p["MPC_XY_VEL_MAX"])
+
     def _hold_xy(self, pos: np.ndarray, hold_xy: np.ndarray) -> np.ndarray:
         v = self.p["MPC_XY_P"] * (hold_xy[:2] - pos[:2])
-        return apf.clip_norm(v, self.p["MPC_XY_CRUISE"])
+        return apf.clip_norm(v, self._cruise_mps())
 
     def _toward_alt(self, z: float, target_z: float, speed: float) -> float:
         return float(np.clip(self.p["MPC_Z_P"] * (target_z - z), -speed, speed))
@@ -43,7 +46,7 @@ class PhaseGuidance:
         if pos[2] < return_z - _CLIMB_FIRST_M:      # climb first, over the spot where RTL began
             return np.array([0.0, 0.0, vz]), reached
         target = np.array([home[0], home[1], pos[2]])
-        v_xy = apf.quadratic_attraction(pos, target, self.p["MPC_XY_P"], self.p["MPC_XY_CRUISE"])[:2]
+        v_xy = apf.quadratic_attraction(pos, target, self.p["MPC_XY_P"], self._cruise_mps())[:2]
         return np.array([*v_xy, vz]), reached
 
     def descend(self, pos: np.ndarray, hold_xy: np.ndarray, speed: float) -> np.ndarray:

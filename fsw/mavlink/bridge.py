@@ -127,13 +127,16 @@ class MavlinkBridge:
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
+        if name == "goto":   # a reposition: fly there and hold (the flight software's "hold at")
+            return self._queue_ticketed(lambda seq: Command(
+                "hold", seq, (tuple(target_enu_m),) if target_enu_m is not None else ()))
+        return self._queue_ticketed(lambda seq: Command(name, seq))
+
+    def _queue_ticketed(self, make: Callable[[int], Command]) -> int:
         seq = self._next_seq
         self._next_seq += 1
         self._tickets[seq] = seq
-        if name == "goto":   # a reposition: fly there and hold (the flight software's "hold at")
-            self._queued.append(Command("hold", seq, (tuple(target_enu_m),) if target_enu_m is not None else ()))
-        else:
-            self._queued.append(Command(name, seq))
+        self._queued.append(make(seq))
         return seq
 
     def set_mission(self, waypoints_enu_m: tuple[Vec3, ...], leg_speeds_mps: tuple[float, ...] = (),
@@ -144,11 +147,7 @@ class MavlinkBridge:
 
     def set_speed(self, speed_mps: float) -> int:
         """Queue the speed change for the next tick; its seq is the endpoint's ticket."""
-        seq = self._next_seq
-        self._next_seq += 1
-        self._tickets[seq] = seq
-        self._queued.append(Command("set_speed", seq, speed_mps=float(speed_mps)))
-        return seq
+        return self._queue_ticketed(lambda seq: Command("set_speed", seq, speed_mps=float(speed_mps)))
 
     def set_current(self, waypoint: int) -> None:
         self._next_seq += 1

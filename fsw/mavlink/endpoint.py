@@ -39,6 +39,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.mavlink import modes
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
+from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.params import PARAM_TABLE
 
 Vec3 = tuple[float, float, float]
@@ -70,8 +71,7 @@ FRAME_MISSION = 2
 # DO_CHANGE_SPEED: param1 speed type (0 air, 1 ground: both the horizontal cruise speed of a multicopter;
 # 2 climb, 3 descent: not adjustable here), param2 m/s, -1 no change, -2 back to the default.
 SPEED_TYPES_CRUISE, SPEED_TYPES = frozenset({0, 1}), frozenset({0, 1, 2, 3})
-SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0
-SPEED_MAX_MPS = PARAM_TABLE["MPC_XY_CRUISE"].max     # faster requests are flown at this (PX4 limits too)
+SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0      # the flight software limits the rest to MPC_XY_VEL_MAX
 
 # MAV_STATE_* stay in modes; MAV_SYS_STATUS_SENSOR bits:
 SENSOR_GYRO, SENSOR_ACCEL, SENSOR_MAG, SENSOR_BARO, SENSOR_GPS = 0x1, 0x2, 0x4, 0x8, 0x20
@@ -633,10 +633,10 @@ class MavlinkEndpoint:
             return (RESULT_UNSUPPORTED if speed_type in SPEED_TYPES else RESULT_DENIED), None
         if speed == SPEED_NO_CHANGE:
             return RESULT_ACCEPTED, None
-        if not (speed == SPEED_DEFAULT or (math.isfinite(speed) and speed > 0.0)):
+        if not _speed_value_ok(speed):
             self._pending_texts.append((SEV_WARNING, f"Speed change refused: {speed:g} m/s"))
             return RESULT_DENIED, None
-        answer = self.port.set_speed(0.0 if speed == SPEED_DEFAULT else min(speed, SPEED_MAX_MPS))
+        answer = self.port.set_speed(BACK_TO_DEFAULT if speed == SPEED_DEFAULT else speed)
         if isinstance(answer, int) and not isinstance(answer, bool):
             return _Deferred(answer, "set_speed"), None
         return (RESULT_ACCEPTED if answer[0] else RESULT_DENIED), None
@@ -883,13 +883,18 @@ def _leg_speeds(items: tuple[MissionItem, ...]) -> tuple[float, ...]:
         if item.command == 178 and round(item.params[0]) in SPEED_TYPES_CRUISE:
             speed = item.params[1]
             if speed == SPEED_DEFAULT:
-                pending = 0.0
+                pending = BACK_TO_DEFAULT
             elif speed > 0.0:
-                pending = min(speed, SPEED_MAX_MPS)
+                pending = speed
         elif item.command in MISSION_NAV_WITH_POSITION:
             legs.append(pending)
             pending = math.nan
     return tuple(legs) if any(not math.isnan(v) for v in legs) else ()
+
+
+def _speed_value_ok(speed: float) -> bool:
+    """DO_CHANGE_SPEED's param2: a speed (finite, positive m/s), SPEED_NO_CHANGE or SPEED_DEFAULT."""
+    return speed in (SPEED_NO_CHANGE, SPEED_DEFAULT) or (math.isfinite(speed) and speed > 0.0)
 
 
 def _end_action(items: tuple[MissionItem, ...]) -> str:
@@ -909,8 +914,7 @@ def _item_error(item: MissionItem) -> int | None:
     if item.command == 178:
         if not (math.isfinite(item.params[0]) and round(item.params[0]) in SPEED_TYPES):
             return MISSION_INVALID_PARAM1
-        speed = item.params[1]
-        if not (speed in (SPEED_NO_CHANGE, SPEED_DEFAULT) or (math.isfinite(speed) and speed > 0.0)):
+        if not _speed_value_ok(item.params[1]):
             return MISSION_INVALID_PARAM2
     if item.command in (20, 178):     # NAV_RTL, DO_CHANGE_SPEED: no position
         ok_frames = FRAME_GLOBAL_ABS | FRAME_GLOBAL_REL | {FRAME_MISSION}

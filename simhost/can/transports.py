@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import can
 
+from fsw.rig import CanSpec
 from simhost.can.socketcand_hub import require_loopback_ipv4
 
 SUPPORTED_INTERFACES = ("virtual", "socketcand", "socketcan")
@@ -62,25 +63,18 @@ class BusConfig:
 
     @classmethod
     def parse(cls, text: str) -> BusConfig:
-        """The ``--can`` form; ValueError naming the text and what is wrong."""
-        parts = text.split(":")
+        """The flight computer's ``--can`` form (:class:`fsw.rig.CanSpec`, one grammar for both sides);
+        ValueError naming the text and what is wrong."""
+        spec = CanSpec.parse(text)
         try:
-            if parts[0] == "socketcand" and len(parts) == 4:
-                if not parts[2].isdigit() or not 1 <= int(parts[2]) <= 65535:
-                    raise ValueError(f"port {parts[2]!r} is not 1..65535")
-                return cls("socketcand", parts[3], parts[1], int(parts[2]))
-            if len(parts) == 2:
-                return cls(parts[0], parts[1])
+            return cls(spec.interface, spec.channel, spec.host, spec.port)
         except ValueError as exc:
             raise ValueError(f"{text}: {exc}") from None
-        raise ValueError(f"{text}: expected socketcand:HOST:PORT:CHANNEL, socketcan:CHANNEL or virtual:CHANNEL")
 
     @property
     def spec(self) -> str:
         """The ``--can`` form of this bus (what ``python -m fsw --can`` takes)."""
-        if self.interface == "socketcand":
-            return f"socketcand:{self.host}:{self.port}:{self.channel}"
-        return f"{self.interface}:{self.channel}"
+        return CanSpec(self.interface, self.channel, self.host, self.port).text
 
 
 def _check_interface(interface: str) -> None:
@@ -112,6 +106,8 @@ def rig_buses(template: str, vehicle_ids: list[int]) -> list[BusConfig]:
     if buses and buses[0].interface == "virtual":
         raise ValueError(f"{template}: python-can's virtual buses live in one process; the flight-software "
                          "processes need socketcand or socketcan")
+    if len(set(buses)) < len(buses):
+        raise ValueError(f"{template}: gives two vehicles the same bus; put {{N}} in the channel")
     return buses
 
 

@@ -10,7 +10,7 @@ Interface:
 
 Format: python-can's :class:`can.CanutilsLogWriter`, one line per frame,
 ``(t_s) vcan{vehicle_id} III#DATA T|R``: the channel names the vehicle whose bus carried the
-frame (one bus per vehicle), ``III`` the 11-bit id in hex, ``DATA`` the data bytes in hex.
+frame (one bus per vehicle; so also on a rig's own buses, ``--can``, whatever they are called), ``III`` the 11-bit id in hex, ``DATA`` the data bytes in hex.
 ``can.LogReader(path)`` (or :class:`can.CanutilsLogReader`) reads it back.
 
 Time: the timestamp is the simulated time in seconds from the start of the run (not the Unix
