@@ -27,8 +27,6 @@ pytestmark = pytest.mark.realtime   # wall-clock timing: run alone (see the Make
 
 SCENARIO = "scenarios/mission_single.toml"
 PERIOD_S = 0.01
-SIM_STALL_TOLERATED_S = HOST_PARAMS["EKF_IMU_TOUT"]             # longer, and the IMUs are unhealthy
-FSW_SKIP_RUN_TOLERATED = int(HOST_PARAMS["FD_WDG_MISSES"]) - 1   # one more: WDG_MISSED on rg_100hz
 TIMING_FAULTS = {"WDG_MISSED", "HB_TIMEOUT"}
 FLIGHTS = 3                      # another flight only after a host stall beyond the tolerance
 FULL_SEQUENCE = ["IDLE", "PRE_ARM", "ARMED", "TAKEOFF", "CRUISE", "WAYPOINT_TRACK", "RETURN_TO_HOME", "LAND",
@@ -99,17 +97,6 @@ def _fly(tmp_path, n):
     return status, json.loads(path.read_text())
 
 
-def _stalls(free):
-    """What went beyond the tolerated lateness in this flight, as text (empty: nothing)."""
-    sim, clock = free["simulator"], free["vehicles"]["0"]["fsw_clock"]
-    out = []
-    if sim["lateness_max_s"] > SIM_STALL_TOLERATED_S:
-        out.append(f"simulator {1000 * sim['lateness_max_s']:.0f} ms late")
-    if clock["skipped_max_run"] > FSW_SKIP_RUN_TOLERATED:
-        out.append(f"flight computer skipped {clock['skipped_max_run']} ticks in a row")
-    return ", ".join(out)
-
-
 def _assert_reported(summary):
     """The flight had the host's allowances, and the free-running figures are in the summary and describe
     a real-time run at 100 Hz."""
@@ -140,13 +127,13 @@ def _fly_a_fair_flight(tmp_path, freezes=None):
                 assert frozen() == freezes[1], "a freeze missed the flight computer"
         _assert_reported(summary)
         vehicle = summary["vehicles"][0]
-        stalls = _stalls(summary["free_running"])
+        stalls = summary["free_running"]["beyond_allowances"]   # at the launch parameters (HOST_PARAMS)
         if summary["passed"] or not stalls:
             return status, summary
         failed = [c["name"] for c in summary["checks"] if not c["passed"]]
         assert {f["fault_id"] for f in vehicle["faults"]} <= TIMING_FAULTS, vehicle["faults"]
         assert not vehicle["airborne_at_end"]
-        seen.append(f"flight {n}: {stalls}; failed {failed}")
+        seen.append(f"flight {n}: {'; '.join(stalls)}; failed {failed}")
     raise AssertionError(f"every flight hit a host stall beyond the tolerated lateness: {seen}")
 
 

@@ -14,6 +14,7 @@ Interface
 - :data:`GENERAL_PURPOSE_HOST_PARAMS`: the timing allowances for a host that is not real-time (below).
 - :class:`FreeRunOptions` (``dead_after_s``, ``realtime``), :class:`TickPacer`, :class:`RealtimeThreads`,
   :func:`lateness_summary`, :func:`deliver_radio`, :func:`format_free_running`.
+- :func:`stalls_beyond_allowances` ``(record.free_running, params) -> list[str]``.
 - :func:`format_free_running` ``(record.free_running) -> str``: the lines ``fsil run --clock wall
   --fsw-process`` prints under its table (simhost.cli flies it; ``--clock wall`` without
   ``--fsw-process`` is refused there: the in-process flight software has no clock of its own).
@@ -74,7 +75,9 @@ p50/p99/max s), ``can`` (frames sent, received, dropped, commands received, samp
 RigFinal clock: ticks run and skipped, lateness p50/p99/max, execution time, slips per rate group,
 phase), ``commands_per_tick`` (how many ACT_CMD arrived per simulator tick: "0", "1", "2", ...),
 ``held_ticks`` and ``held_max_run`` (ticks flown on a held command, the longest run of them), and
-``report_lag_ticks`` (simulator tick minus the tick of the latest RigReport: p50, max; 1 nominal).
+``report_lag_ticks`` (simulator tick minus the tick of the latest RigReport: p50, max; 1 nominal);
+and ``beyond_allowances`` (:func:`stalls_beyond_allowances`: the stalls longer than the launch
+parameters tolerate, as text; ``fsil run`` then prints the wider allowances to fly with).
 ``record.final[vid]["scheduler"]`` holds the rate groups' own slip counts as in lockstep (there,
 only the software-hang fault slips: the FSW's tick does not pass the wall-clock lateness to its
 rate-group driver; the clock's slips are in ``fsw_clock``).
@@ -97,6 +100,7 @@ from types import MappingProxyType
 import numpy as np
 
 from fsw.interface import NeighborMsg, Telemetry
+from fsw.params import ParamStore
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.faults.spec import FaultSpec
@@ -387,6 +391,24 @@ class FreeRunner:
             "can": dataclasses.asdict(self.can.stats),
             "vehicles": vehicles,
         }
+        record.free_running["beyond_allowances"] = stalls_beyond_allowances(
+            record.free_running, ParamStore(self.world.scenario.params))
+
+
+def stalls_beyond_allowances(free: dict, params: ParamStore) -> list[str]:
+    """The stalls of a free-running run longer than the flight software rides out at ``params``
+    (its launch values): a simulator later than EKF_IMU_TOUT (the IMUs fall silent that long), a
+    flight computer skipping FD_WDG_MISSES base ticks in a row (its 100 Hz watchdog), as text."""
+    out = []
+    imu_timeout_s, sim_late_s = params["EKF_IMU_TOUT"], free["simulator"]["lateness_max_s"]
+    if sim_late_s > imu_timeout_s:
+        out.append(f"simulator {1000 * sim_late_s:.0f} ms late (EKF_IMU_TOUT {1000 * imu_timeout_s:.0f} ms)")
+    misses = int(params["FD_WDG_MISSES"])
+    for vid, vehicle in free["vehicles"].items():
+        run = vehicle["fsw_clock"].get("skipped_max_run", 0)
+        if run >= misses:
+            out.append(f"vehicle {vid}'s flight computer skipped {run} ticks in a row (FD_WDG_MISSES {misses})")
+    return out
 
 
 def format_free_running(free: dict) -> str:
@@ -405,4 +427,8 @@ def format_free_running(free: dict) -> str:
                      f"{c.get('skipped_ticks', 0)} ticks skipped, {slips} slips; "
                      f"commands held {v['held_ticks']} ticks (longest {v['held_max_run']}), "
                      f"report lag {v['report_lag_ticks']['p50']:.0f}..{v['report_lag_ticks']['max']} ticks")
+    if free.get("beyond_allowances"):
+        wider = " ".join(f"--param {name}={value:g}" for name, value in GENERAL_PURPOSE_HOST_PARAMS.items())
+        lines.append(f"  beyond the flight software's timing allowances: {'; '.join(free['beyond_allowances'])}")
+        lines.append(f"  (a host that is not real-time freezes both sides: fly with {wider})")
     return "\n".join(lines)

@@ -371,3 +371,26 @@ def test_poll_reports_then_the_final_on_stop(tmp_path):
         assert finals[0] is not None and finals[0].clock == {"ticks": 2}
     finally:
         procs.close()
+
+
+def _free(sim_late_s: float, skipped_run: int) -> dict:
+    return {"simulator": {"lateness_max_s": sim_late_s},
+            "vehicles": {"0": {"fsw_clock": {"skipped_max_run": skipped_run}}}}
+
+
+def test_stalls_beyond_the_allowances_follow_the_launch_parameters():
+    """A 168 ms simulator stall with 15 skipped ticks (measured on a CI host) is beyond the defaults
+    (EKF_IMU_TOUT 50 ms, FD_WDG_MISSES 3), inside GENERAL_PURPOSE_HOST_PARAMS; 2 skipped ticks and a
+    49 ms stall are inside the defaults. fsil run's lines then name the wider allowances."""
+    from fsw.params import ParamStore
+    from simhost.freerun import GENERAL_PURPOSE_HOST_PARAMS, format_free_running, stalls_beyond_allowances
+
+    beyond = stalls_beyond_allowances(_free(0.168, 15), ParamStore())
+    assert beyond == ["simulator 168 ms late (EKF_IMU_TOUT 50 ms)",
+                      "vehicle 0's flight computer skipped 15 ticks in a row (FD_WDG_MISSES 3)"]
+    assert stalls_beyond_allowances(_free(0.168, 15), ParamStore(GENERAL_PURPOSE_HOST_PARAMS)) == []
+    assert stalls_beyond_allowances(_free(0.049, 2), ParamStore()) == []
+    free = {**_free(0.168, 15), "beyond_allowances": beyond}
+    free["simulator"].update(lateness_p50_s=0.0, lateness_p99_s=0.0, late_ticks=1, ticks=100)
+    free["vehicles"]["0"].update(held_ticks=15, held_max_run=15, report_lag_ticks={"p50": 1.0, "max": 16})
+    assert "--param FD_WDG_MISSES=30" in format_free_running(free)
