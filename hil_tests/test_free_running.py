@@ -155,13 +155,16 @@ def test_mission_single_flies_free_running(tmp_path):
 def test_host_freezes_within_the_allowances_are_ridden_out(tmp_path):
     """Three 0.2 s freezes of the whole flight in the air (simulator and flight computer stopped together
     with SIGSTOP, as a host freezes them): the simulator is 0.2 s late and the flight computer skips
-    about 20 ticks in a row each time (the plant flying the last command meanwhile), and still no sensor
-    or watchdog fault is raised and every check passes."""
+    about 20 ticks in a row each time (the plant flying its last command for several ticks meanwhile),
+    and still no sensor or watchdog fault is raised and every check passes."""
     status, summary = _fly_a_fair_flight(tmp_path, freezes=(10.0, 3, 0.2, 8.0))
     free = summary["free_running"]
     assert free["simulator"]["lateness_max_s"] >= 0.19
     assert free["vehicles"]["0"]["fsw_clock"]["skipped_max_run"] >= 15
-    assert free["vehicles"]["0"]["held_max_run"] >= 15      # the plant flew on the last command meanwhile
+    # The plant flew on the last command meanwhile. How many of the ~20 frozen ticks did depends on
+    # which side resumes first and how far the simulator's catch-up outruns the flight computer's
+    # answers (measured 14-26), so the bound only shows that the hold happened.
+    assert free["vehicles"]["0"]["held_max_run"] >= 5
     _assert_mission_flown(status, summary)
 
 
