@@ -23,7 +23,8 @@ message | None`` (None at end of input), the message dataclasses,
 :func:`config_to_json` / :func:`config_from_json` for the :class:`~fsw.interface.VehicleConfig`
 a flight computer is launched with, and :class:`CanSpec`, the bus it is launched on (``python -m
 fsw --can``: ``virtual:CHANNEL``, ``socketcand:HOST:PORT:CHANNEL`` with HOST a loopback address,
-``socketcan:CHANNEL``; ``CanSpec.parse(text)``, ``spec.text``, ``spec.open()``). Times are simulated seconds; ``tick`` counts 0.01 s.
+``socketcan:CHANNEL``; ``CanSpec.parse(text)``, ``spec.text``, ``spec.open()``), with
+:func:`require_loopback_ipv4`, the one loopback check of both sides (the simulator's hub too). Times are simulated seconds; ``tick`` counts 0.01 s.
 """
 from __future__ import annotations
 
@@ -58,8 +59,10 @@ class CanSpec:
             return cls(kind, parts[1])
         if kind == "socketcand" and len(parts) == 4 and parts[3]:
             host, port_text, channel = parts[1], parts[2], parts[3]
-            if not _is_loopback(host):
-                raise ValueError(f"{text}: host {host!r} is not a loopback address")
+            try:
+                require_loopback_ipv4(host)
+            except ValueError as exc:
+                raise ValueError(f"{text}: {exc}") from None
             if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
                 raise ValueError(f"{text}: port {port_text!r} is not 1..65535")
             return cls(kind, channel, host, int(port_text))
@@ -80,13 +83,21 @@ class CanSpec:
         return can.Bus(interface="socketcan", channel=self.channel)
 
 
-def _is_loopback(host: str) -> bool:
+def require_loopback_ipv4(host: str) -> str:
+    """The IPv4 loopback address ``host`` names (``localhost`` is 127.0.0.1).
+
+    Raises ValueError naming ``host`` for anything else, including IPv6 ``::1``:
+    python-can's socketcand client connects over IPv4 only.
+    """
     if host == "localhost":
-        return True
+        return "127.0.0.1"
     try:
-        return ipaddress.IPv4Address(host).is_loopback
+        address = ipaddress.ip_address(host)
     except ValueError:
-        return False
+        raise ValueError(f"host {host!r} is not a loopback IPv4 address") from None
+    if address.version != 4 or not address.is_loopback:
+        raise ValueError(f"host {host!r} is not a loopback IPv4 address (127.0.0.0/8)")
+    return host
 
 
 _HEADER = struct.Struct("<I")

@@ -144,7 +144,6 @@ class FlightSoftware:
         self._frame_ready = False
         self.home_m: np.ndarray | None = None
         self._phase_anchor_m: np.ndarray | None = None   # where TAKEOFF or LAND holds x, y
-        self._landing_at_mission_end = False             # LAND asked for by a mission ending in NAV_LAND
         self._history_seen = 0
         self._radio_links: set[str] = set()
         self._gcs_registered = False
@@ -475,6 +474,11 @@ class FlightSoftware:
         if progress >= len(self.mission.waypoints):
             self._end_mission(t_s)
 
+    @property
+    def _lands_at_mission_end(self) -> bool:
+        """The mission is done and ends in a landing (NAV_LAND): LAND descends onto its last waypoint."""
+        return self._flies_own_mission and self.mission.complete and self.mission.end_action == "land"
+
     def _end_mission(self, t_s: float) -> None:
         """The last waypoint is reached: return home, land there, or hold there (as PX4 loiters at the end
         of a mission without a return). A follower ends as its leader's progress says."""
@@ -482,7 +486,6 @@ class FlightSoftware:
         if action == "rtl":
             self._raise(Event.MISSION_COMPLETE, "last waypoint reached")
         elif action == "land":
-            self._landing_at_mission_end = True
             self._raise(Event.LAND, "last waypoint reached: the mission ends in a landing")
         elif not self.holding:
             self._start_hold()
@@ -616,10 +619,8 @@ class FlightSoftware:
                 self._phase_anchor_m = None
                 if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home_m is not None:
                     self._phase_anchor_m = self.home_m.copy()
-                elif rec.dst is State.LAND and rec.event is Event.LAND and self._landing_at_mission_end:
+                elif rec.dst is State.LAND and self._lands_at_mission_end:
                     self._phase_anchor_m = self.mission.waypoints[-1].copy()   # on the point, not short of it
-            if rec.event is Event.LAND:
-                self._landing_at_mission_end = False
         self._history_seen = len(self.fsm.history)
 
     def _telemetry(self) -> Telemetry:

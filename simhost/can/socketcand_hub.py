@@ -65,7 +65,6 @@ handshake hold uses :func:`time.monotonic`. This is rig transport, not fsw logic
 """
 from __future__ import annotations
 
-import ipaddress
 import re
 import selectors
 import socket
@@ -73,6 +72,8 @@ import threading
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
+
+from fsw.rig import require_loopback_ipv4   # the one loopback check of both sides
 
 DEFAULT_MAX_SEND_BUFFER_BYTES = 1 << 20
 DEFAULT_MAX_COMMAND_BYTES = 512
@@ -96,23 +97,6 @@ _OK = b"< ok >"
 _ECHO = b"< echo >"
 _OPEN_REFUSED = b"< error could not open bus >"
 _UNKNOWN = b"< error unknown command >"
-
-
-def require_loopback_ipv4(host: str) -> str:
-    """The IPv4 loopback address ``host`` names (``localhost`` is 127.0.0.1).
-
-    Raises ValueError naming ``host`` for anything else, including IPv6 ``::1``:
-    python-can's socketcand client connects over IPv4 only.
-    """
-    if host == "localhost":
-        return "127.0.0.1"
-    try:
-        address = ipaddress.ip_address(host)
-    except ValueError:
-        raise ValueError(f"host {host!r} is not a loopback IPv4 address") from None
-    if address.version != 4 or not address.is_loopback:
-        raise ValueError(f"host {host!r} is not a loopback IPv4 address (127.0.0.0/8)")
-    return host
 
 
 @dataclass(frozen=True, slots=True)

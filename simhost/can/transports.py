@@ -35,8 +35,7 @@ from dataclasses import dataclass
 
 import can
 
-from fsw.rig import CanSpec
-from simhost.can.socketcand_hub import require_loopback_ipv4
+from fsw.rig import CanSpec, require_loopback_ipv4
 
 SUPPORTED_INTERFACES = ("virtual", "socketcand", "socketcan")
 _NETWORKED_INTERFACES = ("socketcand",)
