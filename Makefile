@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test corridor bench clean
+.PHONY: run test corridor bench golden clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,3 +29,7 @@ clean:
 
 bench: $(STAMP)
 	$(PY) tools/bench.py
+
+# Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
+golden: $(STAMP)
+	$(PY) tests/golden/golden.py
