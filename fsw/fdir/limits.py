@@ -16,7 +16,7 @@ result ends the excursion and re-arms it. Its state decides what firing does:
 - DISABLED: skipped; its status keeps no result.
 
 Thresholds are read from ``params`` by name at every evaluation, so a parameter change takes
-effect on the next call.
+effect on the next call; a persistence changes through :meth:`LimitChecker.set_persistence`.
 
 Value names of the default table (:func:`default_watchpoints`), all SI:
 
@@ -35,6 +35,7 @@ rate the checker runs (tilt: 0.3 s, PX4's FD_FAIL_R_TTRI; the others FD_LIM_TTRI
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from enum import Enum
@@ -169,6 +170,14 @@ class LimitChecker:
         """Change a watchpoint's state; its history restarts so a mode change never fires at once."""
         track = self._tracks[wp_id]
         self._tracks[wp_id] = _Track(track.point, state)
+
+    def set_persistence(self, wp_id: str, persistence: int) -> None:
+        """A new persistence (evaluations) for ``wp_id``, from its next evaluation; the current run
+        of TRUE results is kept (an excursion already past the new persistence fires at once)."""
+        if persistence < 1:
+            raise ValueError(f"{wp_id}: persistence must be >= 1, got {persistence}")
+        track = self._tracks[wp_id]
+        track.point = dataclasses.replace(track.point, persistence=persistence)
 
     def status(self, wp_id: str) -> WatchStatus:
         t = self._tracks[wp_id]

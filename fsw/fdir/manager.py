@@ -13,6 +13,8 @@ Feeds (all times simulated seconds):
   then the limit checker (``limit_values`` by the names in :mod:`fsw.fdir.limits`; None or
   absent is STALE). Call it once per tick of the rate group it was built for
   (``check_rate_hz``, which sets the limit persistences).
+- ``reconfigure(params)``: changed parameters at once (see the method); ``retime_link(source,
+  jitter_s)``: a link's new jitter allowance.
 - ``nis(source, t_s, nis, dof) -> FdirReport``: one innovation of a measurement channel.
 - ``report(fault) -> FdirReport``: a fault from a detector outside FDIR, handled the same way.
 
@@ -86,7 +88,9 @@ class FdirManager:
             raise ValueError(f"check_rate_hz must be positive, got {check_rate_hz}")
         self.config = config
         self.params = params  # limit thresholds are read from it at every check
+        self.check_rate_hz = check_rate_hz
         self._default_policy = policy is None
+        self._default_watchpoints = watchpoints is None
         self.policy = policy if policy is not None else default_policy(config.recovery)
         self.watchdog = Watchdog(config.watchdog)
         self.heartbeat = HeartbeatMonitor(config.heartbeat)
@@ -105,7 +109,8 @@ class FdirManager:
     def reconfigure(self, params: Mapping[str, float]) -> None:
         """Take changed parameters at once, keeping every detector's history: the watchdog's miss
         count, the sensors' jitter allowances and the GCS link timeout, the χ² window and
-        false-alarm rate, and the default policy's NAV_DLL_ACT."""
+        false-alarm rate, the default limit table's persistences (FD_TILT_TTRI, FD_LIM_TTRI;
+        each watchpoint's current excursion is kept) and the default policy's NAV_DLL_ACT."""
         self.config = FdirConfig.from_params(params)
         self.watchdog.config = self.config.watchdog
         self.heartbeat.config = self.config.heartbeat
@@ -116,6 +121,13 @@ class FdirManager:
             self.heartbeat.retime(instance, self.config.heartbeat.sensor_jitter_s(self.heartbeat.period_s(instance)))
         if self.heartbeat.is_registered("gcs"):
             self.heartbeat.retime("gcs", self._gcs_jitter_s())
+        if self._default_watchpoints:      # FD_TILT_TTRI and FD_LIM_TTRI: the persistences
+            for wp in default_watchpoints(self.config.limits, self.check_rate_hz):
+                self.limits.set_persistence(wp.wp_id, wp.persistence)
+
+    def retime_link(self, source: str, jitter_s: float) -> None:
+        """A new jitter allowance (s) for a link registered with :meth:`register_link`."""
+        self.heartbeat.retime(source, jitter_s)
 
     # -- registration -------------------------------------------------------------------
     def register_rate_group(self, group: str, period_s: float, t_s: float) -> None:

@@ -1,0 +1,88 @@
+"""Actuate: the ``actuate`` member of rg_100hz, the actuator command and the land detector.
+
+Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events)``.
+
+- ``run(t_s)``: motors idle (zero command) unless the estimate is initialised, the motors are armed
+  and the phase flies; else the velocity command is the :class:`~fsw.ports.GuidancePort`'s
+  ``v_cmd`` (ENU m/s), or in SAFE_MODE a vertical descent at FS_DESC_SPEED computed here, so a
+  hung 50 Hz group cannot stop it. ``control == "velocity"`` passes it on as a velocity
+  command; otherwise the LQR turns it into a thrust (ENU N). While climbing or descending the
+  land detector runs; its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
+  Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`.
+- ``reconfigure(params)``: the LQR is designed again (VEH_MASS, VEH_DRAG, LQR_*, MPC_TILTMAX_AIR),
+  hover thrust and FS_DESC_SPEED follow; the land detector reads LNDMC_* at every use.
+- ``lqr``, ``hover_thrust_n`` (N), ``safe_descent_speed_mps``, ``detector``: the effective settings.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fsw.control.lqr import GRAVITY_MPS2, LqrVelocityController, design_lqr
+from fsw.fsm import Event, GuidanceDirective, PhaseConfig, behavior_for, motors_armed
+from fsw.guidance.land import LandDetector
+from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
+from fsw.params import ParamStore
+from fsw.ports import ActuatorPort, EventLog, GuidancePort, LandPort, MachineEvents, NavPort, PhasePort
+
+_DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
+
+
+def lqr_from_params(p: ParamStore) -> LqrVelocityController:
+    design = design_lqr(p["VEH_MASS"], p["VEH_DRAG"], p["LQR_Q_POS"], p["LQR_Q_VEL"], p["LQR_R"])
+    return LqrVelocityController(design, p["LQR_T_MAX"], p["VEH_MASS"], p["MPC_TILTMAX_AIR"])
+
+
+class Actuate:
+    """The 100 Hz actuator command of one vehicle; see the module docstring."""
+
+    def __init__(self, config: VehicleConfig, params: ParamStore, nav: NavPort, phase: PhasePort,
+                 guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
+                 machine_events: MachineEvents) -> None:
+        self.velocity_control = config.control == "velocity"
+        self.params = params
+        self.nav = nav
+        self.phase = phase
+        self.guidance = guidance
+        self.land = land
+        self.out = out
+        self.events = events
+        self.machine_events = machine_events
+        self.detector = LandDetector(params)
+        self.land.landed = self.detector.landed
+        self.reconfigure(params)
+
+    def reconfigure(self, p: ParamStore) -> None:
+        self.safe_descent_speed_mps = PhaseConfig.from_params(p).safe_descent_speed_mps
+        self.lqr = lqr_from_params(p)
+        self.hover_thrust_n = p["VEH_MASS"] * GRAVITY_MPS2
+
+    def run(self, t_s: float) -> None:
+        self._step(t_s)
+        self.land.landed = self.detector.landed
+
+    def _step(self, t_s: float) -> None:
+        sol = self.nav.solution
+        state = self.phase.state
+        directive = behavior_for(state).guidance
+        idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
+        if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
+            self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3))
+            return
+        if directive is GuidanceDirective.SAFE_DESCENT:
+            v_cmd = np.array([0.0, 0.0, -self.safe_descent_speed_mps])
+        else:
+            v_cmd = self.guidance.v_cmd
+        if self.velocity_control:
+            self.out.cmd = ActuatorCmd("velocity", v_cmd)
+            pushing_up, pushing_down = v_cmd[2] > 0.0, v_cmd[2] < 0.0
+        else:
+            self.out.cmd = ActuatorCmd("thrust", self.lqr.total_thrust(sol.vel_mps, v_cmd))
+            thrust_z = self.out.cmd.value[2]
+            pushing_up = thrust_z > self.hover_thrust_n
+            pushing_down = thrust_z < self.params["LNDMC_THR_FRAC"] * self.hover_thrust_n
+        if directive in _DESCENDING_DIRECTIVES or directive is GuidanceDirective.VERTICAL_CLIMB:
+            gps_aided = any(source.startswith("gps") for source in sol.aiding)
+            touchdown = self.detector.update(t_s, sol.vel_mps, pushing_up, pushing_down, gps_aided)
+            if touchdown and directive in _DESCENDING_DIRECTIVES:
+                self.events.add(FswEvent(t_s, "touchdown", ""))
+                self.machine_events.push(Event.TOUCHDOWN, "land detector: on the ground")

@@ -1,0 +1,115 @@
+"""Guidance: the ``guidance`` member of rg_50hz, the set-point of the current flight phase.
+
+Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine_events, out)``.
+
+- ``run(t_s)``: from the :class:`~fsw.ports.NavPort` solution and the phase's directive
+  (:func:`fsw.fsm.behavior_for`): TAKEOFF climbs over its anchor to home + MIS_TAKEOFF_ALT
+  (raising TAKEOFF_ALT_REACHED); a mission phase holds at the hold point if the
+  :class:`~fsw.mode.hold.HoldLatch` is latched, else flies the mission
+  (:class:`~fsw.guidance.mission_flight.MissionFlight`); RETURN_TO_HOME climbs to home +
+  RTL_RETURN_ALT and flies home (raising HOME_REACHED); LAND descends at MPC_LAND_SPEED over its
+  anchor. Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing before the estimate
+  is initialised.
+- ``anchor``: the :class:`PhaseAnchor`, where TAKEOFF and LAND hold x, y (ENU m);
+  ``on_transition(record)`` re-takes it when the machine enters TAKEOFF or LAND.
+- ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
+  take effect at once; the phase laws read their gains from the table at every use.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
+from fsw.fsm.machine import TransitionRecord
+from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.phase import PhaseGuidance
+from fsw.mode.hold import HoldLatch
+from fsw.mode.home import Home
+from fsw.params import ParamStore
+from fsw.ports import GuidancePort, MachineEvents, NavPort, PhasePort
+
+
+class PhaseAnchor:
+    """Where TAKEOFF and LAND hold x, y (ENU m): home for a landing after RTL, the last waypoint for
+    a mission that ends in a landing, else where the phase began (taken at guidance's first step)."""
+
+    def __init__(self, home: Home, mission: MissionFlight) -> None:
+        self.home = home
+        self.mission = mission
+        self.point_m: np.ndarray | None = None
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        if self.point_m is None:
+            self.point_m = pos.copy()
+        return self.point_m
+
+    def clear(self) -> None:
+        self.point_m = None
+
+    def on_transition(self, rec: TransitionRecord) -> None:
+        if rec.dst in (State.TAKEOFF, State.LAND) and rec.src is not rec.dst:
+            self.point_m = None
+            if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home.position_m is not None:
+                self.point_m = self.home.position_m.copy()
+            elif rec.dst is State.LAND and self.mission.lands_at_mission_end:
+                self.point_m = self.mission.last_waypoint_m   # on the point, not short of it
+
+
+class Guidance:
+    """The 50 Hz phase guidance of one vehicle; see the module docstring."""
+
+    def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
+                 mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort) -> None:
+        self.nav = nav
+        self.phase = phase
+        self.hold = hold
+        self.home = home
+        self.mission = mission
+        self.machine_events = machine_events
+        self.out = out
+        self.phase_guidance = PhaseGuidance(params)
+        self.phases = PhaseConfig.from_params(params)
+        self.anchor = PhaseAnchor(home, mission)
+
+    def reconfigure(self, params: ParamStore) -> None:
+        self.phases = PhaseConfig.from_params(params)
+
+    def on_transition(self, rec: TransitionRecord) -> None:
+        self.anchor.on_transition(rec)
+
+    def run(self, t_s: float) -> None:
+        sol = self.nav.solution
+        if sol is None or not sol.initialised:
+            return
+        pos = sol.pos_m
+        directive = behavior_for(self.phase.state).guidance
+        zero = np.zeros(3)
+        v_des, v_cons, neighbors = zero, zero, self.out.neighbors
+        if directive is GuidanceDirective.VERTICAL_CLIMB:
+            anchor = self.anchor.at(pos)
+            v_des, reached = self.phase_guidance.climb(pos, anchor, self.home.or_here(pos)[2]
+                                                       + self.phases.takeoff_alt_m)
+            if reached:
+                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, "takeoff altitude reached")
+        elif directive is GuidanceDirective.FLY_MISSION and self.hold.holding:
+            if self.hold.point_m is None:
+                self.hold.point_m = pos.copy()
+            v_des, _ = self.phase_guidance.climb(pos, self.hold.point_m, float(self.hold.point_m[2]))
+            v_des = v_des + self.mission.repulsion(pos)
+        elif directive is GuidanceDirective.FLY_MISSION:
+            self.anchor.clear()
+            v_des, v_cons, neighbors = self.mission.fly(t_s, pos, sol.vel_mps)
+        elif directive is GuidanceDirective.RETURN_HOME:
+            self.anchor.clear()
+            home = self.home.or_here(pos)
+            v_des, reached = self.phase_guidance.return_home(pos, home, home[2] + self.phases.rtl_return_alt_m)
+            v_des = v_des + self.mission.repulsion(pos)
+            if reached:
+                self.machine_events.raise_once(Event.HOME_REACHED, "over home")
+        elif directive is GuidanceDirective.VERTICAL_DESCENT:
+            v_des = self.phase_guidance.descend(pos, self.anchor.at(pos), self.phases.land_speed_mps)
+        else:
+            self.anchor.clear()
+        out = self.out
+        out.v_des, out.v_cons, out.v_cmd = v_des, v_cons, v_des + v_cons
+        out.wp_index, out.neighbors = self.mission.wp_index(t_s), neighbors

@@ -1,0 +1,84 @@
+"""Ingest: the ``ingest`` member of rg_100hz, the first thing each tick runs.
+
+Interface: :class:`Ingest` ``(params, inputs, fdir, battery, neighbors, phase, land, commands, gps_fixes)``.
+
+- ``run(t_s)``: from the :class:`~fsw.ports.InputPort` (the host's :class:`~fsw.interface.FswInputs`):
+  every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``; a repeated counter is not
+  one), a fresh battery frame updates the battery monitor, each GPS fix is kept per receiver
+  (:class:`~fsw.ports.GpsFixPort`, for telemetry); every radio message is a heartbeat of its
+  link (``"radio:v3"``, registered when first heard, jitter allowance FORM_NBR_TOUT s) and enters
+  the neighbour table; GCS heartbeats beat the GCS link, which is registered on the first one and
+  watched only while the motors are armed (PX4: not on the ground, disarmed); the operator's
+  commands are queued for the commander (:class:`~fsw.ports.CommandQueue`).
+- ``reconfigure(params)``: BAT1_* (the battery monitor) and FORM_NBR_TOUT (the neighbour table's
+  timeout, and the jitter allowance of every radio link already heard) take effect at once.
+- ``battery`` (:class:`~fsw.power.battery.BatteryMonitor`), ``neighbors``
+  (:class:`~fsw.formation.neighbors.NeighborTable`): what it feeds, read by the others.
+"""
+from __future__ import annotations
+
+from fsw.fdir.manager import FdirManager
+from fsw.formation.neighbors import NeighborTable
+from fsw.fsm import motors_armed
+from fsw.interface import SensorFrames
+from fsw.params import ParamStore
+from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
+from fsw.ports import CommandQueue, GpsFixPort, InputPort, LandPort, PhasePort
+
+RADIO_PERIOD_S = 1.0 / 50.0          # neighbours transmit at the 50 Hz control rate
+
+
+class Ingest:
+    """Sensor, radio, GCS and command intake of one vehicle; see the module docstring."""
+
+    def __init__(self, params: ParamStore, inputs: InputPort, fdir: FdirManager, battery: BatteryMonitor,
+                 neighbors: NeighborTable, phase: PhasePort, land: LandPort, commands: CommandQueue,
+                 gps_fixes: GpsFixPort) -> None:
+        self.params = params
+        self.inputs = inputs
+        self.fdir = fdir
+        self.battery = battery
+        self.neighbors = neighbors
+        self.phase = phase
+        self.land = land
+        self.commands = commands
+        self.gps_fixes = gps_fixes
+        self.radio_links: set[str] = set()
+        self.gcs_registered = False
+
+    def reconfigure(self, p: ParamStore) -> None:
+        self.battery.config = BatteryMonitorConfig.from_params(p)
+        self.neighbors.timeout_s = p["FORM_NBR_TOUT"]
+        for source in sorted(self.radio_links):
+            self.fdir.retime_link(source, p["FORM_NBR_TOUT"])
+
+    def run(self, t_s: float) -> None:
+        inputs = self.inputs.latest
+        self._sensors(t_s, inputs.sensors)
+        for msg in inputs.radio_rx:
+            source = f"radio:v{msg.sender_id}"
+            if source not in self.radio_links:
+                self.fdir.register_link(source, RADIO_PERIOD_S, self.params["FORM_NBR_TOUT"], t_s)
+                self.radio_links.add(source)
+            self.fdir.beat(source, t_s)
+        self.neighbors.ingest(inputs.radio_rx)
+        if inputs.gcs_heartbeats > 0:
+            if not self.gcs_registered:
+                self.fdir.register_gcs(t_s)
+                self.gcs_registered = True
+            self.fdir.beat("gcs", t_s)
+        if self.gcs_registered:   # link loss matters only while armed (PX4): not on the ground, disarmed
+            self.fdir.heartbeat.set_active("gcs", motors_armed(self.phase.state, self.land.landed), t_s)
+        self.commands.pending.extend(inputs.commands)
+
+    def _sensors(self, t_s: float, frames: SensorFrames) -> None:
+        for f in frames.imu:
+            self.fdir.beat(f"imu{f.instance}", t_s, f.counter)
+        for f in frames.gps:
+            self.fdir.beat(f"gps{f.instance}", t_s, f.counter)
+            self.gps_fixes.latest[f.instance] = f
+        for f in frames.baro:
+            self.fdir.beat(f"baro{f.instance}", t_s, f.counter)
+        for f in frames.battery:
+            if self.fdir.beat(f"battery{f.instance}", t_s, f.counter):
+                self.battery.update(f)

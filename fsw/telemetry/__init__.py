@@ -1,0 +1,1 @@
+"""Telemetry: what the flight software reports about itself after each tick."""

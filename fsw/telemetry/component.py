@@ -1,0 +1,75 @@
+"""Telemetry assembly: the :class:`~fsw.interface.Telemetry` of each tick, from the ports.
+
+Interface: :class:`TelemetryAssembly` ``(nav, phase, land, guidance, gps_fixes, battery, fdir, hold,
+home, mission)``; ``assemble()`` is called once per tick after the rate groups ran. It reads:
+the phase and the land detector (state, armed, landed), the solution (position ENU m, velocity
+ENU m/s; None before the estimate is initialised), the guidance port (v_des, v_cons, v_cmd ENU
+m/s, waypoint index, neighbours), the battery monitor (remaining 0..1, voltage V), FDIR (the
+primary fault, the largest windowed NIS ratio, the sensor heartbeats), the hold latch, home
+(ENU m) and the mission (waypoint count and those reached), and the aiding GPS's latest fix.
+It writes nothing.
+"""
+from __future__ import annotations
+
+from fsw.fdir.manager import FdirManager
+from fsw.fsm import motors_armed
+from fsw.guidance.mission_flight import MissionFlight
+from fsw.interface import Telemetry
+from fsw.mode.hold import HoldLatch
+from fsw.mode.home import Home
+from fsw.power.battery import BatteryMonitor
+from fsw.ports import GpsFixPort, GuidancePort, LandPort, NavPort, PhasePort
+
+
+class TelemetryAssembly:
+    """One vehicle's telemetry, assembled after each tick."""
+
+    def __init__(self, sensors_by_kind: dict[str, tuple[str, ...]], nav: NavPort, phase: PhasePort,
+                 land: LandPort, guidance: GuidancePort, gps_fixes: GpsFixPort, battery: BatteryMonitor,
+                 fdir: FdirManager, hold: HoldLatch, home: Home, mission: MissionFlight) -> None:
+        self.sensors_by_kind = sensors_by_kind
+        self.nav = nav
+        self.phase = phase
+        self.land = land
+        self.guidance = guidance
+        self.gps_fixes = gps_fixes
+        self.battery = battery
+        self.fdir = fdir
+        self.hold = hold
+        self.home = home
+        self.mission = mission
+
+    def assemble(self) -> Telemetry:
+        sol = self.nav.solution
+        ready = sol is not None and sol.initialised
+        g = self.guidance
+        primary = self.fdir.primary_fault
+        fix = self.gps_fixes.latest.get(sol.gps) if sol is not None and sol.gps is not None else None
+        count = self.mission.waypoint_count
+        state = self.phase.state
+        return Telemetry(
+            state=state.name, armed=motors_armed(state, self.land.landed),
+            landed=self.land.landed,
+            nav_pos_m=sol.pos_m if ready else None, nav_vel_mps=sol.vel_mps if ready else None,
+            v_des_mps=g.v_des, v_consensus_mps=g.v_cons, v_cmd_mps=g.v_cmd, wp_index=g.wp_index,
+            mission_complete=count > 0 and g.wp_index >= count,
+            neighbor_count=g.neighbors,
+            battery_remaining=self.battery.remaining,
+            primary_fault=primary.fault_id if primary is not None else None,
+            nis_max_ratio=self.fdir.kalman.largest_ratio(),
+            holding=self.hold.holding, home_m=self.home.position_m, mission_count=count,
+            waypoints_reached=self.mission.waypoints_reached(g.wp_index),
+            battery_v=self.battery.voltage_v,
+            gps_fix_type=fix.fix_type if fix is not None else 0,
+            gps_satellites=fix.satellites if fix is not None else 0,
+            sensors_healthy=self._sensors_healthy())
+
+    def _sensors_healthy(self) -> tuple[tuple[str, bool], ...]:
+        """Per sensor kind: some instance heard and not in a heartbeat outage (GPS: and aiding)."""
+        sol = self.nav.solution
+        aiding = sol.aiding if sol is not None else ()
+        hb = self.fdir.heartbeat
+        alive = {kind: any(not hb.in_outage(n) and hb.last_fresh_s(n) is not None for n in names)
+                 for kind, names in self.sensors_by_kind.items()}
+        gps_ok = alive["gps"] and any(a.startswith("gps") for a in aiding)
+        return (("imu", alive["imu"]), ("baro", alive["baro"]), ("gps", gps_ok))
