@@ -1,8 +1,11 @@
 """The parameter table: every gain and threshold of the flight software, declared once.
 
 Each :class:`ParamDef` carries its name (at most 16 characters, the MAVLink
-``param_id`` limit), default, unit, range and description; the same table will
-feed the MAVLink parameter protocol. PX4's names are used where PX4 has the
+``param_id`` limit), default, unit, range and description, and whether it is
+``launch_only``; the same table feeds the MAVLink parameter protocol. A parameter
+that is not launch-only takes effect on the flight software's next tick after a
+set (see :mod:`fsw.param_watch`); the launch-only ones (the estimator's EKF*_) are
+listed in :data:`LAUNCH_ONLY`. PX4's names are used where PX4 has the
 concept (``MPC_XY_CRUISE``, ``NAV_ACC_RAD``); the rest use a prefix per
 component (APF_, FORM_, LQR_, VEH_).
 
@@ -75,6 +78,7 @@ _TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _FDIR + _FSM + _POWER
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):
     raise RuntimeError("a parameter is declared twice")
+LAUNCH_ONLY: frozenset[str] = frozenset(p.name for p in _TABLE if p.launch_only)
 
 
 class ParamError(ValueError):

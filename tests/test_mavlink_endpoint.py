@@ -788,3 +788,17 @@ def test_reposition_relative_altitude_frames_are_above_home_and_others_refused(r
     msgs = exchange(client, endpoint, client.mav.command_int_encode(1, 1, 1, 192, 0, 0, -1, 0, 0, math.nan, 0, 0, 5.0))
     assert acks(msgs)[0].result == mavlink2.MAV_RESULT_DENIED and len(port.targets) == 1
     assert any("frame 1" in t.text for t in of_type(msgs, "STATUSTEXT"))
+
+
+def test_param_set_of_a_launch_only_parameter_says_it_applies_at_the_next_launch(rig):
+    """Defect 2: a launch-only parameter (PX4's reboot_required; the estimator's EKF*_) is stored and
+    answered as PX4 does: its PARAM_VALUE, then a STATUSTEXT saying it applies at the next launch. A live
+    parameter's set gets no such text."""
+    client, port, endpoint = rig
+    msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"EKF2_BARO_NOISE", 2.0, 9))
+    assert [m.get_type() for m in msgs if m.get_type() in ("PARAM_VALUE", "STATUSTEXT")] == [
+        "PARAM_VALUE", "PARAM_VALUE", "STATUSTEXT"]
+    assert port.params["EKF2_BARO_NOISE"] == 2.0
+    assert of_type(msgs, "STATUSTEXT")[0].text == "EKF2_BARO_NOISE: applies at the next launch"
+    msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"FD_LIM_TTRI", 2.0, 9))
+    assert of_type(msgs, "STATUSTEXT") == [] and len(of_type(msgs, "PARAM_VALUE")) == 2

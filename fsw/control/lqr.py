@@ -66,6 +66,7 @@ class LqrVelocityController:
     def __init__(self, design: LqrDesign, t_max_n: float, mass_kg: float, tilt_max_deg: float = 90.0) -> None:
         self.design = design
         self.t_max_n = t_max_n
+        self.tilt_max_deg = tilt_max_deg
         self._K_vel = design.K[:, 3:]
         self._hover = np.array([0.0, 0.0, mass_kg * GRAVITY_MPS2])
         self._tan_tilt_max = np.tan(np.radians(min(tilt_max_deg, 89.999)))

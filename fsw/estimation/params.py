@@ -3,6 +3,8 @@
 PX4 EKF2 names are used where EKF2 has the concept. Two differ in unit from PX4 and say so:
 ``EKF2_ACC_NOISE`` is a noise *density* here (m/s²/√Hz), and ``EKF2_NOAID_TOUT`` is in
 seconds (PX4: microseconds), because every time in fsw is simulated seconds.
+Every one is launch-only (``ParamDef.launch_only``): the navigator takes them when it is built,
+and a set over MAVLink is answered with a STATUSTEXT saying it applies at the next launch.
 The ``EKF2_*_NOISE`` measurement parameters are floors under the receiver's reported
 1-σ accuracies, as in EKF2; the baro reports no accuracy, so ``EKF2_BARO_NOISE`` is its σ.
 
@@ -33,9 +35,11 @@ of the receiver's error that its innovations actually show:
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 from fsw.paramdef import ParamDef
 
-PARAMS: tuple[ParamDef, ...] = (
+_PARAMS: tuple[ParamDef, ...] = (
     # Process model.
     ParamDef("EKF2_ACC_NOISE", 0.1, "m/s^2/sqrt(Hz)", 0.0, 10.0,
              "Accelerometer white-noise density (per-sample sigma = density/sqrt(dt))"),
@@ -66,3 +70,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("EKF_GPS_TOUT", 0.5, "s", 0.1, 10.0, "A GPS without a usable fix for this long is not healthy"),
     ParamDef("EKF_BARO_TOUT", 0.2, "s", 0.02, 10.0, "A baro silent for this long is not healthy"),
 )
+
+# The navigator takes every one of its settings at launch (its lanes' noise, gates, horizon and
+# timeouts are built into the filters then): each is launch-only (PX4's reboot_required).
+PARAMS: tuple[ParamDef, ...] = tuple(replace(p, launch_only=True) for p in _PARAMS)

@@ -21,7 +21,7 @@ outage, which re-arms it for the next one.
 
 Interface: ``HeartbeatMonitor(config)``; ``register(source, period_s, jitter_s, t_s,
 arm_on_first_beat=False)``; ``beat(source, t_s, counter=None)``; ``check(t_s) -> list[Fault]``;
-queries ``in_outage(source)``, ``last_fresh_s(source)``, ``repeats(source)``.
+queries ``in_outage(source)``, ``last_fresh_s(source)``, ``repeats(source)``, ``jitter_s(source)``.
 :class:`HeartbeatConfig` also carries the settings the manager uses to register sensors
 (``sensor_jitter_s``) and the GCS link (``gcs_timeout_s``, PX4's COM_DL_LOSS_T).
 """
@@ -89,6 +89,10 @@ class HeartbeatMonitor:
 
     def period_s(self, source: str) -> float:
         return self._sources[source].period_s
+
+    def jitter_s(self, source: str) -> float:
+        """The jitter allowance (s) of a registered source: it times out after period + jitter."""
+        return self._sources[source].jitter_s
 
     def is_registered(self, source: str) -> bool:
         return source in self._sources

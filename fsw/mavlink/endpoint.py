@@ -21,7 +21,10 @@ Times are simulated seconds (``t_s``); a paced runner should call ``update`` on
 wall-clock time as well so MAVSDK keeps seeing heartbeats (3 s link-lost timeout).
 Positions go out as WGS-84 about the origin (:mod:`fsw.mavlink.geo`); velocities NED.
 Parameters are sent as MAV_PARAM_TYPE_REAL32, or INT32 (bits in the float field, as PX4) for the
-table's integer parameters; a PARAM_SET of either type is accepted for either.
+table's integer parameters; a PARAM_SET of either type is accepted for either. An accepted PARAM_SET
+is answered with the PARAM_VALUE (twice: the answer, then PX4's change broadcast); for a launch-only
+parameter (``ParamDef.launch_only``, PX4's reboot_required) a STATUSTEXT (INFO) follows:
+"NAME: applies at the next launch" (one chunk: at most 48 bytes).
 STATUSTEXT longer than 50 bytes goes out in MAVLink 2 chunks (``id`` and ``chunk_seq``).
 """
 from __future__ import annotations
@@ -40,7 +43,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from fsw.mavlink import modes
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
 from fsw.guidance.mission import BACK_TO_DEFAULT
-from fsw.params import PARAM_TABLE
+from fsw.params import LAUNCH_ONLY, PARAM_TABLE
 
 Vec3 = tuple[float, float, float]
 Tap = Callable[[str, float, bytes], None]
@@ -831,6 +834,8 @@ class MavlinkEndpoint:
         # reliably, see tools/missions/README.md).
         self._send_param(name)
         self._send_param(name)
+        if name in LAUNCH_ONLY:     # stored, used from the next launch (PX4's reboot_required)
+            self._text(SEV_INFO, f"{name}: applies at the next launch")
 
 
 # ---- helpers ---------------------------------------------------------------------------------
