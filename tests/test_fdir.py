@@ -62,14 +62,14 @@ def test_kalman_threshold_is_the_chi2_quantile_of_window_times_dof(window, dof, 
 def test_kalman_false_alarm_rate_matches_p_fa():
     """20 000 independent windows of true χ²(3) NIS fire at p_fa = 1e-2 within ±4.5 σ (binomial)."""
     n_windows, window, dof, p_fa = 20_000, 20, 3, 1e-2
-    kd = KalmanDetector(KalmanConfig(window, p_fa))
+    config = KalmanConfig(window, p_fa)
     samples = np.random.default_rng(2026).chisquare(dof, (n_windows, window))
     fires = 0
     for row in samples:
+        kd = KalmanDetector(config)                  # a fresh window and an armed channel each time
         results = [kd.update("gps1:pos", 0.0, float(x), dof) for x in row]
         fires += results[-1] is not None
         assert all(r is None for r in results[:-1])  # the test starts only once the window is full
-        kd.reset("gps1:pos")
     sigma = math.sqrt(n_windows * p_fa * (1.0 - p_fa))
     assert abs(fires - n_windows * p_fa) < 4.5 * sigma
 
@@ -95,7 +95,7 @@ def test_kalman_biased_stream_fires_after_the_expected_number_of_samples():
 
 
 def test_kalman_fault_names_the_instance_and_latches_per_channel():
-    """One NIS_GPS_POS fault from gps1 per channel until reset; another channel is independent."""
+    """One NIS_GPS_POS fault from gps1 per channel, latched for the flight; another channel is independent."""
     kd = KalmanDetector(KalmanConfig(5, 1e-3))
     faults = [kd.update("gps1:pos", 0.1 * i, 100.0, 3) for i in range(10)]
     raised = [f for f in faults if f is not None]
@@ -103,8 +103,7 @@ def test_kalman_fault_names_the_instance_and_latches_per_channel():
     assert raised[0].detector == "kalman" and raised[0].t_s == pytest.approx(0.4)
     baro = [kd.update("baro1", 0.0, 100.0, 1) for _ in range(5)]
     assert baro[-1] is not None and baro[-1].fault_id == "NIS_BARO"
-    kd.reset("gps1:pos")
-    assert [kd.update("gps1:pos", 2.0, 100.0, 3) for _ in range(5)][-1] is not None
+    assert all(kd.update("gps1:pos", 2.0, 100.0, 3) is None for _ in range(5))   # still latched
 
 
 def test_kalman_max_ratio_is_the_largest_window_sum_over_threshold():

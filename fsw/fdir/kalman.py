@@ -20,14 +20,15 @@ rate is lower. A smaller p_fa costs little: 1e-9 raises the 60-dof threshold fro
 The guarantee holds only as far as the filter's NIS really is χ²; a mistuned filter (inflated
 NIS from unmodelled wind) needs its own tuning, which ``max_ratio`` is for.
 
-One fault per channel (latched); :meth:`KalmanDetector.reset` re-arms a channel, for instance
-after a failover re-initialises the filter. Faults name the channel's instance as their
+One fault per channel, latched for the rest of the flight: a failover moves the solution to
+another receiver's lane, whose channels are separate, and no lane is re-initialised in flight, so
+nothing re-arms a channel. Faults name the channel's instance as their
 source (``"gps1"``) and a code built from the channel (``"gps1:pos"`` → ``"NIS_GPS_POS"``,
 ``"baro1"`` → ``"NIS_BARO"``).
 
 Interface: ``KalmanDetector(config)``; ``update(source, t_s, nis, dof) -> Fault | None``;
 ``threshold(source)``; ``max_ratio(source)`` (the largest windowed sum / threshold seen),
-``max_ratios()``; ``window_sum(source)``; ``reset(source)``.
+``max_ratios()``; ``window_sum(source)``.
 """
 from __future__ import annotations
 
@@ -77,7 +78,7 @@ class _Channel:
 
 
 class KalmanDetector:
-    """Sliding-window NIS test per channel; one fault per channel until reset."""
+    """Sliding-window NIS test per channel; one fault per channel (latched)."""
 
     def __init__(self, config: KalmanConfig) -> None:
         if config.window < 1 or not 0.0 < config.p_fa < 1.0:
@@ -152,10 +153,3 @@ class KalmanDetector:
     def max_ratios(self) -> dict[str, float]:
         """``max_ratio`` of every channel, by channel name in sorted order."""
         return {name: self._channels[name].max_ratio for name in sorted(self._channels)}
-
-    def reset(self, source: str) -> None:
-        """Empty ``source``'s window and re-arm its fault (``max_ratio`` is kept)."""
-        ch = self._channels[source]
-        ch.samples.clear()
-        ch.faulted = False
-        ch.last_sum = 0.0

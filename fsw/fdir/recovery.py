@@ -136,7 +136,8 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
 class SensorHealth:
     """Which instances of each kind exist, which are healthy, which one is in use and which
     kinds are isolated. Until a failover names another, the lowest-numbered instance of a kind
-    is the one in use."""
+    is the one in use. A failed instance stays failed for the rest of the flight (nothing,
+    not even an operator, trusts it again in flight)."""
 
     def __init__(self) -> None:
         self._instances: dict[str, list[str]] = {}
@@ -181,10 +182,6 @@ class SensorHealth:
 
     def mark_failed(self, instance: str) -> None:
         self._failed.add(instance)
-
-    def restore(self, instance: str) -> None:
-        """Trust a failed instance again (an operator decision; FDIR never does it itself)."""
-        self._failed.discard(instance)
 
     def set_active(self, kind: str, instance: str) -> None:
         self._active[kind] = instance
