@@ -118,7 +118,7 @@ class ActuatorCmd:
     value: np.ndarray
 
 
-# -- Sensor frames (what the sensor nodes publish; carried over CAN in a later issue) -----------
+# -- Sensor frames (what the sensor nodes publish; over CAN, encoded by the ICD in fsw/icd) -----------
 # Instances are 1-based, as in PX4's failure injection (instance 0 there means "all").
 # Every periodic frame carries a counter that increments by one per frame, so a stuck or
 # repeated frame can be told from a fresh one. t_s is the time of validity (simulated s).

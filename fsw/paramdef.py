@@ -19,3 +19,4 @@ class ParamDef:
     description: str
     integer: bool = False   # an INT32 on MAVLink (PX4's type for it); only whole values are accepted
     launch_only: bool = False   # taken at launch only (PX4's reboot_required); a set applies at the next launch
+    values: tuple[float, ...] = ()   # if given, the only values accepted within [min, max] (an enumeration)

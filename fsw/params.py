@@ -12,7 +12,8 @@ component (APF_, FORM_, LQR_, VEH_).
 Each component declares its own ``PARAMS`` (fsw.estimation, fsw.fdir, fsw.fsm,
 fsw.power); this module gathers them, with the guidance, formation and control gains
 of the seed design (§8), into one table and refuses a name declared twice. A :class:`ParamStore` holds one vehicle's
-current values and refuses unknown names and out-of-range values.
+current values and refuses unknown names, out-of-range values and, for an enumeration
+(``ParamDef.values``), a value it does not list.
 """
 from __future__ import annotations
 
@@ -110,6 +111,8 @@ class ParamStore:
             raise ParamError(f"{name}: {value} is not a whole number (an INT32 parameter)")
         if not spec.min <= value <= spec.max:
             raise ParamError(f"{name}: {value} {spec.unit} is outside [{spec.min}, {spec.max}]")
+        if spec.values and value not in spec.values:
+            raise ParamError(f"{name}: {value:g} is not one of {', '.join(f'{v:g}' for v in spec.values)}")
         self._values[name] = value
         self.version += 1
 

@@ -6,7 +6,7 @@ link is a pipe between the supervisor (simhost) and the flight-software process
 (``python -m fsw``): length-prefixed pickles of the dataclasses below, one stream each way.
 The pipe is trusted (parent and child of one run); nothing else may write to it.
 
-Lockstep, per tick k (``docs/architecture.md``, "The FSW as its own process"):
+Lockstep, per tick k (``docs/architecture.md``, "Lockstep over CAN, in one process or across processes"):
 
 1. supervisor -> FSW: :class:`RigTick` k (radio frames delivered, operator commands, rate-group
    hangs), then on CAN the sensor frames and SYNC(k);

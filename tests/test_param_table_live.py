@@ -105,10 +105,10 @@ LIVE = {
 
 
 def other_value(name: str) -> float:
-    """A valid value of ``name`` different from its default (NAV_DLL_ACT: a supported action)."""
+    """A valid value of ``name`` different from its default (an enumeration: another value it lists)."""
     spec = PARAM_TABLE[name]
-    if name == "NAV_DLL_ACT":
-        return 3.0
+    if spec.values:
+        return float(next(v for v in spec.values if v != spec.default))
     if spec.integer:
         return spec.default + 1 if spec.default + 1 <= spec.max else spec.default - 1
     high = spec.max if math.isfinite(spec.max) else spec.default * 2 + 1
@@ -234,3 +234,15 @@ def test_fd_lim_ttri_and_fd_tilt_ttri_change_the_limit_persistences_on_the_next_
     persistence = {wp.wp_id: wp.persistence for wp in sw.fdir.limits.watchpoints}
     assert persistence.pop("TILT") == 80
     assert set(persistence.values()) == {250}
+
+
+def test_an_unsupported_nav_dll_act_is_refused_at_the_set_and_the_software_flies_on():
+    """NAV_DLL_ACT 1 (PX4's hold) has no flight phase here: the store used to accept it and the next tick
+    raised ValueError, stopping the flight software. The table lists the values (0, 2, 3): 1 is refused at
+    the set, the value stays 2 and the next tick runs."""
+    sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((10.0, 0.0, 5.0),)))
+    sw.tick(FswInputs(0.0))
+    with pytest.raises(ValueError, match="NAV_DLL_ACT"):
+        sw.params.set("NAV_DLL_ACT", 1)
+    assert sw.params["NAV_DLL_ACT"] == 2
+    assert sw.tick(FswInputs(0.01)).telemetry.state == "IDLE"

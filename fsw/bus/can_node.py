@@ -12,6 +12,8 @@ Interface:
 - ``CanNode.last_outputs``: the :class:`~fsw.interface.FswOutputs` of the last tick served (None
   before the first). The in-process harness reads telemetry, events, command acks and the radio
   frame from it; over a real bus those would come over MAVLink, not CAN.
+- ``CanNode.run_free(t_s, radio_rx=(), commands=(), gcs_heartbeats=0)``: one free-running tick on the
+  flight computer's own clock; ``CanNode.set_reference_tick(k)`` first tells the decoder the tick.
 - ``CanNode.stats`` -> :class:`NodeStats`: ticks served, frames received, dropped (malformed)
   and ignored (well-formed but not for the flight software), and the last decode error.
 
@@ -137,6 +139,11 @@ class CanNode:
         for msg in self._codec.encode_ack(sync.tick, self.node_id):
             self._bus.send(msg)
         return True
+
+    def set_reference_tick(self, tick: int) -> None:
+        """Free-running: the base tick the decoder restores validity ticks around (the bus carries
+        them modulo 4096); in lockstep each SYNC sets it."""
+        self._decoder.set_reference_tick(tick)
 
     def run_free(self, t_s: float, radio_rx: Sequence[NeighborMsg] = (), commands: Sequence[Command] = (),
                  gcs_heartbeats: int = 0) -> FswOutputs:

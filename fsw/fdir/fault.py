@@ -11,7 +11,7 @@ Source names: sensor instances are 1-based, kind then number (``gps1``, ``gps2``
 ``baro1``, ``battery1``), as in PX4's failure injection where instance 0 means "all". A
 measurement channel of an instance adds a suffix after a colon (``gps1:pos``, ``gps1:vel``).
 Other sources: ``gcs`` (the ground-station link), ``radio:v3`` (radio neighbour vehicle 3),
-``rg50`` (the 50 Hz rate group), ``nav`` (the navigation solution, for limits).
+``rg_50hz`` (the 50 Hz rate group), ``nav`` (the navigation solution, for limits).
 """
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def source_instance(source: str) -> str:
 
 
 def source_kind(source: str) -> str:
-    """The kind of a source: ``"gps1:pos"`` → ``"gps"``, ``"radio:v3"`` → ``"radio"``, ``"rg50"`` → ``"rg"``."""
+    """The kind of a source: ``"gps1:pos"`` → ``"gps"``, ``"radio:v3"`` → ``"radio"``, ``"rg_50hz"`` (no instance number) stays ``"rg_50hz"``."""
     head = source.split(":", 1)[0]
     return head.rstrip("0123456789") or head
 

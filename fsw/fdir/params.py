@@ -18,7 +18,8 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FD_SNS_JIT_K", 1.5, "-", 0.0, 20.0, "Sensor heartbeat jitter allowance, in sensor periods"),
     ParamDef("FD_SNS_JIT_MIN", 0.05, "s", 0.0, 10.0, "Minimum sensor heartbeat jitter allowance"),
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
-    ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True),
+    ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True,
+             values=(0, 2, 3)),   # PX4's 1 (hold), 5 (terminate) and 6 (lockdown) have no flight phase here
     # Kalman (innovation) detector.
     ParamDef("FD_NIS_WIN", 20, "samples", 1, 1000, "NIS sliding-window length per measurement channel",
              integer=True),

@@ -4,7 +4,7 @@ Like F Prime's Health component (ping every cycle, fatal threshold in cycles) an
 Safety (a "missing" countdown per application): each rate group registers with its period and
 strokes the watchdog each time it runs. ``check(t_s)`` counts the deadlines a group has missed
 since its last stroke; ``misses`` (FD_WDG_MISSES) in a row raise one ``WDG_MISSED`` fault
-naming the group (``"rg50"``). The fault is not repeated while the hang lasts; the group's next
+naming the group (``"rg_50hz"``). The fault is not repeated while the hang lasts; the group's next
 stroke re-arms it.
 
 Deadline k after the last stroke at t₀ is t₀ + k·period; it counts as missed only once the
