@@ -34,7 +34,7 @@ from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
 from fsw.fdir.limit_values import LimitValues
 from fsw.fdir.manager import FdirManager
-from fsw.fdir.recovery import ActionKind, RecoveryPolicy, RecoveryRule
+from fsw.fdir.recovery import policy_from_specs
 from fsw.formation.neighbors import NeighborTable
 from fsw.formation.radio_out import RadioOut
 from fsw.fsm import State
@@ -61,16 +61,6 @@ SENSORS_BY_KIND = {kind: tuple(n for n in SENSOR_PERIODS_S if n.rstrip("01234567
                    for kind in ("imu", "baro", "gps")}
 
 
-def recovery_policy(config: VehicleConfig) -> RecoveryPolicy | None:
-    """The scenario's recovery policy, or None for FDIR's default one."""
-    if config.recovery is None:
-        return None
-    rules = tuple(RecoveryRule(r.detector, r.fault_id, r.source_kind,
-                               tuple(ActionKind(step) for step in r.escalation), "scenario")
-                  for r in config.recovery)
-    return RecoveryPolicy(rules)
-
-
 class FlightSoftware:
     """The flight software of one vehicle; :meth:`tick` is one 100 Hz base tick."""
 
@@ -86,19 +76,22 @@ class FlightSoftware:
         self.hold = HoldLatch()
         self.home = Home(self.nav_port, self.events)
         # -- services the components share -------------------------------------------------------
-        self.fdir = FdirManager.from_params(p, check_rate_hz=BASE_RATE_HZ, policy=recovery_policy(config))
+        self.fdir = FdirManager.from_params(p, check_rate_hz=BASE_RATE_HZ,
+                                            policy=policy_from_specs(config.recovery))
         self.battery = BatteryMonitor(BatteryMonitorConfig.from_params(p))
         self.neighbors = NeighborTable(self.vid, p["FORM_NBR_TOUT"])
         self.navigator = Navigator(NavigatorConfig.from_params(p))
-        # -- components, in the order they run -------------------------------------------------
+        # -- the components other components call: the mission (guidance's and the commands'),
+        #    the commander (the machine's one entry) and the recovery dispatch (FDIR's reports) --
         self.mission_flight = MissionFlight(config, p, self.phase, self.hold, self.neighbors,
                                             self.machine_events, self.events)
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
                                    self.mission_flight)
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(SENSOR_PERIODS_S))
+        # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
         self.ingest = Ingest(p, self.inputs, self.fdir, self.battery, self.neighbors, self.phase, self.land,
-                             self.commands, self.gps_fixes)
+                             self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ)
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
                                  self.recovery)
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
@@ -110,9 +103,11 @@ class FlightSoftware:
                                  self.machine_events, self.guide)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
+        # -- after the groups: the tick's telemetry -------------------------------------------------
         self.telemetry = TelemetryAssembly(SENSORS_BY_KIND, self.nav_port, self.phase, self.land, self.guide,
                                            self.gps_fixes, self.battery, self.fdir, self.hold, self.home,
                                            self.mission_flight)
+        # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
                                          self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,

@@ -29,6 +29,7 @@ from fsw.params import LAUNCH_ONLY, PARAM_TABLE, ParamStore
 
 RATE_HZ = 100.0
 _DLL = {0: ActionKind.NONE, 2: ActionKind.RTL, 3: ActionKind.LAND}
+_GCS_LOST = Fault("HB_TIMEOUT", "heartbeat", "gcs", 0.0, "GCS silent")
 _LIMIT_WATCHPOINT = {"BAT_LOW_THR": "BAT_LOW", "BAT_CRIT_THR": "BAT_CRIT", "GF_MAX_VER_DIST": "ALT_MAX",
                      "FD_ALT_MIN": "ALT_MIN", "FD_TILT_MAX": "TILT", "FD_SPD_MAX": "SPEED",
                      "GF_MAX_HOR_DIST": "GEOFENCE"}
@@ -84,8 +85,7 @@ LIVE = {
        for name in ("FD_SNS_JIT_K", "FD_SNS_JIT_MIN")},
     "COM_DL_LOSS_T": (lambda sw: (sw.fdir.heartbeat.config.gcs_timeout_s, sw.fdir.heartbeat.jitter_s("gcs")),
                       lambda sw, v: (v, v - 1.0)),
-    "NAV_DLL_ACT": (lambda sw: sw.fdir.policy.rule_for(Fault("HB_TIMEOUT", "heartbeat", "gcs", 0.0, "")).escalation,
-                    lambda sw, v: (_DLL[int(v)],)),
+    "NAV_DLL_ACT": (lambda sw: sw.fdir.policy.rule_for(_GCS_LOST).escalation, lambda sw, v: (_DLL[int(v)],)),
     "FD_NIS_WIN": (lambda sw: sw.fdir.kalman.config.window, lambda sw, v: int(v)),
     "FD_NIS_PFA": (lambda sw: sw.fdir.kalman.config.p_fa, lambda sw, v: v),
     **{name: (lambda sw, wp=wp: sw.fdir.limits.status(wp).threshold, lambda sw, v: v)

@@ -42,15 +42,17 @@ So losing gps1 fails over to gps2, losing gps2 as well isolates GPS and declares
 
 Interface: :class:`ActionKind`, :class:`RecoveryAction` ``(kind, target)``,
 :class:`RecoveryRule`, :class:`RecoveryPolicy` (``rule_for(fault)``), :class:`RecoveryConfig`
-(``from_params``), :func:`default_policy`, :class:`SensorHealth`, :func:`plan`.
+(``from_params``), :func:`default_policy`, :func:`policy_from_specs` (a scenario's rules),
+:class:`SensorHealth`, :func:`plan`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from fsw.fdir.fault import Fault, instance_number, source_instance, source_kind
+from fsw.interface import RecoveryRuleSpec
 
 
 class ActionKind(Enum):
@@ -131,6 +133,15 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
         RecoveryRule(None, None, "battery", (A.FAILOVER, A.RTL), "battery monitor lost"),
         RecoveryRule(None, None, None, (A.EMERGENCY,), "unforeseen fault"),
     ))
+
+
+def policy_from_specs(specs: Sequence[RecoveryRuleSpec] | None) -> RecoveryPolicy | None:
+    """A scenario's recovery rules (``VehicleConfig.recovery``) as a policy, or None (the default policy)."""
+    if specs is None:
+        return None
+    return RecoveryPolicy(tuple(RecoveryRule(r.detector, r.fault_id, r.source_kind,
+                                             tuple(ActionKind(step) for step in r.escalation), "scenario")
+                                for r in specs))
 
 
 class SensorHealth:

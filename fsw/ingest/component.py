@@ -1,12 +1,14 @@
 """Ingest: the ``ingest`` member of rg_100hz, the first thing each tick runs.
 
-Interface: :class:`Ingest` ``(params, inputs, fdir, battery, neighbors, phase, land, commands, gps_fixes)``.
+Interface: :class:`Ingest` ``(params, inputs, fdir, battery, neighbors, phase, land, commands, gps_fixes,
+radio_period_s)``.
 
 - ``run(t_s)``: from the :class:`~fsw.ports.InputPort` (the host's :class:`~fsw.interface.FswInputs`):
   every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``; a repeated counter is not
   one), a fresh battery frame updates the battery monitor, each GPS fix is kept per receiver
   (:class:`~fsw.ports.GpsFixPort`, for telemetry); every radio message is a heartbeat of its
-  link (``"radio:v3"``, registered when first heard, jitter allowance FORM_NBR_TOUT s) and enters
+  link (``"radio:v3"``, registered when first heard: period ``radio_period_s``, jitter allowance
+  FORM_NBR_TOUT s) and enters
   the neighbour table; GCS heartbeats beat the GCS link, which is registered on the first one and
   watched only while the motors are armed (PX4: not on the ground, disarmed); the operator's
   commands are queued for the commander (:class:`~fsw.ports.CommandQueue`).
@@ -25,15 +27,12 @@ from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
 from fsw.ports import CommandQueue, GpsFixPort, InputPort, LandPort, PhasePort
 
-RADIO_PERIOD_S = 1.0 / 50.0          # neighbours transmit at the 50 Hz control rate
-
-
 class Ingest:
     """Sensor, radio, GCS and command intake of one vehicle; see the module docstring."""
 
     def __init__(self, params: ParamStore, inputs: InputPort, fdir: FdirManager, battery: BatteryMonitor,
                  neighbors: NeighborTable, phase: PhasePort, land: LandPort, commands: CommandQueue,
-                 gps_fixes: GpsFixPort) -> None:
+                 gps_fixes: GpsFixPort, radio_period_s: float) -> None:
         self.params = params
         self.inputs = inputs
         self.fdir = fdir
@@ -43,6 +42,7 @@ class Ingest:
         self.land = land
         self.commands = commands
         self.gps_fixes = gps_fixes
+        self.radio_period_s = radio_period_s      # neighbours transmit once per control cycle (s)
         self.radio_links: set[str] = set()
         self.gcs_registered = False
 
@@ -58,7 +58,7 @@ class Ingest:
         for msg in inputs.radio_rx:
             source = f"radio:v{msg.sender_id}"
             if source not in self.radio_links:
-                self.fdir.register_link(source, RADIO_PERIOD_S, self.params["FORM_NBR_TOUT"], t_s)
+                self.fdir.register_link(source, self.radio_period_s, self.params["FORM_NBR_TOUT"], t_s)
                 self.radio_links.add(source)
             self.fdir.beat(source, t_s)
         self.neighbors.ingest(inputs.radio_rx)

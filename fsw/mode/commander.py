@@ -42,7 +42,7 @@ from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor
 from fsw.ports import AckPort, CommandQueue, EventLog, LandPort, MachineEvents, NavPort, PhasePort
 
-COMMAND_EVENTS = {"arm": Event.ARM, "disarm": Event.DISARM, "takeoff": Event.TAKEOFF,
+EVENT_OF_COMMAND = {"arm": Event.ARM, "disarm": Event.DISARM, "takeoff": Event.TAKEOFF,
                   "mission_start": Event.MISSION_START, "rtl": Event.RTL, "land": Event.LAND,
                   "reset": Event.OPERATOR_RESET}
 # A command whose goal already holds is acknowledged as done (PX4 acks RTL while returning),
@@ -156,7 +156,7 @@ class Commander:
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
             self.hold.release()
             return True, "mission resumed"
-        event = COMMAND_EVENTS.get(cmd.name)
+        event = EVENT_OF_COMMAND.get(cmd.name)
         if event is None:   # bad input is refused and changes nothing
             return False, f"unknown command {cmd.name!r}"
         record = self._hand(event, t_s, f"command {cmd.name}")
