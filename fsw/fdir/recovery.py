@@ -42,15 +42,17 @@ So losing gps1 fails over to gps2, losing gps2 as well isolates GPS and declares
 
 Interface: :class:`ActionKind`, :class:`RecoveryAction` ``(kind, target)``,
 :class:`RecoveryRule`, :class:`RecoveryPolicy` (``rule_for(fault)``), :class:`RecoveryConfig`
-(``from_params``), :func:`default_policy`, :class:`SensorHealth`, :func:`plan`.
+(``from_params``), :func:`default_policy`, :func:`policy_from_specs` (a scenario's rules),
+:class:`SensorHealth`, :func:`plan`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from fsw.fdir.fault import Fault, instance_number, source_instance, source_kind
+from fsw.interface import RecoveryRuleSpec
 
 
 class ActionKind(Enum):
@@ -133,10 +135,20 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
     ))
 
 
+def policy_from_specs(specs: Sequence[RecoveryRuleSpec] | None) -> RecoveryPolicy | None:
+    """A scenario's recovery rules (``VehicleConfig.recovery``) as a policy, or None (the default policy)."""
+    if specs is None:
+        return None
+    return RecoveryPolicy(tuple(RecoveryRule(r.detector, r.fault_id, r.source_kind,
+                                             tuple(ActionKind(step) for step in r.escalation), "scenario")
+                                for r in specs))
+
+
 class SensorHealth:
     """Which instances of each kind exist, which are healthy, which one is in use and which
     kinds are isolated. Until a failover names another, the lowest-numbered instance of a kind
-    is the one in use."""
+    is the one in use. A failed instance stays failed for the rest of the flight (nothing,
+    not even an operator, trusts it again in flight)."""
 
     def __init__(self) -> None:
         self._instances: dict[str, list[str]] = {}
@@ -181,10 +193,6 @@ class SensorHealth:
 
     def mark_failed(self, instance: str) -> None:
         self._failed.add(instance)
-
-    def restore(self, instance: str) -> None:
-        """Trust a failed instance again (an operator decision; FDIR never does it itself)."""
-        self._failed.discard(instance)
 
     def set_active(self, kind: str, instance: str) -> None:
         self._active[kind] = instance
