@@ -107,7 +107,7 @@ class Gcs:
         if fresh:
             kinds = (kind,) if isinstance(kind, str) else kind
             self.inbox = [m for m in self.inbox if m.get_type() not in kinds]
-        return self.flight._await(f"MAVLink {kind}", lambda: self.take(kind, where), within_s)
+        return self.flight.await_until(f"MAVLink {kind}", lambda: self.take(kind, where), within_s)
 
     def texts(self) -> list[str]:
         """Every STATUSTEXT received so far (consumed)."""

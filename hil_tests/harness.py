@@ -11,25 +11,22 @@ happened instead (the states visited, the faults latched) if the deadline passes
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 from typing import Callable, Iterable
 
-from simhost.faults.spec import FaultSpec, parse_fault
+from simhost.case import Case
+from simhost.faults.spec import FaultSpec
 from simhost.fleet import MavlinkOptions
 from simhost.record import RecordEvent
 from simhost.runner import LockstepRunner
-from simhost.scenario import load_scenario
-from simhost.sinks.summary import WALL_CLOCK_FIELDS, build_summary
+from simhost.sinks.summary import build_summary, without_wall_clock
 
 
 def summary_without_wall_clock(path) -> dict:
-    """A JSON summary file without its wall-clock fields: what two runs of one seed must share."""
-    data = json.loads(Path(path).read_text())
-    for key in WALL_CLOCK_FIELDS:
-        data.pop(key)
-    return data
+    """A JSON summary file without its wall-clock fields (simhost.sinks.summary.WALL_CLOCK_FIELDS): what
+    two runs of one seed must share."""
+    return without_wall_clock(json.loads(Path(path).read_text()))
 
 
 class Flight:
@@ -38,14 +35,11 @@ class Flight:
                  params: dict[str, float] | None = None, mavlink: MavlinkOptions | None = None,
                  operator: bool = True, fsw_process: bool = False) -> None:
         """``mavlink``: open the vehicles' MAVLink endpoints; ``operator=False`` drops the
-        scenario's operator script (the vehicles wait for commands, as under ``fsil serve``)."""
-        sc = load_scenario(scenario)
-        if params:
-            sc = dataclasses.replace(sc, params={**sc.params, **params})
-        if not operator:
-            sc = dataclasses.replace(sc, operator=())
-        specs = tuple(parse_fault(f) if isinstance(f, str) else f for f in faults)
-        self.runner = LockstepRunner(sc, seed=seed, extra_faults=specs, mavlink=mavlink, fsw_process=fsw_process)
+        scenario's operator script (the vehicles wait for commands, as under ``fsil serve``).
+        What is flown is ``self.case`` (simhost.case.Case, from these keyword arguments)."""
+        self.case = Case.of(scenario, seed=seed, faults=faults, params=params, operator=operator)
+        self.runner = LockstepRunner(self.case.scenario, seed=self.case.seed, extra_faults=self.case.extra_faults,
+                                     mavlink=mavlink, fsw_process=fsw_process)
         self.record = self.runner.start()
         self._running = True
         self._cursor = 0          # events before it have been consumed by an await_event
@@ -75,11 +69,12 @@ class Flight:
             self._finished = True
             self.runner.finish()
 
-    def _await(self, what: str, test: Callable[[], object], within_s: float) -> object:
+    def await_until(self, what: str, test: Callable[[], object | None], within_s: float) -> object:
+        """Step until ``test`` returns something other than None (0.0 s is a time found, not a miss)."""
         deadline = self.t_s + within_s
         while True:
             found = test()
-            if found:
+            if found is not None:
                 return found
             if self.t_s > deadline + 1e-9:
                 raise AssertionError(f"{what} not seen within {within_s} s (by t = {self.t_s:.2f} s); "
@@ -89,8 +84,9 @@ class Flight:
     def await_state(self, state: str, within_s: float, vehicle: int = 0) -> float:
         """Step until vehicle ``vehicle`` reports ``state``, at most ``within_s`` simulated seconds
         from now; the simulated time it did."""
-        return self._await(f"v{vehicle} in {state}",
-                           lambda: self.state(vehicle) == state and self.t_s - self.runner.dt_s, within_s)
+        # The telemetry read after a step is the tick just run, at t_s - dt (0.0 s after the first step).
+        return self.await_until(f"v{vehicle} in {state}",
+                           lambda: self.t_s - self.runner.dt_s if self.state(vehicle) == state else None, within_s)
 
     def await_event(self, kind: str, within_s: float, vehicle: int = 0,
                     where: Callable[[RecordEvent], bool] = lambda e: True) -> RecordEvent:
@@ -104,7 +100,7 @@ class Flight:
                     self._cursor = i + 1
                     return e
             return None
-        return self._await(f"v{vehicle} event {kind}", found, within_s)
+        return self.await_until(f"v{vehicle} event {kind}", found, within_s)
 
     def await_time(self, t_s: float) -> None:
         """Fly on until simulated time ``t_s``."""

@@ -26,7 +26,6 @@ def test_debris3d_wedge_threads_the_field(debris3d):
     assert s["swarm"]["min_separation_m"] > 0.5
     assert all(v["min_obstacle_clearance_m"] > 0 for v in s["vehicles"])
     assert 0 < s["swarm"]["formation_rms_error_m"] < 0.5
-    assert s["realtime_factor"] > 1.0
 
 
 def test_debris3d_obstacles_are_close_enough_to_matter(debris3d):

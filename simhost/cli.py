@@ -16,21 +16,27 @@ interrupted (Ctrl-C: the flight-software processes are stopped first).
 [--clock lockstep|wall] [--param NAME=VALUE]... [--duration S] [--seed N] [--json PATH] [--tlog DIR]
 [--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink endpoint open
 (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
+
+Both build what they fly as one :class:`~simhost.case.Case` (scenario, ``--seed``, ``--fault``, ``--param``)
+and their outputs as a list of sinks (simhost.sinks) from the flags: the summary always (``--json`` writes
+it), ``--plot``, ``--candump``, ``--tlog``, and the table unless ``--quiet``; each output is one line
+``label: what`` at the end.
 """
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from typing import Sequence
 
-from fsw.params import ParamError, ParamStore
 from simhost.can.transports import rig_buses
-from simhost.faults.spec import FaultSpecError, check_vehicle, parse_fault
+from simhost.case import Case, CaseError
+from simhost.faults.spec import FaultSpecError
 from simhost.fsw_process import FswProcessOptions
+from simhost.record import FlightRecord
 from simhost.runner import LockstepRunner
-from simhost.scenario import Scenario, ScenarioError, load_scenario
-from simhost.sinks.summary import build_summary, format_table, write_json
+from simhost.scenario import Scenario, ScenarioError
+from simhost.sinks.base import Sink, SinkSet
+from simhost.sinks.summary import SummarySink, TableSink
 
 EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -119,99 +125,79 @@ def _add_param_option(parser: argparse.ArgumentParser) -> None:
                              "(repeatable; e.g. FD_WDG_MISSES=30)")
 
 
-def _load(command: str, path: str, param_texts: Sequence[str]) -> Scenario:
-    """The scenario with the command line's ``--param`` values laid over its ``[fsw.params]``.
-
-    Each is checked against the parameter table (name, number, whole number for INT32, range) before
-    anything flies; the first bad one is refused with its text and the reason."""
-    scenario = load_scenario(path)
-    overrides: dict[str, float] = {}
-    for text in param_texts:
-        name, sep, value = text.partition("=")
-        try:
-            if not sep or not name.strip():
-                raise ParamError("expected NAME=VALUE")
-            ParamStore({name.strip(): value.strip()})
-        except ParamError as exc:
-            raise _UsageError(f"fsil {command}: --param {text}: {exc}") from None
-        overrides[name.strip()] = float(value)
-    if not overrides:
-        return scenario
-    return dataclasses.replace(scenario, params={**scenario.params, **overrides})
+def _run_sinks(args: argparse.Namespace, summary: SummarySink) -> SinkSet:
+    """``fsil run``'s outputs from its flags, in the order they are written: the summary (JSON with
+    ``--json``), the plot, the candump, and last the table (unless ``--quiet``), which reads the summary."""
+    sinks: list[Sink] = [summary]
+    if args.plot:
+        from simhost.sinks.plot import PlotSink     # matplotlib only when asked for
+        sinks.append(PlotSink(args.plot))
+    sinks += _bus_sinks(None, args.candump)
+    if not args.quiet:
+        sinks.append(TableSink(summary))
+    return SinkSet(sinks)
 
 
-def _check_seed(command: str, seed: int | None) -> None:
-    if seed is not None and not 0 <= seed < 2**32:
-        raise _UsageError(f"fsil {command}: --seed {seed} is outside [0, 2^32)")
-
-
-def _write_buses(record, tlog_dir: str | None, candump_path: str | None) -> list[tuple[str, str]]:
-    written = []
+def _bus_sinks(tlog_dir: str | None, candump_path: str | None) -> list[Sink]:
+    sinks: list[Sink] = []
     if tlog_dir:
-        from simhost.sinks.tlog import write_tlogs
-        for path in write_tlogs(record, tlog_dir):
-            written.append(("tlog", str(path)))
+        from simhost.sinks.tlog import TlogSink
+        sinks.append(TlogSink(tlog_dir))
     if candump_path:
-        from simhost.sinks.candump import write_candump
-        frames = write_candump(record, candump_path)
-        written.append(("candump", f"{candump_path} ({frames} frames)"))
-    return written
+        from simhost.sinks.candump import CandumpSink
+        sinks.append(CandumpSink(candump_path))
+    return sinks
+
+
+def _feed(sinks: SinkSet, record: FlightRecord) -> None:
+    """Hand a finished run to the sinks: start, every row as one batch, end.
+
+    The runners do not call the sinks themselves yet, so the CLI feeds them once the run is over."""
+    sinks.start(record)
+    sinks.end(record)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scenario = _load("run", args.scenario, args.param)
+    case = Case.from_cli("run", args.scenario, seed=args.seed, fault_texts=args.fault, param_texts=args.param)
+    scenario = case.scenario
     _check_can("run", args, scenario)
     if args.clock == "wall" and not args.fsw_process:
         raise _UsageError("fsil run: --clock wall needs --fsw-process (a free-running flight computer "
                           "keeps its own clock in its own process)")
     if args.candump and args.bus == "direct" and not args.fsw_process:
         raise _UsageError("fsil run: --candump records the CAN bus: add --bus virtual or --fsw-process")
-    if args.seed is not None and not 0 <= args.seed < 2**32:
-        raise _UsageError(f"fsil run: --seed {args.seed} is outside [0, 2^32)")
     if args.plot is not None and not args.plot.lower().endswith(".png"):
         raise _UsageError(f"fsil run: --plot {args.plot}: must end in .png")
     if (args.bus != "direct" or args.fsw_process) and scenario.plant != "point_mass":
         over = "--fsw-process" if args.fsw_process else f"--bus {args.bus}"
         raise _UsageError(f"fsil run: {over}: {scenario.path} flies the {scenario.plant} plant, whose "
                           "one-step velocity changes exceed the IMU range the CAN ICD carries; fly it --bus direct")
-    faults = tuple(parse_fault(text) for text in args.fault)
-    for spec in faults:
-        check_vehicle(spec, scenario.n_vehicles)
     show_progress = not args.quiet and sys.stderr.isatty()
     if args.clock == "wall":
         from simhost.freerun import FreeRunner, FreeRunOptions     # the free-running loop, only when asked for
-        runner = FreeRunner(scenario, seed=args.seed, extra_faults=faults, capture_buses=bool(args.candump),
-                            options=FreeRunOptions(can_bus=args.can))
+        runner = FreeRunner(scenario, seed=case.seed, extra_faults=case.extra_faults,
+                            capture_buses=bool(args.candump), options=FreeRunOptions(can_bus=args.can))
     else:
-        runner = LockstepRunner(scenario, seed=args.seed, extra_faults=faults, bus=args.bus,
+        runner = LockstepRunner(scenario, seed=case.seed, extra_faults=case.extra_faults, bus=args.bus,
                                 fsw_process=args.fsw_process, capture_buses=bool(args.candump),
                                 process_options=FswProcessOptions(can_bus=args.can))
+    summary = SummarySink(args.json)
+    sinks = _run_sinks(args, summary)
     record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
     if show_progress:
         sys.stderr.write("\n")
-    summary = build_summary(record)
-    if args.json:
-        write_json(summary, args.json)
-    if args.plot:
-        from simhost.sinks.plot import write_plot  # matplotlib only when asked for
-        write_plot(record, args.plot)
-    written = _write_buses(record, None, args.candump)
+    _feed(sinks, record)
     if not args.quiet:
-        print(format_table(summary))
-        if record.free_running is not None:
-            from simhost.freerun import format_free_running
-            print(format_free_running(record.free_running))
-        for label, path in [("summary", args.json), ("plot", args.plot)] + written:
-            if path:
-                print(f"{label}: {path}")
-    return EXIT_PASS if summary["passed"] else EXIT_FAIL
+        for label, written in sinks.outputs():
+            print(f"{label}: {written}")
+    return EXIT_PASS if summary.summary["passed"] else EXIT_FAIL
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     from simhost.serve import DEFAULT_SERVE_DURATION_S, ServeOptions, serve
-    scenario = _load("serve", args.scenario, args.param)
+    case = Case.from_cli("serve", args.scenario, seed=args.seed, param_texts=args.param)
+    scenario = case.scenario
     _check_can("serve", args, scenario)
-    _check_seed("serve", args.seed)
     if not 0.01 <= args.speed <= 1000.0:
         raise _UsageError(f"fsil serve: --speed {args.speed} is outside [0.01, 1000]")
     if not 1024 <= args.gcs_port <= 65535 - scenario.n_vehicles:
@@ -233,19 +219,18 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
     options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
                            fsw_process=args.fsw_process, clock=args.clock, can_bus=args.can,
-                           duration_s=duration, seed=args.seed, capture_buses=bool(args.tlog or args.candump))
+                           duration_s=duration, seed=case.seed, capture_buses=bool(args.tlog or args.candump))
     result = serve(scenario, options, announce=lambda line: print(line, flush=True))
-    summary = build_summary(result.record)
-    summary["serve"] = {"stopped_by": result.stopped_by, "ticks": result.ticks, "late_ticks": result.late_ticks,
-                        "max_lateness_s": result.max_lateness_s, "speed": args.speed}
-    if args.json:
-        write_json(summary, args.json)
-    written = _write_buses(result.record, args.tlog, args.candump)
+    summary = SummarySink(args.json)
+    summary.add_section("serve", {"stopped_by": result.stopped_by, "ticks": result.ticks,
+                                  "late_ticks": result.late_ticks, "max_lateness_s": result.max_lateness_s,
+                                  "speed": args.speed})
+    sinks = SinkSet([summary, *_bus_sinks(args.tlog, args.candump)])
+    _feed(sinks, result.record)
     print(f"stopped ({result.stopped_by}) at {result.record.sim_time_s:.2f} s simulated; "
           f"{result.late_ticks} late ticks, max lateness {result.max_lateness_s * 1000:.1f} ms", flush=True)
-    for label, path in [("summary", args.json)] + written:
-        if path:
-            print(f"{label}: {path}", flush=True)
+    for label, written in sinks.outputs():
+        print(f"{label}: {written}", flush=True)
     return EXIT_PASS
 
 
@@ -253,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         return _cmd_serve(args) if args.command == "serve" else _cmd_run(args)
-    except (ScenarioError, FaultSpecError, _UsageError) as exc:
+    except (ScenarioError, FaultSpecError, CaseError, _UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:      # the runner has already stopped its processes and closed its buses

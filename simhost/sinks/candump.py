@@ -7,6 +7,8 @@ Interface:
   traffic writes an empty file and returns 0.
 - :func:`can_messages` ``(bus_log) -> list[can.Message]``: the same frames as python-can messages,
   in the order they are written.
+- :class:`CandumpSink` ``(path)``: the sink (simhost.sinks.base) that writes the log from the finished
+  record; its output names the file and the number of frames (``("candump", "PATH (N frames)")``).
 
 Format: python-can's :class:`can.CanutilsLogWriter`, one line per frame,
 ``(t_s) vcan{vehicle_id} III#DATA T|R``: the channel names the vehicle whose bus carried the
@@ -32,6 +34,7 @@ from pathlib import Path
 import can
 
 from simhost.record import BusLog, FlightRecord
+from simhost.sinks.base import Output, RecordSink
 
 CHANNEL_PREFIX = "vcan"
 
@@ -67,3 +70,19 @@ def _message(channel: str, t_s: float, direction: str, arbitration_id: int, data
     # check=True makes python-can reject an id above 0x7FF or more than 8 bytes (classic CAN 2.0A).
     return can.Message(timestamp=float(t_s), arbitration_id=arbitration_id, is_extended_id=False,
                        data=data, channel=channel, is_rx=direction == "rx", check=True)
+
+
+class CandumpSink(RecordSink):
+    """The candump log of every CAN bus of the run, written at the end to ``path``.
+
+    At the end, not batch by batch: frames of all vehicles are merged in time order over the whole run."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = path
+        self.frames: int | None = None      # written, once ended
+
+    def end(self, record: FlightRecord) -> None:
+        self.frames = write_candump(record, self.path)
+
+    def outputs(self) -> list[Output]:
+        return [] if self.frames is None else [("candump", f"{self.path} ({self.frames} frames)")]

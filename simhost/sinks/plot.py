@@ -1,4 +1,8 @@
-"""A matplotlib figure of a run: trajectories, obstacles and waypoints (and the corridor in 2-D)."""
+"""A matplotlib figure of a run: trajectories, obstacles and waypoints (and the corridor in 2-D).
+
+Interface: :func:`write_plot` ``(record, path)``; :class:`PlotSink` ``(path)``, the sink that draws it
+from the finished record (simhost.sinks.base).
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from simhost.record import FlightRecord  # noqa: E402
+from simhost.sinks.base import Output, RecordSink  # noqa: E402
 
 
 def _sphere(ax, center, radius, color="0.45"):
@@ -60,3 +65,18 @@ def write_plot(rec: FlightRecord, path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+class PlotSink(RecordSink):
+    """The figure of the whole run, drawn at the end to ``path`` (a .png)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = path
+        self._written = False
+
+    def end(self, record: FlightRecord) -> None:
+        write_plot(record, self.path)
+        self._written = True
+
+    def outputs(self) -> list[Output]:
+        return [("plot", str(self.path))] if self._written else []

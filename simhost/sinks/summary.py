@@ -8,22 +8,38 @@ final_state, states, first_fault, faults, safe_mode_t_s, touchdown_speed_mps, ai
 home_distance_m, max_nis_ratio, scheduler}], swarm{min_separation_m, formation_rms_error_m},
 metrics{...}, faults_injected[...], events[...]``. ``params``: the values the flight software was launched with
 in place of the table's defaults (the scenario's ``[fsw.params]`` with ``--param`` laid over them).
-``wall_time_s``, ``realtime_factor``, ``rate_group_max_time_s`` and ``free_running`` (null in lockstep:
-the simulator's and each flight computer's lateness and slips, see simhost.freerun) are the only
-wall-clock fields.
+``serve{stopped_by, ticks, late_ticks, max_lateness_s, speed}`` is added by ``fsil serve`` only.
+
+Wall-clock fields (:data:`WALL_CLOCK_FIELDS`; two lockstep runs of one case give the same summary without
+them, :func:`without_wall_clock`): ``wall_time_s``, ``realtime_factor``, ``rate_group_max_time_s`` (each
+vehicle's rate groups' longest cycle, timed on the host), ``free_running`` (null in lockstep: the
+simulator's and each flight computer's lateness and slips, see simhost.freerun) and ``serve`` (the pacing
+report of a run on the wall clock: how it stopped, ticks flown, late ticks, largest lateness). Every other
+field is simulated time or ground truth; ``vehicles[].scheduler`` counts cycles and slips of the simulated
+clock in lockstep.
+
+Sinks: :class:`SummarySink` builds the summary once, at the end (and writes it as JSON when given a
+path); :class:`TableSink` prints it as the table (and a free-running run's lateness report).
 """
 from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from simhost.checks import evaluate
 from simhost.metrics import compute_metrics
 from simhost.record import FlightRecord
+from simhost.sinks.base import Output, RecordSink
 
-WALL_CLOCK_FIELDS = ("wall_time_s", "realtime_factor", "rate_group_max_time_s", "free_running")
+WALL_CLOCK_FIELDS = ("wall_time_s", "realtime_factor", "rate_group_max_time_s", "free_running", "serve")
+
+
+def without_wall_clock(summary: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``summary`` without its wall-clock fields (those present): what two runs of one case share."""
+    return {key: value for key, value in summary.items() if key not in WALL_CLOCK_FIELDS}
 
 
 def build_summary(rec: FlightRecord) -> dict[str, Any]:
@@ -79,9 +95,11 @@ def _fmt(v: Any) -> str:
 def format_table(summary: dict[str, Any]) -> str:
     """The human summary: run facts, one line per check, one line per vehicle."""
     rtf = summary["realtime_factor"]
-    lines = [f"scenario {summary['scenario']}  seed {summary['seed']}  "
-             f"sim {summary['sim_time_s']:.2f} s  wall {summary['wall_time_s']:.2f} s  "
-             f"realtime x{rtf:.1f}" if rtf else "",
+    # No real-time figure when there is none (no wall time measured); the rest of the header stays.
+    header = (f"scenario {summary['scenario']}  seed {summary['seed']}  "
+              f"sim {summary['sim_time_s']:.2f} s  wall {summary['wall_time_s']:.2f} s"
+              + (f"  realtime x{rtf:.1f}" if rtf else ""))
+    lines = [header,
              "",
              f"{'check':<40}{'value':>10}  {'':2}{'limit':>10}  result"]
     for c in summary["checks"]:
@@ -100,3 +118,44 @@ def format_table(summary: dict[str, Any]) -> str:
                   f"formation RMS error {_fmt(s['formation_rms_error_m'])} m",
               f"result: {'PASS' if summary['passed'] else 'FAIL'}"]
     return "\n".join(lines)
+
+
+class SummarySink(RecordSink):
+    """The JSON summary, built once from the finished record (:attr:`summary`), written to ``json_path``
+    if one is given. :meth:`add_section` lays a block the run reports beyond the record (``fsil serve``'s
+    ``serve``) over it."""
+
+    def __init__(self, json_path: str | Path | None = None) -> None:
+        self.json_path = json_path
+        self.summary: dict[str, Any] | None = None
+        self.sections: dict[str, Any] = {}
+
+    def add_section(self, name: str, value: Any) -> None:
+        """A top-level block for the summary; call before :meth:`end`."""
+        self.sections[name] = value
+
+    def end(self, record: FlightRecord) -> None:
+        self.summary = {**build_summary(record), **self.sections}
+        if self.json_path:
+            write_json(self.summary, self.json_path)
+
+    def outputs(self) -> list[Output]:
+        return [("summary", str(self.json_path))] if self.json_path and self.summary is not None else []
+
+
+class TableSink(RecordSink):
+    """The table of ``source``'s summary (and a free-running run's lateness report) on ``out`` (stdout
+    at the time of writing by default); ``source`` must come before it in the sink list."""
+
+    def __init__(self, source: SummarySink, out: TextIO | None = None) -> None:
+        self.source = source
+        self.out = out
+
+    def end(self, record: FlightRecord) -> None:
+        if self.source.summary is None:
+            raise RuntimeError("TableSink: the summary sink has not ended; put it first in the sink list")
+        out = self.out if self.out is not None else sys.stdout
+        print(format_table(self.source.summary), file=out)
+        if record.free_running is not None:
+            from simhost.freerun import format_free_running      # the free-running loop's own report
+            print(format_free_running(record.free_running), file=out)

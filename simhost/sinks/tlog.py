@@ -8,6 +8,8 @@ Interface:
 - :func:`build_tlog` ``(datagrams, epoch_us) -> Tlog``: one vehicle's file contents, with the
   number of packets and of garbage bytes dropped.
 - :func:`split_datagram` ``(datagram) -> DatagramSplit``: the MAVLink packets in one datagram.
+- :class:`TlogSink` ``(out_dir, epoch_us=DEFAULT_EPOCH_US)``: the sink (simhost.sinks.base) that writes
+  them from the finished record; its outputs name each file (``("tlog", path)``, ascending id).
 
 Format: for every MAVLink packet, in and out, in the order the datagrams crossed, an 8-byte
 big-endian unsigned timestamp (µs since the Unix epoch) and then the packet's raw bytes (MAVLink 1
@@ -39,6 +41,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink2
 
 from simhost.record import FlightRecord
+from simhost.sinks.base import Output, RecordSink
 
 log = logging.getLogger(__name__)
 
@@ -135,3 +138,18 @@ def write_tlogs(record: FlightRecord, out_dir: str | Path, epoch_us: int = DEFAU
 def _check_epoch(epoch_us: int) -> None:
     if isinstance(epoch_us, bool) or not isinstance(epoch_us, int) or not 0 <= epoch_us <= _MAX_TIMESTAMP_US:
         raise ValueError(f"epoch_us={epoch_us!r} is not a whole number of µs in [0, 2^64)")
+
+
+class TlogSink(RecordSink):
+    """Every vehicle's tlog, written at the end to ``out_dir`` (the record's bus log holds the traffic)."""
+
+    def __init__(self, out_dir: str | Path, epoch_us: int = DEFAULT_EPOCH_US) -> None:
+        self.out_dir = out_dir
+        self.epoch_us = epoch_us
+        self.paths: list[Path] = []
+
+    def end(self, record: FlightRecord) -> None:
+        self.paths = write_tlogs(record, self.out_dir, self.epoch_us)
+
+    def outputs(self) -> list[Output]:
+        return [("tlog", str(path)) for path in self.paths]

@@ -67,16 +67,13 @@ CASES = {case.name: case for case in _cases()}
 def fly(case: Case, fsw_process: bool = False) -> dict:
     """The case's summary as ``fsil run`` writes it, less the wall-clock fields, as JSON would read it back."""
     from simhost.cli import main
-    from simhost.sinks.summary import WALL_CLOCK_FIELDS
+    from simhost.sinks.summary import without_wall_clock
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "summary.json"
         code = main(case.argv(fsw_process) + ["--json", str(out)])
         if code not in (0, 1):
             raise RuntimeError(f"{case.name}: fsil run exited {code}")
-        summary = json.loads(out.read_text())
-    for key in WALL_CLOCK_FIELDS:
-        summary.pop(key)
-    return summary
+        return without_wall_clock(json.loads(out.read_text()))
 
 
 def stored(case: Case) -> dict:
