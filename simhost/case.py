@@ -42,6 +42,7 @@ class CaseError(ValueError):
     """A case that cannot be flown; the message is what the CLI prints after ``error:``."""
 
 
+# eq=False: a Scenario holds numpy arrays, which do not compare to one bool; compare cases by to_dict().
 @dataclass(frozen=True, eq=False)
 class Case:
     """A scenario with its seed, extra faults, parameter overrides, operator choice and duration.

@@ -18,9 +18,9 @@ interrupted (Ctrl-C: the flight-software processes are stopped first).
 (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
 
 Both build what they fly as one :class:`~simhost.case.Case` (scenario, ``--seed``, ``--fault``, ``--param``)
-and their outputs as a list of sinks (simhost.sinks) from the flags: the summary always (``--json`` writes
-it), ``--plot``, ``--candump``, ``--tlog``, and the table unless ``--quiet``; each output is one line
-``label: what`` at the end.
+and their outputs as a list of sinks (simhost.sinks) from their flags: the summary always (``--json`` writes
+it), then ``run``'s ``--plot`` and ``--candump`` and its table unless ``--quiet``, or ``serve``'s ``--tlog``
+and ``--candump``; each file written is named on one line ``label: path`` at the end.
 """
 from __future__ import annotations
 

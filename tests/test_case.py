@@ -2,10 +2,12 @@
 duration, built in one place from the command line's texts or the harness's keyword arguments."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import pickle
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from simhost.case import Case, CaseError
@@ -115,3 +117,17 @@ def test_the_recovery_policy_is_the_scenarios():
     case = Case.of(parse_scenario(text, "recovery.toml"))
     assert case.recovery == case.base.recovery and case.recovery is not None
     assert case.to_dict()["recovery"][0]["escalation"] == ["failover", "land"]
+
+
+@pytest.mark.parametrize("autostart", [False, True])
+def test_for_serve_flies_what_serve_flies_today(autostart):
+    """for_serve(d).scenario is, field for field, fsil serve's own
+    replace(scenario, duration_s=d, operator=scenario.operator if scenario.serve_autostart else ())."""
+    text = open(MISSION).read() + ("\n[serve]\nautostart = true\n" if autostart else "")
+    case = Case.from_cli("serve", parse_scenario(text, "serve.toml"), param_texts=["FD_WDG_MISSES=30"])
+    today = dataclasses.replace(case.scenario, duration_s=300.0,
+                                operator=case.scenario.operator if case.scenario.serve_autostart else ())
+    served = case.for_serve(300.0).scenario
+    for f in dataclasses.fields(today):
+        a, b = getattr(served, f.name), getattr(today, f.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
