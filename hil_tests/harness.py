@@ -86,7 +86,8 @@ class Flight:
         from now; the simulated time it did."""
         # The telemetry read after a step is the tick just run, at t_s - dt (0.0 s after the first step).
         return self.await_until(f"v{vehicle} in {state}",
-                           lambda: self.t_s - self.runner.dt_s if self.state(vehicle) == state else None, within_s)
+                                lambda: self.t_s - self.runner.dt_s if self.state(vehicle) == state else None,
+                                within_s)
 
     def await_event(self, kind: str, within_s: float, vehicle: int = 0,
                     where: Callable[[RecordEvent], bool] = lambda e: True) -> RecordEvent:
