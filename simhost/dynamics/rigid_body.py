@@ -1,0 +1,361 @@
+"""The rigid-body quadcopter plant of seed §9.3, vectorised over N vehicles.
+
+Per vehicle, the 13 states of the seed (``state``, N×13) and the four rotor speeds:
+
+    p   position, world ENU (m)                        state[:, 0:3]   ``pos``
+    v   velocity, world ENU (m/s)                      state[:, 3:6]   ``vel``
+    q   unit quaternion body FLU → world ENU,          state[:, 6:10]  ``quat``
+        scalar first (w, x, y, z): v_world = R(q)·v_body
+    ω   body rates, body FLU (rad/s)                   state[:, 10:13] ``omega``
+    Ω   rotor speeds, PX4 quad X order (rad/s)         ``rotor_speed_rps`` (N×4)
+
+Dynamics (``QuadParams`` holds every constant; ``simhost.dynamics.quadx`` the motor geometry):
+
+    ṗ = v
+    m·v̇ = R(q)·(0, 0, T) − b·(v − w) − m·g·ẑ          T = Σ k_f·Ω_i²; w the wind (ENU, m/s)
+    q̇ = ½ q ⊗ (0, ω)
+    I·ω̇ = τ − ω × I·ω − k_ω·ω                          I diagonal; τ from the allocation matrix
+    Ω̇_i = (u_i·Ω_max − Ω_i) / τ_m                      u_i ∈ [0, 1], clipped (saturation at Ω_max)
+
+Wind enters as drag on the air-relative velocity, exactly as in the point mass (drag is
+isotropic and acts at the centre of mass: no torque). k_ω·ω is the rotors' angular damping
+(set it to 0 for a torque-free body). Not modelled: the rotors' own angular momentum
+(gyroscopic precession of the props), blade flapping, ground effect.
+
+Integration: classical RK4 on the 17 numbers (the rotor speeds inside the step, so thrust
+varies smoothly across it), the command and the wind held over the step, the quaternion
+renormalised after each (sub)step. ``substeps`` splits a ``step`` into equal RK4 steps.
+
+Speed: numpy's per-call overhead (~1 µs) dwarfs the arithmetic of one vehicle, so below
+``vectorise_from`` vehicles the kernel runs on plain Python floats, one vehicle at a time;
+from there on the *same* kernel code runs on numpy columns (one array of N per state).
+Both do the same IEEE-754 operations in the same order, so the result is bit for bit the same
+either way, and the same whether a vehicle flies alone or with others.
+
+Ground contact (``ground=True``, a plane at z = 0), applied after each ``step``:
+- a vehicle that ends a step at or below z = 0 is put on the ground: z = 0, v = 0, ω = 0 and
+  its attitude levelled to its heading (the twist of q about z). It rests there for as long
+  as its thrust is below its weight, and lifts off level when it is not;
+- a *touchdown* is a step that began above the ground; its impact speed is the downward
+  speed at z = 0, interpolated with the step's mean acceleration (√(v_end² − 2·a·z_end));
+- a touchdown faster than ``crash_speed_mps`` or tilted more than ``crash_tilt_deg`` is a
+  crash: the vehicle is wrecked where it lies (attitude kept, rotors stopped) and is no
+  longer integrated. ``step`` returns a :class:`ContactReport` for the world to record.
+
+IMU outputs, consistent with the last ``step`` (see :meth:`RigidBodyPlant.specific_force_body`):
+the specific force is the step's mean acceleration Δv/Δt (the point mass's delta-velocity)
+minus gravity, rotated into the body with the end-of-step attitude; the body rates are the
+end-of-step ω.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, Sequence
+
+import numpy as np
+
+from simhost.dynamics.quadx import GRAVITY_MPS2, QuadParams
+
+# Below this many vehicles, plain floats beat numpy columns (measured: see tests/test_rigid_body.py).
+VECTORISE_FROM = 16
+_N_STATE = 13
+_N_FULL = _N_STATE + 4  # the 13 states and the four rotor speeds
+
+
+@dataclass(frozen=True, slots=True)
+class ContactReport:
+    """What the ground did to each vehicle during one ``step`` (arrays of N)."""
+
+    touchdown: np.ndarray          # bool: came down onto the ground this step
+    impact_speed_mps: np.ndarray   # downward speed at z = 0 for a touchdown; 0 elsewhere
+    tilt_deg: np.ndarray           # tilt of body z from world up at the touchdown; 0 elsewhere
+    crashed: np.ndarray            # bool: the touchdown was a crash (too fast or too tilted)
+
+
+class _Kernel(NamedTuple):
+    """QuadParams folded into the constants the derivative uses (plain floats; unpacked as a tuple)."""
+
+    inv_mass: float
+    drag_over_mass: float
+    k_f_over_mass: float
+    k_f_d: float           # k_f · d: roll/pitch torque per (rad/s)² of rotor speed
+    k_m: float
+    inv_ixx: float
+    inv_iyy: float
+    inv_izz: float
+    izz_minus_iyy: float
+    ixx_minus_izz: float
+    iyy_minus_ixx: float
+    angular_damping: float
+    inv_tau_motor: float
+
+    @classmethod
+    def of(cls, p: QuadParams) -> _Kernel:
+        return cls(1.0 / p.mass_kg, p.drag_nspm / p.mass_kg, p.k_f / p.mass_kg, p.k_f * p.axis_distance_m,
+                   p.k_m, 1.0 / p.ixx_kgm2, 1.0 / p.iyy_kgm2, 1.0 / p.izz_kgm2, p.izz_kgm2 - p.iyy_kgm2,
+                   p.ixx_kgm2 - p.izz_kgm2, p.iyy_kgm2 - p.ixx_kgm2, p.angular_damping_nmsprad,
+                   1.0 / p.tau_motor_s)
+
+
+def _derivative(x: Sequence, slope: Sequence, c: float, rotor_set: Sequence, wind: Sequence,
+                k: _Kernel) -> list:
+    """ẋ of the 17 numbers at the RK4 stage x + c·slope (x[0:3], the position, is not needed).
+
+    Each entry is a float (one vehicle) or an array of N (numpy columns): the same operations
+    in the same order either way. The torques expand the allocation matrix of
+    ``simhost.dynamics.quadx`` for PX4's quad X order (motor 1 front right CCW, 2 rear left CCW,
+    3 front left CW, 4 rear right CW).
+    """
+    _, _, _, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, r1, r2, r3, r4 = x
+    _, _, _, dvx, dvy, dvz, dqw, dqx, dqy, dqz, dwx, dwy, dwz, dr1, dr2, dr3, dr4 = slope
+    vx, vy, vz = vx + c * dvx, vy + c * dvy, vz + c * dvz
+    qw, qx, qy, qz = qw + c * dqw, qx + c * dqx, qy + c * dqy, qz + c * dqz
+    wx, wy, wz = wx + c * dwx, wy + c * dwy, wz + c * dwz
+    r1, r2, r3, r4 = r1 + c * dr1, r2 + c * dr2, r3 + c * dr3, r4 + c * dr4
+    (_, drag_m, k_f_m, k_f_d, k_m, inv_ixx, inv_iyy, inv_izz, izz_iyy, ixx_izz, iyy_ixx, damping,
+     inv_tau) = k
+    s1, s2, s3, s4 = r1 * r1, r2 * r2, r3 * r3, r4 * r4
+    thrust_per_mass = k_f_m * (s1 + s2 + s3 + s4)
+    # R(q)·(0, 0, T)/m: the third column of the rotation matrix, times T/m.
+    ax = thrust_per_mass * (2.0 * (qx * qz + qw * qy)) - drag_m * (vx - wind[0])
+    ay = thrust_per_mass * (2.0 * (qy * qz - qw * qx)) - drag_m * (vy - wind[1])
+    az = thrust_per_mass * (1.0 - 2.0 * (qx * qx + qy * qy)) - drag_m * (vz - wind[2]) - GRAVITY_MPS2
+    tau_x = k_f_d * (s2 + s3 - s1 - s4)
+    tau_y = k_f_d * (s2 + s4 - s1 - s3)
+    tau_z = k_m * (s3 + s4 - s1 - s2)
+    return [vx, vy, vz, ax, ay, az,
+            -0.5 * (qx * wx + qy * wy + qz * wz),
+            0.5 * (qw * wx + qy * wz - qz * wy),
+            0.5 * (qw * wy + qz * wx - qx * wz),
+            0.5 * (qw * wz + qx * wy - qy * wx),
+            (tau_x - damping * wx - izz_iyy * wy * wz) * inv_ixx,
+            (tau_y - damping * wy - ixx_izz * wz * wx) * inv_iyy,
+            (tau_z - damping * wz - iyy_ixx * wx * wy) * inv_izz,
+            (rotor_set[0] - r1) * inv_tau, (rotor_set[1] - r2) * inv_tau,
+            (rotor_set[2] - r3) * inv_tau, (rotor_set[3] - r4) * inv_tau]
+
+
+def _rk4_renormalised(x: list, dt_s: float, rotor_set: Sequence, wind: Sequence, k: _Kernel,
+                      sqrt: Callable) -> list:
+    """One RK4 step (the formula of ``simhost.dynamics.integrators.rk4_step``), then |q| = 1.
+
+    The first stage's slope is x itself with c = 0 (x + 0·x is x, bit for bit, for finite x).
+    """
+    half, sixth = 0.5 * dt_s, dt_s / 6.0
+    k1 = _derivative(x, x, 0.0, rotor_set, wind, k)
+    k2 = _derivative(x, k1, half, rotor_set, wind, k)
+    k3 = _derivative(x, k2, half, rotor_set, wind, k)
+    k4 = _derivative(x, k3, dt_s, rotor_set, wind, k)
+    out = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    qw, qx, qy, qz = out[6:10]
+    inv_norm = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    out[6:10] = [qw * inv_norm, qx * inv_norm, qy * inv_norm, qz * inv_norm]
+    return out
+
+
+def _rows(values, default: Sequence[float], n: int) -> np.ndarray:
+    """``values`` (or ``default`` for every vehicle) as an n×len(default) float array."""
+    source = default if values is None else values
+    return np.broadcast_to(np.asarray(source, dtype=float), (n, len(default)))
+
+
+class RigidBodyPlant:
+    """N quad X vehicles: ``step(dt_s, motor_command, wind_mps) -> ContactReport``.
+
+    ``pos0``/``vel0`` N×3 (ENU, m and m/s); ``quat0`` N×4 (scalar first, body FLU → world
+    ENU; default level, facing east), ``omega0`` N×3 (body FLU, rad/s; default 0),
+    ``rotor_speed0`` N×4 (rad/s; default 0: motors stopped).
+    """
+
+    def __init__(self, pos0: np.ndarray, vel0: np.ndarray, params: QuadParams = QuadParams(), *,
+                 quat0: np.ndarray | None = None, omega0: np.ndarray | None = None,
+                 rotor_speed0: np.ndarray | None = None, ground: bool = True, substeps: int = 1,
+                 vectorise_from: int = VECTORISE_FROM) -> None:
+        pos = np.atleast_2d(np.asarray(pos0, dtype=float))
+        n = len(pos)
+        if substeps < 1:
+            raise ValueError("substeps must be >= 1")
+        self.params = params
+        self.ground = ground
+        self.substeps = substeps
+        self.vectorise_from = vectorise_from
+        self._kernel = _Kernel.of(params)
+        self._x = np.zeros((n, _N_FULL))
+        self._x[:, 0:3] = pos
+        self._x[:, 3:6] = _rows(vel0, (0.0, 0.0, 0.0), n)
+        self._x[:, 6:10] = _rows(quat0, (1.0, 0.0, 0.0, 0.0), n)
+        self._x[:, 6:10] /= np.linalg.norm(self._x[:, 6:10], axis=1, keepdims=True)
+        self._x[:, 10:13] = _rows(omega0, (0.0, 0.0, 0.0), n)
+        self._x[:, 13:17] = _rows(rotor_speed0, (0.0, 0.0, 0.0, 0.0), n)
+        self._wrecked = np.zeros(n, dtype=bool)
+        self._n_wrecked = 0
+        self._lowest_z_m = float(pos[:, 2].min())
+        self._no_contact = _no_contact_report(n)
+        self._before = self._x[:, 0:10].copy()  # the pose and velocity the last step began with
+        self._last_dt_s = 0.0
+        self._cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
+
+    # -- the state ------------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """N×13 [p, v, q, ω] (a view: writing it writes the plant)."""
+        return self._x[:, :_N_STATE]
+
+    @property
+    def pos(self) -> np.ndarray:
+        return self._x[:, 0:3]
+
+    @property
+    def vel(self) -> np.ndarray:
+        return self._x[:, 3:6]
+
+    @property
+    def quat(self) -> np.ndarray:
+        return self._x[:, 6:10]
+
+    @property
+    def omega(self) -> np.ndarray:
+        return self._x[:, 10:13]
+
+    @property
+    def rotor_speed_rps(self) -> np.ndarray:
+        """N×4 rotor speeds (rad/s), PX4 quad X order."""
+        return self._x[:, 13:17]
+
+    @property
+    def wrecked(self) -> np.ndarray:
+        """N bool: crashed on some earlier step; frozen where it lies since."""
+        return self._wrecked.copy()
+
+    def rotation_matrices(self) -> np.ndarray:
+        """N×3×3 R(q): body FLU → world ENU."""
+        return _rotation_matrices(self.quat)
+
+    # -- stepping -------------------------------------------------------------------------
+    def step(self, dt_s: float, motor_command: np.ndarray, wind_mps: np.ndarray) -> ContactReport:
+        """Advance ``dt_s`` with the motor commands (N×4 in [0, 1], clipped) and the wind (N×3,
+        ENU, m/s) held; the ground acts at the end. Returns what the ground did."""
+        self._before = self._x[:, 0:10].copy()
+        self._last_dt_s = dt_s
+        if len(self._x) - self._n_wrecked >= self.vectorise_from:
+            self._integrate_columns(dt_s, np.asarray(motor_command, dtype=float),
+                                    np.asarray(wind_mps, dtype=float))
+        else:
+            self._integrate_rows(dt_s, np.asarray(motor_command, dtype=float).tolist(),
+                                 np.asarray(wind_mps, dtype=float).tolist())
+        if not self.ground or self._lowest_z_m > 0.0:
+            return self._no_contact
+        return self._contact(dt_s)
+
+    def _integrate_rows(self, dt_s: float, motor_command: list, wind: list) -> None:
+        """Plain floats, one vehicle at a time (fast for a few vehicles)."""
+        h, k, sqrt, omega_max = dt_s / self.substeps, self._kernel, math.sqrt, self.params.omega_max_rps
+        rows = self._x.tolist()
+        for i, row in enumerate(rows):
+            if self._n_wrecked and self._wrecked[i]:
+                continue
+            rotor_set = [min(max(u, 0.0), 1.0) * omega_max for u in motor_command[i]]
+            for _ in range(self.substeps):
+                row = _rk4_renormalised(row, h, rotor_set, wind[i], k, sqrt)
+            rows[i] = row
+        self._x[:] = rows
+        self._lowest_z_m = min(row[2] for row in rows)
+
+    def _integrate_columns(self, dt_s: float, motor_command: np.ndarray, wind: np.ndarray) -> None:
+        """numpy columns, all active vehicles at once (fast for many); the same kernel."""
+        h, k = dt_s / self.substeps, self._kernel
+        active = np.flatnonzero(~self._wrecked)
+        rotor_set = np.clip(motor_command[active], 0.0, 1.0) * self.params.omega_max_rps
+        cols = list(self._x[active].T.copy())
+        rotor_cols, wind_cols = list(rotor_set.T.copy()), list(wind[active].T.copy())
+        for _ in range(self.substeps):
+            cols = _rk4_renormalised(cols, h, rotor_cols, wind_cols, k, np.sqrt)
+        self._x[active] = np.column_stack(cols)
+        self._lowest_z_m = float(self._x[:, 2].min())
+
+    def _contact(self, dt_s: float) -> ContactReport:
+        """The ground at z = 0 acts on every vehicle that ended the step at or below it."""
+        x, before = self._x, self._before
+        n = len(x)
+        report = ContactReport(np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool))
+        down = np.flatnonzero((x[:, 2] <= 0.0) & ~self._wrecked)
+        was_down = before[down, 2] <= 0.0
+        held, touch = down[was_down], down[~was_down]
+        if len(touch):
+            self._touch_down(touch, dt_s, report)
+        # Resting: static friction holds the pose it began the step with (no sinking, sliding or
+        # turning), whatever the rotors did within the step.
+        x[held, 0:2] = before[held, 0:2]
+        x[held, 6:10] = before[held, 6:10]
+        x[down, 2] = 0.0
+        x[down, 3:6] = 0.0
+        x[down, 10:13] = 0.0
+        upright = down[~report.crashed[down]]
+        x[upright, 6:10] = _level(x[upright, 6:10])
+        return report
+
+    def _touch_down(self, touch: np.ndarray, dt_s: float, report: ContactReport) -> None:
+        """Impact speed and tilt of the vehicles that came down this step; the crashed are wrecked."""
+        x = self._x
+        vz, z = x[touch, 5], x[touch, 2]
+        accel_z = (vz - self._before[touch, 5]) / dt_s
+        # The downward speed at z = 0 under the step's mean acceleration: v0² = v_end² − 2·a·z_end.
+        report.impact_speed_mps[touch] = np.sqrt(np.maximum(vz * vz - 2.0 * accel_z * z, 0.0))
+        cos_tilt = 1.0 - 2.0 * (x[touch, 7] ** 2 + x[touch, 8] ** 2)
+        report.tilt_deg[touch] = np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0)))
+        report.touchdown[touch] = True
+        report.crashed[touch] = ((report.impact_speed_mps[touch] > self.params.crash_speed_mps)
+                                 | (cos_tilt < self._cos_crash_tilt))
+        crashed = np.flatnonzero(report.crashed)
+        x[crashed, 13:17] = 0.0  # props broken: the rotors stop
+        self._wrecked[crashed] = True
+        self._n_wrecked = int(self._wrecked.sum())
+
+    # -- what an IMU would sense ------------------------------------------------------------
+    def specific_force_body(self) -> np.ndarray:
+        """N×3 specific force in body FLU (m/s²): Rᵀ·(Δv/Δt − g) over the last step.
+
+        Δv/Δt is the mean acceleration over the last ``step`` (ground contact included: a
+        vehicle at rest reads (0, 0, +9.80665) when level), as a real IMU's delta-velocity;
+        R is the end-of-step attitude, so R·f + g reproduces the plant's Δv/Δt exactly for a
+        strapdown integration with the true attitude. Before the first step Δv/Δt = 0.
+        """
+        if self._last_dt_s > 0.0:
+            accel = (self._x[:, 3:6] - self._before[:, 3:6]) / self._last_dt_s
+        else:
+            accel = np.zeros((len(self._x), 3))
+        accel[:, 2] += GRAVITY_MPS2
+        return np.einsum("nji,nj->ni", self.rotation_matrices(), accel)
+
+    def body_rates(self) -> np.ndarray:
+        """N×3 body rates (body FLU, rad/s) at the end of the last step."""
+        return self.omega.copy()
+
+
+def _level(quat: np.ndarray) -> np.ndarray:
+    """M×4 level attitudes with the same heading: the twist (w, 0, 0, z)/|(w, z)| of each quaternion."""
+    twist = quat[:, [0, 3]]
+    norm = np.linalg.norm(twist, axis=1, keepdims=True)
+    # Upside down (placed so; landing so is a crash) has no heading: face east.
+    twist = np.where(norm > 0.0, twist / np.where(norm > 0.0, norm, 1.0), [1.0, 0.0])
+    zeros = np.zeros(len(quat))
+    return np.column_stack([twist[:, 0], zeros, zeros, twist[:, 1]])
+
+
+def _no_contact_report(n: int) -> ContactReport:
+    """The report of a step in which no vehicle met the ground; read-only, so it can be shared."""
+    arrays = [np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)]
+    for arr in arrays:
+        arr.flags.writeable = False
+    return ContactReport(*arrays)
+
+
+def _rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """N×3×3 rotation matrices of N unit quaternions (scalar first)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1),
+    ], axis=1)
