@@ -30,14 +30,20 @@ Speed: numpy's per-call overhead (~1 µs) dwarfs the arithmetic of one vehicle, 
 ``vectorise_from`` vehicles the kernel runs on plain Python floats, one vehicle at a time;
 from there on the *same* kernel code runs on numpy columns (one array of N per state).
 Both do the same IEEE-754 operations in the same order, so the result is bit for bit the same
-either way, and the same whether a vehicle flies alone or with others.
+either way, and the same whether a vehicle flies alone or with others. Measured (CPU time, one
+100 Hz step, 2 shared cores under load): 38 µs for N = 1 (61 µs with the IMU outputs read),
+33 µs per vehicle for N = 7; numpy columns cost ≈ 0.95 ms flat and win from about 32 vehicles.
 
-Ground contact (``ground=True``, a plane at z = 0), applied after each ``step``:
-- a vehicle that ends a step at or below z = 0 is put on the ground: z = 0, v = 0, ω = 0 and
-  its attitude levelled to its heading (the twist of q about z). It rests there for as long
-  as its thrust is below its weight, and lifts off level when it is not;
-- a *touchdown* is a step that began above the ground; its impact speed is the downward
-  speed at z = 0, interpolated with the step's mean acceleration (√(v_end² − 2·a·z_end));
+Ground contact (``ground=True``, a plane at z = 0), applied after each ``step`` to every vehicle
+that ends it at or below z = 0 (v and ω are zeroed, z set to 0):
+- a vehicle that began the step on the ground is *resting*: static friction holds the pose it
+  began with (no sinking, sliding or turning, whatever its rotors did within the step), level at
+  its heading. It rests for as long as its thrust is below its weight, and lifts off level when
+  it is not;
+- a vehicle that began the step above the ground has *touched down*: its impact speed is the
+  downward speed at z = 0, interpolated with the step's mean acceleration
+  (√(v_end² − 2·a·z_end); exact for a free fall), and it is levelled to its heading (the twist
+  of q about z: the legs settle);
 - a touchdown faster than ``crash_speed_mps`` or tilted more than ``crash_tilt_deg`` is a
   crash: the vehicle is wrecked where it lies (attitude kept, rotors stopped) and is no
   longer integrated. ``step`` returns a :class:`ContactReport` for the world to record.
@@ -57,8 +63,8 @@ import numpy as np
 
 from simhost.dynamics.quadx import GRAVITY_MPS2, QuadParams
 
-# Below this many vehicles, plain floats beat numpy columns (measured: see tests/test_rigid_body.py).
-VECTORISE_FROM = 16
+# From this many vehicles on, numpy columns beat plain floats (measured crossover: 30-50).
+VECTORISE_FROM = 32
 _N_STATE = 13
 _N_FULL = _N_STATE + 4  # the 13 states and the four rotor speeds
 
@@ -326,11 +332,22 @@ class RigidBodyPlant:
         else:
             accel = np.zeros((len(self._x), 3))
         accel[:, 2] += GRAVITY_MPS2
-        return np.einsum("nji,nj->ni", self.rotation_matrices(), accel)
+        if len(self._x) >= self.vectorise_from:
+            return np.column_stack(_to_body(list(self.quat.T), list(accel.T)))
+        return np.array([_to_body(q, a) for q, a in zip(self.quat.tolist(), accel.tolist())])
 
     def body_rates(self) -> np.ndarray:
         """N×3 body rates (body FLU, rad/s) at the end of the last step."""
         return self.omega.copy()
+
+
+def _to_body(q: Sequence, a: Sequence) -> list:
+    """Rᵀ(q)·a: a world vector in the body frame; floats or numpy columns, like the kernel."""
+    w, x, y, z = q
+    ax, ay, az = a
+    return [(1.0 - 2.0 * (y * y + z * z)) * ax + 2.0 * (x * y + w * z) * ay + 2.0 * (x * z - w * y) * az,
+            2.0 * (x * y - w * z) * ax + (1.0 - 2.0 * (x * x + z * z)) * ay + 2.0 * (y * z + w * x) * az,
+            2.0 * (x * z + w * y) * ax + 2.0 * (y * z - w * x) * ay + (1.0 - 2.0 * (x * x + y * y)) * az]
 
 
 def _level(quat: np.ndarray) -> np.ndarray:
