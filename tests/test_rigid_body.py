@@ -266,7 +266,6 @@ def test_imu_outputs_follow_the_state():
     p = dataclasses.replace(QuadParams(), drag_nspm=0.0)
     quat = _axis_angle_quat([1.0, 2.0, 0.5], 0.8)
     falling = RigidBodyPlant([[0.0, 0.0, 100.0]], [[0.0, 0.0, 0.0]], p, quat0=[quat], omega0=[[0.3, -0.2, 0.1]])
-    vel_before = falling.vel.copy()
     falling.step(DT_S, *_stopped())
     assert falling.specific_force_body()[0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
     assert np.array_equal(falling.body_rates(), falling.omega)

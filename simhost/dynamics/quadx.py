@@ -137,7 +137,7 @@ def allocation_matrix(params: QuadParams) -> np.ndarray:
 
 
 def mixing_matrix(params: QuadParams) -> np.ndarray:
-    """A⁻¹ (4×4): motor thrusts (N) = A⁻¹ · [T, τ_x, τ_y, τ_z]; closed form, the rows of A being orthogonal."""
+    """A⁻¹ (4×4): motor thrusts (N) = A⁻¹ · [T, τ_x, τ_y, τ_z]; closed form (A's rows are orthogonal)."""
     d, c = params.axis_distance_m, params.yaw_moment_arm_m
     return allocation_matrix(params).T * np.array([1.0 / 4.0, 1.0 / (4.0 * d * d), 1.0 / (4.0 * d * d),
                                                    1.0 / (4.0 * c * c)])
