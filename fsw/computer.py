@@ -42,6 +42,7 @@ from fsw.mavlink.bridge import MavlinkBridge
 from fsw.rig import (CanSpec, RigFinal, RigHello, RigReport, RigStop, RigTick, config_from_json, read_message,
                      write_message)
 from fsw.scheduler import WallClock
+from fsw.scheduler.executive import ExecutiveRun, WallClockExecutive, lateness_stats
 
 class FlightComputer:
     """The flight software, its CAN node, its MAVLink bridge and the rig link of one process."""
@@ -96,21 +97,24 @@ class FlightComputer:
 
     # ---- free-running --------------------------------------------------------------------------------
     def run_wall_clock(self) -> None:
-        """Free-running: tick at 100 Hz on the wall clock, on the simulator's tick grid.
+        """Free-running: tick at 100 Hz on the wall clock, on the simulator's tick grid, under the
+        :class:`~fsw.scheduler.executive.WallClockExecutive` (its docstring states the late-tick
+        rule: absolute deadlines, a late tick runs at once, a stall skips to the latest tick due).
 
         Alignment: tick k carries ``t_s = k · 0.01 s``, the time the simulator stamps the sensor
         samples of its own tick k with. RigTick k leaves the simulator when its tick k starts and
         arrives at least the pipe latency later, so the earliest ``arrival − k · 0.01 s`` seen so
         far is the simulator's tick-0 epoch on this clock (a min filter: a late RigTick never moves
-        it). Tick k runs half a base period after ``epoch + k · 0.01 s``: the samples of the
-        simulator's tick k have 5 ms to arrive, and the actuator command 5 ms to be back before its
-        tick k+1. The first tick waits for the first rig message (TimeoutError after ``wait_s``).
-        Without a rig link the epoch is the start, with no offset.
+        it); each tick re-aligns the executive's grid to it. Tick k runs half a base period after
+        ``epoch + k · 0.01 s``: the samples of the simulator's tick k have 5 ms to arrive, and the
+        actuator command 5 ms to be back before its tick k+1. The first tick waits for the first
+        rig message (TimeoutError after ``wait_s``). Without a rig link the epoch is the start,
+        with no offset.
 
-        Deadlines are absolute; a late tick runs at once and a stall skips to the latest tick due
-        (no catch-up burst). ``clock_stats`` (sent in RigFinal) counts the skipped ticks, the
-        lateness of the ticks run, and a slip for each cycle tick of a rate group that was skipped,
-        started more than the group's period late or ran longer than its period.
+        ``clock_stats`` (sent in RigFinal, :func:`~fsw.scheduler.executive.lateness_stats`) counts
+        the skipped ticks, the lateness of the ticks run, and a slip for each cycle tick of a rate
+        group that was skipped, started more than the group's period late or ran longer than its
+        period.
         """
         import gc   # here, not at the top: only the free-running loop tunes the collector
 
@@ -125,48 +129,40 @@ class FlightComputer:
         inbox: queue.Queue = queue.Queue()
         pending_radio: list = []
         pending_commands: list = []
-        ticks_run: list[int] = []
-        lateness: list[float] = []
-        busy: list[float] = []
-        phase_s, epoch_s = 0.0, clock.now_s()
+        executive = WallClockExecutive(clock, period_s, epoch_s=clock.now_s())
+        run = ExecutiveRun()
+
+        def tick(k: int, t_s: float, late_s: float) -> bool:
+            running, epoch_s = self._drain_inbox(inbox, pending_radio, pending_commands, executive.epoch_s)
+            executive.align(epoch_s)
+            if not running:
+                return False
+            # The bus carries validity ticks modulo 4096 (40.96 s); the decoder restores them
+            # nearest its reference tick, which only SYNC frames move: here it is our own tick.
+            self.node._decoder.set_reference_tick(k)
+            commands, heartbeats = self._mavlink_in(t_s)
+            self.node.run_free(t_s, tuple(pending_radio), tuple(pending_commands) + commands, heartbeats)
+            pending_radio.clear()
+            pending_commands.clear()
+            self._report(t_s, k)
+            return True
+
         try:
             if self.rig_in is not None:
                 threading.Thread(target=self._read_rig_into, args=(inbox, clock), daemon=True).start()
-                phase_s = 0.5 * period_s
+                executive.phase_s = 0.5 * period_s
                 running, epoch_s = self._drain_inbox(inbox, pending_radio, pending_commands, float("inf"),
                                                      self.wait_s)
                 if not running:
                     return
-                epoch_s = min(epoch_s, clock.now_s())     # the first message was no RigTick: start now
-            k = max(0, -int(-(clock.now_s() - epoch_s - phase_s) // period_s))   # the first tick not yet due
-            while not self._stop.is_set():
-                deadline_s = epoch_s + phase_s + k * period_s
-                clock.sleep_until(deadline_s)
-                late_s = max(0.0, clock.now_s() - deadline_s)
-                running, epoch_s = self._drain_inbox(inbox, pending_radio, pending_commands, epoch_s)
-                if not running:
-                    break
-                t_s = k * period_s
-                start_s = clock.now_s()
-                # The bus carries validity ticks modulo 4096 (40.96 s); the decoder restores them
-                # nearest its reference tick, which only SYNC frames move: here it is our own tick.
-                self.node._decoder.set_reference_tick(k)
-                commands, heartbeats = self._mavlink_in(t_s)
-                self.node.run_free(t_s, tuple(pending_radio), tuple(pending_commands) + commands, heartbeats)
-                busy.append(clock.now_s() - start_s)
-                pending_radio.clear()
-                pending_commands.clear()
-                self._report(t_s, k)
-                ticks_run.append(k)
-                lateness.append(late_s)
-                # The next deadline is the latest grid point already due, or the next one.
-                k = max(k + 1, int((clock.now_s() - epoch_s - phase_s) // period_s))
+                executive.align(min(epoch_s, clock.now_s()))    # the first message was no RigTick: start now
+            executive.run(tick, self._stop.is_set, out=run)
         finally:
             if realtime:
                 clock.release_realtime()
             groups = [(g.name, round(BASE_RATE_HZ / g.rate_hz)) for g in self.software.driver.groups]
-            self.clock_stats = _lateness_stats(ticks_run, lateness, busy, period_s, groups)
-            self.clock_stats.update(phase_s=phase_s, realtime=realtime,
+            self.clock_stats = lateness_stats(run, period_s, groups)
+            self.clock_stats.update(phase_s=executive.phase_s, realtime=realtime,
                                     aligned_to="rig" if self.rig_in is not None else "start")
 
     def _read_rig_into(self, inbox: queue.Queue, clock: WallClock) -> None:
@@ -231,40 +227,6 @@ class FlightComputer:
 
 def _drain(queue: collections.deque) -> tuple:
     return tuple(queue.popleft() for _ in range(len(queue)))
-
-
-def _lateness_stats(ticks_run: list[int], lateness: list[float], busy: list[float], period_s: float,
-                    groups: list[tuple[str, int]]) -> dict:
-    """The free-running clock's telemetry (s): ticks run, skipped (and the longest run of skipped
-    ticks: 3 make the 100 Hz group miss FD_WDG_MISSES deadlines) and late (started more than a
-    period late), start lateness and execution time percentiles, and each rate group's slips.
-
-    ``ticks_run``: the base ticks run, ascending; ``lateness`` / ``busy``: each one's start lateness
-    and execution time; ``groups``: (name, divisor) — a group runs on ticks that are multiples of its
-    divisor. A group slips on each of its cycle ticks that was skipped, or started or ran more than
-    its period (divisor · period_s) late or long (F Prime's cycle slip: the tick came while the
-    previous cycle had not completed).
-    """
-    if not ticks_run:
-        return {"ticks": 0, "skipped_ticks": 0, "skipped_max_run": 0, "late_ticks": 0,
-                "slips": {name: 0 for name, _ in groups}}
-    run = set(ticks_run)
-    first, last = ticks_run[0], ticks_run[-1]
-    skipped = [j for j in range(first, last + 1) if j not in run]
-    longest = max((b - a - 1 for a, b in zip(ticks_run, ticks_run[1:])), default=0)
-    slips = {}
-    for name, divisor in groups:
-        limit_s = divisor * period_s
-        missed = sum(1 for j in skipped if j % divisor == 0)
-        over = sum(1 for k, late_s, busy_s in zip(ticks_run, lateness, busy)
-                   if k % divisor == 0 and (late_s > limit_s or busy_s > limit_s))
-        slips[name] = missed + over
-    late, cost = sorted(lateness), sorted(busy)
-    pick = lambda xs, q: xs[min(len(xs) - 1, int(q * len(xs)))]   # noqa: E731
-    return {"ticks": len(ticks_run), "first_tick": first, "last_tick": last, "skipped_ticks": len(skipped),
-            "skipped_max_run": longest, "late_ticks": sum(1 for x in late if x > period_s),
-            "lateness_p50_s": pick(late, 0.5), "lateness_p99_s": pick(late, 0.99), "lateness_max_s": late[-1],
-            "busy_p99_s": pick(cost, 0.99), "busy_max_s": cost[-1], "slips": slips}
 
 
 def _exit_cleanly(signum: int, _frame) -> None:

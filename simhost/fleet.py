@@ -1,8 +1,9 @@
-"""How the runner reaches the vehicles' flight software: in memory, over in-process CAN, or across processes.
+"""The lockstep transports: how the world loop reaches the vehicles' flight software in memory, over
+in-process CAN, or across processes, every vehicle answering once per base tick.
 
-Interface: a fleet has ``fly(k, frames, radio_rx, commands, hangs) -> FleetTick`` for base tick k
-(``t = k / 100``) and ``finish() -> list[list[dict]]`` (each vehicle's rate-group telemetry:
-name, cycles, slips, max_time_s) plus ``close()``.
+Interface: each is a :class:`simhost.loop.transport.Transport`: ``start()``, ``fly(k, inputs:
+TickInputs) -> FleetTick`` for base tick k (``t = k / 100``), ``finish() -> list[list[dict]]``
+(each vehicle's rate-group telemetry: name, cycles, slips, max_time_s) and ``close()``.
 
 - :class:`DirectFleet`: ``FlightSoftware.tick`` in memory (the fastest; no quantisation).
 - :class:`VirtualBusFleet`: the CAN lockstep over one python-can virtual bus per vehicle in this
@@ -18,19 +19,22 @@ same request to its children. ``FleetTick.mavlink`` and the lockstep's tap feed 
 from __future__ import annotations
 
 import collections
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
-from fsw.interface import Command, FailureRequest, FswInputs, FswOutputs, NeighborMsg, SensorFrames
+from fsw.interface import Command, FailureRequest, FswInputs, FswOutputs
 from fsw.launch import BASE_RATE_HZ, FlightSoftware, MavlinkBridge, mavlink_link, serve_on_bus
 from fsw.rig import RigTick
 from simhost.can.lockstep import CanLockstep
 from simhost.can.transports import BusConfig, open_bus
 from simhost.fsw_process import FswProcesses
+from simhost.loop.transport import FleetTick, Hangs, TickInputs
 
-Hangs = tuple[tuple[float, bool], ...]
+__all__ = ["CanTap", "DirectFleet", "FleetTick", "Hangs", "MavlinkOptions", "ProcessFleet", "TickInputs",
+           "VirtualBusFleet"]
+
 CanTap = Callable[[int, str, object], None]
 
 
@@ -42,17 +46,6 @@ class MavlinkOptions:
     origin_lla: tuple[float, float, float]
     gcs_port_base: int = 14540
     bind_port_base: int = 14580
-
-
-@dataclass(slots=True)
-class FleetTick:
-    """One tick's answers, per vehicle in order: actuator command values (N×3), the outputs,
-    the INJECT_FAILURE requests, and MAVLink datagrams (t_s, direction, bytes)."""
-
-    actuators: np.ndarray
-    outputs: list[FswOutputs]
-    failure_requests: list[tuple[FailureRequest, ...]]
-    mavlink: list[tuple[tuple[float, str, bytes], ...]] = field(default_factory=list)
 
 
 class _Bridges:
@@ -95,24 +88,29 @@ class _Bridges:
 
 
 class DirectFleet:
+    """``FlightSoftware.tick`` in memory, vehicle by vehicle in id order."""
+
     def __init__(self, vehicles: list[FlightSoftware], mavlink: MavlinkOptions | None = None) -> None:
         self.vehicles = vehicles
         self._links = _Bridges(vehicles, mavlink)
 
-    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
-            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
+    def start(self) -> None:
+        pass
+
+    def fly(self, k: int, inputs: TickInputs) -> FleetTick:
         t = k / BASE_RATE_HZ
         outputs, failures, taps = [], [], []
         for i, sw in enumerate(self.vehicles):
-            for rate_hz, hung in hangs[i]:
+            for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
             gcs_commands, heartbeats = self._links.before(i, t)
-            out = sw.tick(FswInputs(t, frames[i], radio_rx[i], tuple(commands[i]) + gcs_commands, heartbeats))
+            out = sw.tick(FswInputs(t, inputs.frames[i], inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands,
+                                    heartbeats))
             requests, tap = self._links.after(i, t, out)
-            outputs.append(out)
+            outputs.append((out,))
             failures.append(requests)
             taps.append(tap)
-        return FleetTick(np.array([o.actuator.value for o in outputs]), outputs, failures, taps)
+        return FleetTick(np.array([o.actuator.value for (o,) in outputs]), outputs, failures, taps)
 
     def finish(self) -> list[list[dict]]:
         return [sw.rate_group_report() for sw in self.vehicles]
@@ -122,6 +120,8 @@ class DirectFleet:
 
 
 class VirtualBusFleet:
+    """The CAN lockstep over one python-can virtual bus per vehicle, the nodes served in this process."""
+
     def __init__(self, vehicles: list[FlightSoftware], ids: Sequence[int], channel_prefix: str,
                  mavlink: MavlinkOptions | None = None, can_tap: CanTap | None = None) -> None:
         self.vehicles = vehicles
@@ -138,21 +138,23 @@ class VirtualBusFleet:
                 bus.shutdown()
             raise
 
-    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
-            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
+    def start(self) -> None:
+        pass
+
+    def fly(self, k: int, inputs: TickInputs) -> FleetTick:
         t = k / BASE_RATE_HZ
-        self.can.send(k, frames)
+        self.can.send(k, inputs.frames)
         failures, taps = [], []
         for i, (sw, node) in enumerate(zip(self.vehicles, self.nodes)):
-            for rate_hz, hung in hangs[i]:
+            for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
             gcs_commands, heartbeats = self._links.before(i, t)
-            node.serve_once(1.0, radio_rx[i], tuple(commands[i]) + gcs_commands, heartbeats)
+            node.serve_once(1.0, inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands, heartbeats)
             requests, tap = self._links.after(i, t, node.last_outputs)
             failures.append(requests)
             taps.append(tap)
         actuators = self.can.collect(k)
-        return FleetTick(np.array([a.value for a in actuators]), [n.last_outputs for n in self.nodes],
+        return FleetTick(np.array([a.value for a in actuators]), [(n.last_outputs,) for n in self.nodes],
                          failures, taps)
 
     def finish(self) -> list[list[dict]]:
@@ -166,6 +168,9 @@ class VirtualBusFleet:
 
 
 class ProcessFleet:
+    """One ``python -m fsw`` (lockstep clock) per vehicle: the CAN lockstep over a socketcand hub (or
+    the rig's buses) and the rig link; started by the constructor."""
+
     def __init__(self, processes: FswProcesses, ids: Sequence[int], can_tap: CanTap | None = None) -> None:
         self.processes = processes
         buses = processes.start()
@@ -177,14 +182,16 @@ class ProcessFleet:
         self.can.tap = can_tap
         self._finals: list | None = None
 
-    def fly(self, k: int, frames: Sequence[SensorFrames], radio_rx: Sequence[tuple[NeighborMsg, ...]],
-            commands: Sequence[tuple[Command, ...]], hangs: Sequence[Hangs]) -> FleetTick:
-        self.processes.send([RigTick(k, tuple(radio_rx[i]), tuple(commands[i]), tuple(hangs[i]))
-                             for i in range(len(frames))])
-        self.can.send(k, frames)
+    def start(self) -> None:
+        pass
+
+    def fly(self, k: int, inputs: TickInputs) -> FleetTick:
+        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), tuple(inputs.commands[i]), tuple(inputs.hangs[i]))
+                             for i in range(len(inputs.frames))])
+        self.can.send(k, inputs.frames)
         actuators = self.can.collect(k, wait_s=self.processes.options.wait_s)
         reports = self.processes.reports()
-        return FleetTick(np.array([a.value for a in actuators]), [r.outputs for r in reports],
+        return FleetTick(np.array([a.value for a in actuators]), [(r.outputs,) for r in reports],
                          [r.failure_requests for r in reports], [r.mavlink for r in reports])
 
     def finish(self) -> list[list[dict]]:

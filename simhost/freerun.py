@@ -12,23 +12,23 @@ Interface
   (the summary sink, the plot and the candump read it unchanged), plus ``record.final[vid]
   ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
 - :data:`GENERAL_PURPOSE_HOST_PARAMS`: the timing allowances for a host that is not real-time (below).
-- :class:`FreeRunOptions` (``dead_after_s``, ``realtime``), :class:`TickPacer`, :class:`RealtimeThreads`,
-  :func:`lateness_summary`, :func:`deliver_radio`, :func:`format_free_running`.
+- :class:`FreeRunOptions` (``dead_after_s``, ``realtime``, ``rt_priority``, ``can_bus``).
+- :class:`FreeRunningFleet`: the free-running transport (:class:`simhost.loop.transport.Transport`).
 - :func:`stalls_beyond_allowances` ``(record.free_running, params) -> list[str]``.
 - :func:`format_free_running` ``(record.free_running) -> str``: the lines ``fsil run --clock wall
   --fsw-process`` prints under its table (simhost.cli flies it; ``--clock wall`` without
   ``--fsw-process`` is refused there: the in-process flight software has no clock of its own).
 
-The simulator's loop (base tick k, simulated time ``t_k = k · 0.01 s`` = wall time since the loop
-started, absolute deadlines): the monitors measure the true state; every vehicle's sensor suite
-samples it (each sensor decides whether it is due, at its own rate) and its fault injector
-filters the frames; the :class:`~fsw.rig.RigTick` k (radio frames delivered, operator commands due,
-rate-group hangs) goes to each flight computer, then the samples on CAN
-(:class:`~simhost.can.freerun.CanFreeRun`); the actuator commands that arrived are drained and the
-RigReports received so far taken (telemetry, events, acks and radio frames for the record); the
-row is recorded and the plant steps with the commands held. A late tick runs at once and every
-tick runs (the plant integrates fixed steps, so simulated time catches up with the wall clock); the
-lateness is reported. The run ends at the scenario's end condition or its duration.
+The simulator's loop is the world loop (:class:`simhost.loop.loop.Loop`) with the
+:class:`~simhost.loop.clock.FreeRunning` clock policy (base tick k, simulated time ``t_k = k ·
+0.01 s`` = wall time since the loop started, absolute deadlines; its docstring states the late-tick
+rule: a late tick runs at once and every tick runs) and the :class:`FreeRunningFleet` transport:
+the world senses (:mod:`simhost.loop.world`); the :class:`~fsw.rig.RigTick` k (radio frames
+delivered, operator commands due, rate-group hangs) goes to each flight computer, then the samples
+on CAN (:class:`~simhost.can.freerun.CanFreeRun`); the actuator commands that arrived are drained
+and the RigReports received so far taken (telemetry, events, acks and radio frames for the
+record); the row is recorded and the plant steps with the commands held. The run ends at the
+scenario's end condition or its duration.
 
 Time alignment. Both sides count base ticks of 0.01 s from the simulator's start: the flight
 computer waits for the first RigTick and takes the earliest ``arrival − tick · 0.01 s`` of the
@@ -89,37 +89,26 @@ which command flies which tick depends on the host's scheduling.
 from __future__ import annotations
 
 import dataclasses
-import gc
-import os
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 
-from fsw.interface import NeighborMsg, Telemetry
 from fsw.params import ParamStore
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.faults.spec import FaultSpec
-from simhost.fleet import FleetTick, MavlinkOptions
-from simhost.fsw_process import FswProcessError, FswProcessOptions
-from simhost.radio import RadioLink
+from simhost.fleet import CanTap, MavlinkOptions
+from simhost.fsw_process import FswProcessError, FswProcesses, FswProcessOptions
+from simhost.loop.clock import FreeRunning
+from simhost.loop.loop import Loop, ProgressFn
+from simhost.loop.transport import FleetTick, TickInputs
+from simhost.loop.world import World, vehicle_configs
 from simhost.record import FlightRecord
-from simhost.runner import LockstepRunner
 from simhost.scenario.model import Scenario
-
-ProgressFn = Callable[[float, float], None]
-
-# What the record shows for a vehicle whose flight computer has not reported yet: it boots IDLE,
-# disarmed, on the ground, with no estimate.
-BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=None, nav_vel_mps=None,
-                           v_des_mps=np.zeros(3), v_consensus_mps=np.zeros(3), v_cmd_mps=np.zeros(3),
-                           wp_index=0, mission_complete=False, neighbor_count=0, battery_remaining=None,
-                           primary_fault=None, nis_max_ratio=0.0)
-
 
 # Launch parameters for flying free-running on a host that is not real-time (see the docstring):
 # every timing allowance 0.3 s, still inside the estimator's replay window EKF_HORIZON (0.5 s).
@@ -145,86 +134,6 @@ class FreeRunOptions:
     can_bus: str | None = None     # the rig's own buses (FswProcessOptions.can_bus); None: a private hub
 
 
-class RealtimeThreads:
-    """SCHED_FIFO for every thread of this process where permitted (Linux, CAP_SYS_NICE or
-    RLIMIT_RTPRIO), and back to the policies they had. Threads started later inherit the policy of
-    the thread that starts them. ``acquire`` never raises: it returns whether it was granted."""
-
-    def __init__(self, priority: int) -> None:
-        self.priority = priority
-        self._saved: dict[int, tuple[int, int]] = {}
-
-    def acquire(self) -> bool:
-        for thread in threading.enumerate():
-            tid = thread.native_id
-            try:
-                previous = (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(self.priority))
-            except (AttributeError, OSError, ValueError, TypeError):
-                continue                      # not permitted, or the thread has just ended
-            self._saved[tid] = previous
-        return bool(self._saved)
-
-    def release(self) -> None:
-        for tid, (policy, priority) in self._saved.items():
-            try:
-                os.sched_setscheduler(tid, policy, os.sched_param(priority))
-            except (AttributeError, OSError, ValueError):
-                pass                          # the thread has ended
-        self._saved.clear()
-
-
-class TickPacer:
-    """Absolute wall-clock deadlines ``start + k · period_s`` (s); ``wait(k)`` sleeps to tick k's and
-    returns how late it is (s). A late tick returns at once: nothing is skipped, the caller catches up.
-    ``time_source`` and ``sleep`` are injectable for tests."""
-
-    def __init__(self, period_s: float, time_source: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
-        if not period_s > 0.0:
-            raise ValueError(f"period_s must be positive, got {period_s}")
-        self.period_s = period_s
-        self._now = time_source
-        self._sleep = sleep
-        self._origin_s: float | None = None
-
-    def start(self) -> None:
-        self._origin_s = self._now()
-
-    def elapsed_s(self) -> float:
-        return self._now() - self._origin_s if self._origin_s is not None else 0.0
-
-    def wait(self, k: int) -> float:
-        if self._origin_s is None:
-            raise RuntimeError("TickPacer.wait before start")
-        deadline_s = self._origin_s + k * self.period_s
-        remaining_s = deadline_s - self._now()
-        if remaining_s > 0.0:
-            self._sleep(remaining_s)
-        return max(0.0, self._now() - deadline_s)
-
-
-def lateness_summary(lateness_s: list[float], period_s: float) -> dict:
-    """Ticks, late ticks (more than one period late) and the p50/p99/max lateness (s) of a loop."""
-    if not lateness_s:
-        return {"ticks": 0, "late_ticks": 0, "lateness_p50_s": 0.0, "lateness_p99_s": 0.0, "lateness_max_s": 0.0}
-    values = np.asarray(lateness_s)
-    p50, p99 = (float(v) for v in np.percentile(values, [50.0, 99.0]))
-    return {"ticks": int(values.size), "late_ticks": int(np.count_nonzero(values > period_s)),
-            "lateness_p50_s": p50, "lateness_p99_s": p99, "lateness_max_s": float(values.max())}
-
-
-def deliver_radio(sent: dict[int, NeighborMsg], pos_m: np.ndarray, range_m: float) -> list[tuple[NeighborMsg, ...]]:
-    """What each vehicle (index of ``pos_m``, N×3 m) receives on the next tick: the frames ``sent``
-    this tick (by vehicle index; free-running, not every vehicle's frame arrives on the same tick)
-    by the others within ``range_m`` (m), in index order."""
-    n = len(pos_m)
-    if not sent:
-        return [() for _ in range(n)]
-    links = RadioLink.adjacency(pos_m, range_m)
-    return [tuple(msg for j, msg in sorted(sent.items()) if links[i, j]) for i in range(n)]
-
-
 class _VehicleTally:
     """One vehicle's free-running counts, as seen from the simulator."""
 
@@ -234,7 +143,7 @@ class _VehicleTally:
         self.held_max_run = 0
         self._held_run = 0
         self._flown = False                 # a first command has arrived
-        self.last_arrival_s = started_s      # wall s (TickPacer's clock)
+        self.last_arrival_s = started_s      # wall s (the transport's clock)
         self.report_lags: list[int] = []
         self.reports = 0
 
@@ -265,12 +174,77 @@ class _VehicleTally:
                 "reports": self.reports}
 
 
+class FreeRunningFleet:
+    """The free-running transport: one ``python -m fsw --clock wall`` per vehicle (started by the
+    constructor), no SYNC/ACK. ``fly`` sends RigTick k, publishes the sensor samples on CAN, and
+    takes whatever has arrived: the latest actuator command per vehicle (held when none came) and
+    the RigReports so far. A vehicle without a command for ``dead_after_s`` wall seconds, or whose
+    process died, raises :class:`~simhost.fsw_process.FswProcessError`."""
+
+    def __init__(self, processes: FswProcesses, ids: list[int], dead_after_s: float,
+                 can_tap: CanTap | None = None) -> None:
+        self.processes = processes
+        self.ids = ids
+        self.dead_after_s = dead_after_s
+        buses = processes.start()
+        try:
+            self.can = CanFreeRun(buses, ids)
+        except BaseException:
+            processes.close()
+            raise
+        self.can.tap = can_tap
+        self.tallies = [_VehicleTally(0.0) for _ in ids]
+        self.finals: list = []
+        self._origin_s = time.monotonic()
+
+    def start(self) -> None:
+        self.processes.poll_reports()        # the readers run before any flight computer ticks
+        self._origin_s = time.monotonic()
+
+    def fly(self, k: int, inputs: TickInputs) -> FleetTick:
+        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), inputs.commands[i], tuple(inputs.hangs[i]))
+                             for i in range(len(self.ids))])
+        self.can.publish(inputs.frames)
+        wall_s = time.monotonic() - self._origin_s
+        arrivals = self.can.collect()
+        for i, arrival in enumerate(arrivals):
+            self.tallies[i].command(arrival, wall_s)
+            if wall_s - self.tallies[i].last_arrival_s > self.dead_after_s:
+                raise FswProcessError(f"vehicle {self.ids[i]} flight software: no actuator command on CAN for "
+                                      f"{self.dead_after_s:g} s (wall time)")
+        outputs, failures, taps = [], [], []
+        for i, reports in enumerate(self.processes.poll_reports()):
+            self.tallies[i].reported(k, reports)
+            outputs.append(tuple(report.outputs for report in reports))
+            failures.append(tuple(r for report in reports for r in report.failure_requests))
+            taps.append(tuple(d for report in reports for d in report.mavlink))
+        return FleetTick(np.array([a.command.value for a in arrivals]), outputs, failures, taps)
+
+    def finish(self) -> list[list[dict]]:
+        if not self.finals:
+            self.finals = self.processes.stop()
+        return [list(f.rate_groups) if f is not None else [] for f in self.finals]
+
+    def close(self) -> None:
+        self.processes.close()
+
+    def report(self, record: FlightRecord) -> dict:
+        """Per vehicle id: its tally and its flight computer's clock (RigFinal), also put into
+        ``record.final[vid]["free_running"]``."""
+        vehicles = {}
+        for i, vid in enumerate(self.ids):
+            final = self.finals[i] if i < len(self.finals) else None
+            clock = final.clock if final is not None else {}
+            vehicles[str(vid)] = record.final[vid]["free_running"] = self.tallies[i].summary(clock)
+        return vehicles
+
+
 class FreeRunner:
     """Flies a scenario against free-running flight-software processes; see the module docstring.
 
-    The world (plant, wind, sensors, fault injectors, radio, monitors, operator, record) is a
-    :class:`LockstepRunner`'s, built with one ``python -m fsw --clock wall`` process per vehicle;
-    only the loop differs.
+    The world loop with the :class:`FreeRunningFleet` transport and the
+    :class:`~simhost.loop.clock.FreeRunning` clock policy; ``world`` is its
+    :class:`~simhost.loop.world.World`.
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None, extra_faults: tuple[FaultSpec, ...] = (),
@@ -283,113 +257,36 @@ class FreeRunner:
             raise ValueError(f"free-running flies over CAN and needs the point_mass plant; {scenario.plant!r} "
                              "flies direct only")
         self.options = options or FreeRunOptions()
-        self.world = LockstepRunner(scenario, seed, extra_faults, fsw_process=True, capture_buses=capture_buses,
-                                    mavlink=mavlink,
-                                    process_options=FswProcessOptions(clock="wall",
-                                                                      wait_s=self.options.dead_after_s,
-                                                                      can_bus=self.options.can_bus))
         self.stop = stop
-        self.processes = self.world.fleet.processes
-        try:
-            # The buses start() opened (the ProcessFleet's lockstep, unused here, holds the same objects).
-            self.can = CanFreeRun(self.processes.buses, scenario.vehicle_ids)
-        except BaseException:
-            self.world.close()
-            raise
-        if capture_buses:
-            self.can.tap = self.world._tap_can
-        self.sim_lateness_s: list[float] = []
-        self.realtime = False                  # whether the loop got SCHED_FIFO (set by run)
+        self.world = World(scenario, seed, extra_faults, capture_buses)
+        process_options = FswProcessOptions(clock="wall", wait_s=self.options.dead_after_s,
+                                            can_bus=self.options.can_bus)
+        if mavlink is not None:
+            process_options = dataclasses.replace(process_options, mavlink=True, gcs_port_base=mavlink.gcs_port_base,
+                                                  bind_port_base=mavlink.bind_port_base,
+                                                  origin_lla=mavlink.origin_lla)
+        self.processes = FswProcesses(vehicle_configs(scenario), dict(scenario.params), process_options)
+        self.fleet = FreeRunningFleet(self.processes, scenario.vehicle_ids, self.options.dead_after_s,
+                                      self.world.tap_can if capture_buses else None)
+        self.clock = FreeRunning(stop, self.options.realtime, self.options.rt_priority)
+        self.loop = Loop(self.world, self.fleet, self.clock)
+
+    @property
+    def realtime(self) -> bool:
+        """Whether the simulator's loop got SCHED_FIFO (set by run)."""
+        return self.clock.realtime_granted
 
     def run(self, progress: ProgressFn | None = None) -> FlightRecord:
-        w = self.world
-        record = w.start()
-        n = len(w.scenario.vehicle_ids)
-        w.telemetry = [BOOT_TELEMETRY] * n
-        pacer = TickPacer(w.dt_s)
-        # The world built so far lives for the run; a full collection over it (~20 ms, two base ticks)
-        # would stall the loop. Freeze it, so the collector scans only what the ticks allocate.
-        gc.collect()
-        gc.freeze()
-        policy = RealtimeThreads(self.options.rt_priority)
-        self.realtime = policy.acquire() if self.options.realtime else False
-        try:
-            self.processes.poll_reports()        # the readers run before any flight computer ticks
-            pacer.start()
-            self._tallies = [_VehicleTally(0.0) for _ in range(n)]
-            while w.k < w.n_max and w._settle_left >= 0 and not (self.stop is not None and self.stop.is_set()):
-                self.sim_lateness_s.append(pacer.wait(w.k))
-                self._tick(w.k, pacer.elapsed_s())
-                w.k += 1
-                if w._done():
-                    w._settle_left -= 1
-                if progress is not None and w.k % 500 == 0:
-                    progress(w.t_s, w.scenario.duration_s)
-            finals = self.processes.stop()
-        except BaseException:
-            w.close()
-            raise
-        finally:
-            policy.release()
-            gc.unfreeze()
-        w.fleet.close()
-        record.wall_time_s = pacer.elapsed_s()
-        w._finish(record, w.telemetry, [list(f.rate_groups) if f is not None else [] for f in finals])
-        self._report(record, finals)
-        if progress is not None:
-            progress(record.sim_time_s, record.sim_time_s)
+        record = self.loop.run(progress)
+        self._report(record)
         return record
 
-    # -- one base tick -------------------------------------------------------------------------------
-    def _tick(self, k: int, wall_s: float) -> None:
-        w, record, ids = self.world, self.world.record, self.world.scenario.vehicle_ids
-        t = k * w.dt_s
-        command = w._command
-        sensed = w.sense(t)              # the world's half is the lockstep runner's own
-        self.processes.send([RigTick(k, tuple(w._rx[i]), sensed.commands[i], tuple(sensed.hangs[i]))
-                             for i in range(len(ids))])
-        self.can.publish(sensed.frames)
-        for i, arrival in enumerate(self.can.collect()):
-            command[i] = arrival.command.value
-            self._tallies[i].command(arrival, wall_s)
-            if wall_s - self._tallies[i].last_arrival_s > self.options.dead_after_s:
-                raise FswProcessError(f"vehicle {ids[i]} flight software: no actuator command on CAN for "
-                                      f"{self.options.dead_after_s:g} s (wall time)")
-        w._rx = self._take_reports(record, k, t)
-        w.record_row(t, sensed)
-        w.step_plant(k, t)
-
-    def _take_reports(self, record: FlightRecord, k: int, t: float) -> list[tuple[NeighborMsg, ...]]:
-        """The reports received so far: events and acks to the record, the latest telemetry per
-        vehicle; returns what the radio delivers on the next tick of the frames sent in them."""
-        w, ids = self.world, self.world.scenario.vehicle_ids
-        sent: dict[int, NeighborMsg] = {}
-        failures, taps = [], []
-        for i, reports in enumerate(self.processes.poll_reports()):
-            self._tallies[i].reported(k, reports)
-            for report in reports:
-                w._record_fsw(record, ids[i], report.outputs)
-                if report.outputs.radio_tx is not None:
-                    sent[i] = report.outputs.radio_tx
-            if reports:
-                w.telemetry[i] = reports[-1].outputs.telemetry
-            failures.append(tuple(r for report in reports for r in report.failure_requests))
-            taps.append(tuple(d for report in reports for d in report.mavlink))
-        w._take_answers(record, t, FleetTick(w._command, [], failures, taps))
-        return deliver_radio(sent, w.plant.pos, w.scenario.radio_range_m)
-
-    # -- the report ----------------------------------------------------------------------------------
-    def _report(self, record: FlightRecord, finals: list) -> None:
-        ids = self.world.scenario.vehicle_ids
-        vehicles = {}
-        for i, vid in enumerate(ids):
-            clock = finals[i].clock if finals[i] is not None else {}
-            vehicles[str(vid)] = record.final[vid]["free_running"] = self._tallies[i].summary(clock)
+    def _report(self, record: FlightRecord) -> None:
         record.free_running = {
             "clock": "wall", "base_period_s": self.world.dt_s,
-            "simulator": {**lateness_summary(self.sim_lateness_s, self.world.dt_s), "realtime": self.realtime},
-            "can": dataclasses.asdict(self.can.stats),
-            "vehicles": vehicles,
+            "simulator": self.clock.summary(),
+            "can": dataclasses.asdict(self.fleet.can.stats),
+            "vehicles": self.fleet.report(record),
         }
         record.free_running["beyond_allowances"] = stalls_beyond_allowances(
             record.free_running, ParamStore(self.world.scenario.params))

@@ -5,7 +5,10 @@ issued at t_k (held over [t_k, t_k+1)), the wind over that step, the world
 monitors' distances at t_k, and the vehicles' own telemetry. Events from the
 world (ground truth) and from the flight software are kept in time order.
 Arrays are T×N(×3), ENU, SI units; vehicle i of the arrays has id
-``vehicle_ids[i]``.
+``vehicle_ids[i]``. The ``actuator`` channel is T×N×``actuator_size``: the plant's
+own command layout, described in ``plant_layout`` (``{"plant": name, "state": [{name,
+columns, unit, frame}], "actuator": {kind, labels, unit}}``, from
+:class:`simhost.dynamics.plant.Plant`), so a sink reads any plant's record generically.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import numpy as np
 
 from simhost.scenario.model import Scenario
 
-VECTOR_CHANNELS = ("pos_m", "vel_mps", "wind_mps", "actuator", "v_des_mps", "v_cons_mps", "v_cmd_mps",
+VECTOR_CHANNELS = ("pos_m", "vel_mps", "wind_mps", "v_des_mps", "v_cons_mps", "v_cmd_mps",
                    "nav_pos_m", "nav_vel_mps")
 SCALAR_CHANNELS = ("obstacle_clearance_m", "wall_clearance_m", "separation_m", "battery_remaining")
 INT_CHANNELS = ("fsw_wp_index", "neighbor_count", "fsw_state", "armed")
@@ -84,12 +87,15 @@ class FlightRecord:
     final: dict[int, dict[str, Any]] = field(default_factory=dict)   # per vehicle id, at the end of the run
     free_running: dict[str, Any] | None = None   # a --clock wall run's lateness report (simhost.freerun)
     bus_log: BusLog = field(default_factory=BusLog)
+    actuator_size: int = 3                       # values per vehicle in the actuator channel
+    plant_layout: dict[str, Any] = field(default_factory=dict)   # the plant's state and actuator layout
 
     def __post_init__(self) -> None:
         n_veh = len(self.vehicle_ids)
         self.t_s = np.zeros(self.capacity)
         for name in VECTOR_CHANNELS:
             self.channels[name] = np.full((self.capacity, n_veh, 3), np.nan)
+        self.channels["actuator"] = np.full((self.capacity, n_veh, self.actuator_size), np.nan)
         for name in SCALAR_CHANNELS:
             self.channels[name] = np.full((self.capacity, n_veh), np.inf)
         for name in INT_CHANNELS:

@@ -4,11 +4,15 @@ Interface: :class:`ServeOptions` and :func:`serve` ``(scenario, options, announc
 ServeResult``. Stops on SIGINT or SIGTERM (or after ``duration_s`` simulated seconds) and
 finishes the flight record, so the summary and the recordings can be written.
 
-Time: tick k runs no earlier than ``k · 0.01 s / speed`` wall seconds after the start. A tick
-that starts late is not made up by a burst: the pacing restarts from it (``late_ticks`` and
-``max_lateness_s`` report how late the simulation fell, wall seconds). Heartbeats do not depend
-on the pacing: each endpoint's keepalive thread sends one whenever none went out for 0.5 s of
-wall time. The flight software still sees simulated time only.
+Time: the world loop (:class:`simhost.loop.loop.Loop`) under the
+:class:`~simhost.loop.clock.Paced` clock policy, whose docstring states the late-tick rule: tick k
+runs no earlier than ``k · 0.01 s / speed`` wall seconds after the start, and a tick more than a
+period late is not made up by a burst: the pacing restarts from it (``late_ticks`` and
+``max_lateness_s`` report how late the simulation fell, wall seconds). ``--clock wall`` flies the
+free-running loop instead (:mod:`simhost.freerun`, the
+:class:`~simhost.loop.clock.FreeRunning` policy). Heartbeats do not depend on the pacing: each
+endpoint's keepalive thread sends one whenever none went out for 0.5 s of wall time. The flight
+software still sees simulated time only.
 
 Operator: vehicles wait on the ground for MAVLink commands; the scenario's ``[[operator]]``
 script runs only if ``[serve] autostart = true``.
@@ -17,12 +21,12 @@ from __future__ import annotations
 
 import signal
 import threading
-import time
 from dataclasses import dataclass, replace
 from typing import Callable
 
 from simhost.fleet import MavlinkOptions
 from simhost.fsw_process import FswProcessOptions
+from simhost.loop.clock import Paced
 from simhost.record import FlightRecord
 from simhost.runner import LockstepRunner
 from simhost.scenario.model import Scenario
@@ -85,11 +89,12 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
     flag.event = stop_event
     if options.clock == "wall":
         return _free_running(served, options, mavlink, flag, announce)
-    runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process,
-                            bus="virtual" if options.fsw_process else "direct", mavlink=mavlink,
+    pacing = Paced(options.speed, stop_event)
+    runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process, mavlink=mavlink,
                             capture_buses=options.capture_buses,
                             process_options=(FswProcessOptions(wait_s=30.0, can_bus=options.can_bus)
-                                             if options.fsw_process else None))
+                                             if options.fsw_process else None),
+                            clock=pacing)
     runner.end_conditions = False
     flag.install()
     try:
@@ -99,9 +104,11 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
             announce(f"flight software processes: {pids}")
         where = "one process per vehicle" if options.fsw_process else "in process"
         announce(f"serving {scenario.name} at x{options.speed:g} ({where}); Ctrl-C or SIGTERM stops")
-        return _paced(runner, options.speed, stop_event)
+        record = runner.run()
     finally:
         flag.restore()
+    return ServeResult(record, "signal" if runner.loop.stopped else "duration", runner.k, pacing.late_ticks,
+                       pacing.max_lateness_s)
 
 
 def _announce_links(scenario: Scenario, options: ServeOptions, announce: Callable[[str], None]) -> None:
@@ -128,37 +135,5 @@ def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOpt
     finally:
         flag.restore()
     sim = record.free_running["simulator"]
-    return ServeResult(record, "signal" if flag.event.is_set() else "duration", sim["ticks"], sim["late_ticks"],
+    return ServeResult(record, "signal" if runner.loop.stopped else "duration", sim["ticks"], sim["late_ticks"],
                        sim["lateness_max_s"])
-
-
-def _paced(runner: LockstepRunner, speed: float, stop: threading.Event) -> ServeResult:
-    runner.start()
-    period_s = runner.dt_s / speed
-    late_ticks, max_late_s = 0, 0.0
-    origin_s, origin_k = time.monotonic(), 0
-    stopped_by = "duration"
-    try:
-        while True:
-            if stop.is_set():
-                stopped_by = "signal"
-                break
-            deadline_s = origin_s + (runner.k - origin_k) * period_s
-            wait_s = deadline_s - time.monotonic()
-            if wait_s > 0:
-                if stop.wait(wait_s):
-                    stopped_by = "signal"
-                    break
-            else:
-                late_s = -wait_s
-                max_late_s = max(max_late_s, late_s)
-                if late_s > period_s:
-                    late_ticks += 1
-                    origin_s, origin_k = time.monotonic(), runner.k     # no catch-up burst
-            if not runner.step():
-                break
-    except BaseException:
-        runner.close()
-        raise
-    record = runner.finish()
-    return ServeResult(record, stopped_by, runner.k, late_ticks, max_late_s)

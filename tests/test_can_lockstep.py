@@ -22,7 +22,7 @@ from fsw.launch import BASE_RATE_HZ, launch
 from simhost.can.lockstep import CanLockstep, LockstepTimeout
 from simhost.can.transports import BusConfig, open_bus
 from simhost.dynamics.point_mass import PointMassPlant
-from simhost.runner import build_world, start_positions, vehicle_configs
+from simhost.runner import build_geometry, start_positions, vehicle_configs
 from simhost.scenario.loader import load_scenario
 from simhost.scenario.model import Scenario
 from simhost.sensors.gps import GpsAtmosphere
@@ -110,7 +110,7 @@ def _fly(channel: str, duration_s: float = FLIGHT_S) -> FlightResult:
     ids = sc.vehicle_ids
     plant = PointMassPlant(start_positions(sc), np.zeros((len(ids), 3)), sc.mass_kg, sc.drag_nspm)
     wind = GaussMarkovWind(ids, sc.wind.sigma_mps, sc.wind.tau_s, DT_S, sc.seed)
-    world = build_world(sc)
+    geometry = build_geometry(sc)
     sensor_config = SensorSuiteConfig.with_overrides(sc.sensor_params)
     sensors = SensorSuite(ids[0], sc.seed, sensor_config, GpsAtmosphere(sensor_config.gps, sc.seed))
     fsw = _TimedFsw(launch(vehicle_configs(sc)[0], sc.params))
@@ -118,15 +118,14 @@ def _fly(channel: str, duration_s: float = FLIGHT_S) -> FlightResult:
     try:
         node, lockstep = CanNode(fsw, fc_bus), CanLockstep([sim_bus])
         command = np.zeros((1, 3))
-        prev_vel = plant.vel.copy()
         pos, vel, states, faults = [], [], [], []
         exchange_wall_s = 0.0
         n_ticks = int(round(duration_s * BASE_RATE_HZ))
         for k in range(n_ticks):
             t = k * DT_S
-            accel = (plant.vel - prev_vel) / DT_S
-            prev_vel = plant.vel.copy()
-            frames = sensors.sample(t, plant.pos[0], plant.vel[0], accel[0], float(np.linalg.norm(command[0])), DT_S)
+            imu = plant.imu_truth(DT_S)
+            frames = sensors.sample(t, plant.pos[0], plant.vel[0], imu.specific_force_mps2[0],
+                                    float(plant.rotor_thrust_n(command)[0]), DT_S, imu.body_rate_rps[0])
             start = time.perf_counter()
             actuators = lockstep.exchange_inprocess(k, [frames], [node], commands_per_vehicle=[_operator_due(sc, k)])
             exchange_wall_s += time.perf_counter() - start
@@ -135,7 +134,7 @@ def _fly(channel: str, duration_s: float = FLIGHT_S) -> FlightResult:
             states.append(out.telemetry.state)
             faults += [ev.detail for ev in out.events if ev.kind == "fault"]
             plant.step(DT_S, command, wind.step())
-            world.enforce(plant.state)
+            geometry.enforce(plant.pos, plant.vel)
             pos.append(plant.pos.copy())
             vel.append(plant.vel.copy())
     finally:

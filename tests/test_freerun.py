@@ -21,15 +21,17 @@ import numpy as np
 import pytest
 
 from fsw.bus.can_node import CanNode
-from fsw.computer import FlightComputer, _lateness_stats
+from fsw.computer import FlightComputer
 from fsw.icd.codec import IcdCodec, Sync
 from fsw.interface import ActuatorCmd, BaroSample, FswInputs, ImuSample, NeighborMsg, SensorFrames
 from fsw.launch import BASE_RATE_HZ, launch
+from fsw.scheduler.executive import ExecutiveRun, lateness_stats
 from fsw.rig import RigReport, RigStop, RigTick, read_message, write_message
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.cli import main as cli_main
-from simhost.freerun import TickPacer, _VehicleTally, deliver_radio, lateness_summary
+from simhost.freerun import _VehicleTally
 from simhost.fsw_process import FswProcessError, FswProcesses, _Child
+from simhost.loop.clock import TickPacer, lateness_summary
 from simhost.runner import vehicle_configs
 from simhost.scenario.loader import load_scenario
 
@@ -118,7 +120,7 @@ def test_lateness_stats_count_each_skipped_cycle_tick_as_a_slip_of_its_group():
     """Ticks 0..3 run, 4..11 skipped (a stall), 12 runs: 8 skipped ticks, the longest run 8; the 100 Hz
     group slipped 8 times, the 50 Hz group on the even ticks 4, 6, 8, 10, the 10 Hz group on tick 10."""
     ticks = [0, 1, 2, 3, 12]
-    stats = _lateness_stats(ticks, [0.0] * 5, [0.001] * 5, PERIOD_S, GROUPS)
+    stats = lateness_stats(ExecutiveRun(ticks, [0.0] * 5, [0.001] * 5), PERIOD_S, GROUPS)
     assert stats["skipped_ticks"] == 8 and stats["skipped_max_run"] == 8
     assert stats["slips"] == {"rg_100hz": 8, "rg_50hz": 4, "rg_10hz": 1, "rg_1hz": 0}
 
@@ -126,7 +128,7 @@ def test_lateness_stats_count_each_skipped_cycle_tick_as_a_slip_of_its_group():
 def test_lateness_stats_count_a_cycle_longer_than_its_period_as_a_slip():
     """A tick that ran 15 ms (longer than the 100 Hz period, shorter than the 50 Hz one) slips the 100 Hz
     group only; a tick that started 25 ms late slips the 100 Hz and 50 Hz groups that ran in it."""
-    stats = _lateness_stats([0, 1, 2], [0.0, 0.0, 0.025], [0.015, 0.001, 0.001], PERIOD_S, GROUPS)
+    stats = lateness_stats(ExecutiveRun([0, 1, 2], [0.0, 0.0, 0.025], [0.015, 0.001, 0.001]), PERIOD_S, GROUPS)
     assert stats["slips"] == {"rg_100hz": 2, "rg_50hz": 1, "rg_10hz": 0, "rg_1hz": 0}
     assert stats["late_ticks"] == 1 and stats["lateness_max_s"] == pytest.approx(0.025)
 
@@ -311,13 +313,6 @@ def test_tally_counts_held_commands_only_after_the_first():
     summary = tally.summary({})
     assert summary["held_ticks"] == 4 and summary["held_max_run"] == 3
     assert summary["commands_per_tick"] == {"0": 6, "1": 2, "2": 1}
-
-
-def test_radio_delivers_only_the_frames_sent_this_tick_within_range():
-    """Vehicle 0 sent, vehicle 1 did not: vehicle 1 (5 m away) hears 0, vehicle 2 (20 m away) hears nothing."""
-    pos = np.array([[0.0, 0.0, 5.0], [5.0, 0.0, 5.0], [20.0, 0.0, 5.0]])
-    msg = NeighborMsg(0, 1.0, (0.0, 0.0, 5.0), (0.0, 0.0, 0.0), 0)
-    assert deliver_radio({0: msg}, pos, 8.0) == [(), (msg,), ()]
 
 
 def test_wall_clock_without_fsw_process_is_refused(capsys):

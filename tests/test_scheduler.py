@@ -6,6 +6,7 @@ import os
 
 import pytest
 
+from fsw.scheduler.executive import WallClockExecutive
 from fsw.scheduler import (
     RateGroup,
     RateGroupDriver,
@@ -224,10 +225,10 @@ def test_wall_clock_sleep_until_sleeps_then_spins_to_the_deadline():
     assert len(sleeps) == 1
 
 
-def test_wall_clock_executive_runs_every_tick_when_late():
-    """With a stall of 55 ms at tick 3 (fake time, 100 Hz), the executive skips no tick:
-    ticks 4..8 run at once with their lateness recorded, the four more than a period late
-    count as late, and the group slips on the overrun and on those four late starts."""
+def test_wall_clock_executive_skips_the_ticks_a_stall_passed_over():
+    """With a stall of 55 ms in tick 3 (fake time, 100 Hz), the executive does not burst: ticks 4..7,
+    whose deadlines passed during the stall, never run; tick 8 (due at 80 ms, 5 ms late) runs at once,
+    tick 9 on time. The group slips once, on the overrun; the four skipped ticks are reported."""
     fake = FakeTime(read_step_s=1e-7)
     log: list = []
 
@@ -240,24 +241,44 @@ def test_wall_clock_executive_runs_every_tick_when_late():
     driver = RateGroupDriver(100.0, [group])
     clock = WallClock(spin_margin_s=0.0, time_source=fake, sleep=fake.sleep)
     tlm = run_wall_clock(driver, clock, 0.1, realtime=False)
-    assert log == [k / 100.0 for k in range(10)]
-    assert (tlm.ticks, tlm.late_ticks) == (10, 4)
-    assert tlm.lateness_max_s == pytest.approx(0.045, abs=1e-4)
-    assert group.telemetry.cycle_slips == 5
+    assert log == [k / 100.0 for k in (0, 1, 2, 3, 8, 9)]
+    assert (tlm.ticks, tlm.skipped_ticks, tlm.late_ticks) == (6, 4, 0)
+    assert tlm.lateness_max_s == pytest.approx(0.005, abs=1e-4)
+    assert group.telemetry.cycle_slips == 1
+
+
+def test_wall_clock_executive_follows_a_realigned_grid():
+    """align() moves the grid between ticks: after tick 1 the epoch moves 3 ms earlier, so tick 2 is due at
+    17 ms instead of 20 ms; every tick carries t_s = k · period, never the wall time."""
+    fake = FakeTime(read_step_s=1e-7)
+    clock = WallClock(spin_margin_s=0.0, time_source=fake, sleep=fake.sleep)
+    executive = WallClockExecutive(clock, 0.01, epoch_s=0.0)
+    started: list[tuple[int, float, float]] = []
+
+    def tick(k: int, t_s: float, late_s: float) -> bool:
+        started.append((k, t_s, clock.now_s()))
+        if k == 1:
+            executive.align(-0.003)
+        return True
+
+    run = executive.run(tick, first_tick=0, end_tick=3)
+    assert [k for k, _, _ in started] == [0, 1, 2] == run.ticks_run and run.ended_by == "end"
+    assert [t for _, t, _ in started] == [0.0, 0.01, 0.02]
+    assert started[2][2] == pytest.approx(0.017, abs=1e-5)
 
 
 def test_wall_clock_executive_short_real_run():
-    """A 0.2 s real-time run at 100 Hz runs 20 ticks and reports non-negative, ordered
-    lateness statistics; the scheduling policy is the same afterwards."""
+    """A 0.2 s real-time run at 100 Hz covers 20 ticks (run, or skipped by a host stall) and reports
+    non-negative, ordered lateness statistics; the scheduling policy is the same afterwards."""
     log: list = []
     driver = standard_driver_logging(log)
     policy_before = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
     tlm = run_wall_clock(driver, WallClock(), 0.2)
-    assert tlm.ticks == 20
+    assert tlm.ticks + tlm.skipped_ticks == 20 and tlm.ticks >= 10     # a host stall may skip a few
     assert not tlm.stopped_early
     assert 0.0 <= tlm.lateness_p50_s <= tlm.lateness_p99_s <= tlm.lateness_max_s
     assert isinstance(tlm.realtime, bool)
-    assert driver.group("rg_100hz").telemetry.cycles == 20
+    assert driver.group("rg_100hz").telemetry.cycles == tlm.ticks
     if policy_before is not None:
         assert os.sched_getscheduler(0) == policy_before
 

@@ -15,11 +15,13 @@ from simhost.sensors.suite import BASE_RATE_HZ, PARAMS, SensorSuite, SensorSuite
 DT_S = 1.0 / BASE_RATE_HZ
 HOVER_THRUST_N = 1.2 * STANDARD_GRAVITY_MPS2
 ZERO3 = np.zeros(3)
+AT_REST_MPS2 = np.array([0.0, 0.0, STANDARD_GRAVITY_MPS2])   # the specific force of a body at rest (FLU = ENU)
 
 
 def run_suite(suite: SensorSuite, n_ticks: int, pos_m: np.ndarray = ZERO3) -> list:
     """(tick time, SensorFrames) for ticks 0..n_ticks−1 of a vehicle hovering at ``pos_m``."""
-    return [(k * DT_S, suite.sample(k * DT_S, pos_m, ZERO3, ZERO3, HOVER_THRUST_N, DT_S)) for k in range(n_ticks)]
+    return [(k * DT_S, suite.sample(k * DT_S, pos_m, ZERO3, AT_REST_MPS2, HOVER_THRUST_N, DT_S))
+            for k in range(n_ticks)]
 
 
 def frames_of(ticks: list, kind: str) -> list:
@@ -114,8 +116,8 @@ def test_imu_bias_autocorrelation_at_lag_tau_is_one_over_e():
 
 
 def test_accelerometer_at_rest_reads_plus_gravity_on_z():
-    """At rest level both IMUs' mean specific force is (0, 0, 9.80665) within 4σ of bias plus averaged noise,
-    and the gyros' mean is zero within 4σ of their bias."""
+    """Given the specific force at rest, (0, 0, 9.80665), both IMUs' mean reading is it within 4σ of bias plus
+    averaged noise, and the gyros' mean is zero within 4σ of their bias."""
     config = SensorSuiteConfig().imu
     ticks = run_suite(SensorSuite(0, 11), 1000)
     n = 1000
@@ -325,8 +327,8 @@ def test_another_vehicle_or_sensor_changes_no_other_stream():
     v0, v1 = SensorSuite(0, 21), SensorSuite(1, 21)
     beside, other = [], []
     for k in range(300):
-        other.append(v1.sample(k * DT_S, ZERO3, ZERO3, ZERO3, HOVER_THRUST_N, DT_S))
-        beside.append(v0.sample(k * DT_S, ZERO3, ZERO3, ZERO3, HOVER_THRUST_N, DT_S))
+        other.append(v1.sample(k * DT_S, ZERO3, ZERO3, AT_REST_MPS2, HOVER_THRUST_N, DT_S))
+        beside.append(v0.sample(k * DT_S, ZERO3, ZERO3, AT_REST_MPS2, HOVER_THRUST_N, DT_S))
     assert beside == alone
     assert other != alone
     three = all_frames(run_suite(SensorSuite(0, 21, SensorSuiteConfig(imu_count=3)), 300))

@@ -1,12 +1,13 @@
 """IMU model: accelerometer and gyroscope with white noise and a wandering bias.
 
-Interface: ``Imu(config, seed, vehicle_id, instance).sample(t_s, accel_mps2, body_rate_rps=None) -> ImuSample``,
-one call per IMU sample (``config.rate_hz``, 100 Hz by default).
+Interface: ``Imu(config, seed, vehicle_id, instance).sample(t_s, specific_force_mps2, body_rate_rps=None)
+-> ImuSample``, one call per IMU sample (``config.rate_hz``, 100 Hz by default), with the true specific
+force and body rate the plant gives (:meth:`simhost.dynamics.plant.Plant.imu_truth`, body FLU).
 
-Measurement (body FLU; the point-mass plant has no attitude, so body = ENU):
+Measurement (body FLU; the point-mass plant has no attitude, so its body frame is ENU):
 
-    f = (a_true − g) + b_a + w_a,    g = (0, 0, −9.80665) m/s², i.e. f = a_true + (0, 0, 9.80665)
-    ω = ω_true + b_g + w_g           (ω_true = 0 for the point mass unless given)
+    f = f_true + b_a + w_a,          f_true = a_true − g, g = (0, 0, −9.80665) m/s² (the plant's)
+    ω = ω_true + b_g + w_g           (ω_true = 0 if not given)
 
 w are white, per axis σ_d = N·√f_s (N the noise density, f_s the sample rate: the
 Kalibr / rotors_simulator convention, noise bandwidth f_s); b are first-order
@@ -96,17 +97,16 @@ class Imu:
                                  np.repeat([c.accel_bias_tau_s, c.gyro_bias_tau_s], 3), 1.0 / c.rate_hz)
         self._rng = rng
         self._errors = BlockSource(self._error_block)
-        self._gravity_up = np.array([0.0, 0.0, STANDARD_GRAVITY_MPS2])
 
     def _error_block(self, n: int) -> np.ndarray:
         """n×6 additive errors: accelerometer (0:3) then gyroscope (3:6), bias plus white."""
         bias = self._bias.path(n)
         return bias + self._rng.standard_normal((n, 6)) * self._white_sigma
 
-    def sample(self, t_s: float, accel_mps2: np.ndarray, body_rate_rps: np.ndarray | None = None) -> ImuSample:
-        """The frame valid at ``t_s`` for true acceleration ``accel_mps2`` (ENU, m/s²) and body rate (rad/s)."""
+    def sample(self, t_s: float, specific_force_mps2: np.ndarray, body_rate_rps: np.ndarray | None = None) -> ImuSample:
+        """The frame valid at ``t_s`` for the true specific force (body, m/s²) and body rate (body, rad/s)."""
         err = self._errors.next()
-        accel = np.asarray(accel_mps2, dtype=float) + self._gravity_up + err[:3]
+        accel = np.asarray(specific_force_mps2, dtype=float) + err[:3]
         gyro = err[3:] if body_rate_rps is None else np.asarray(body_rate_rps, dtype=float) + err[3:]
         frame = ImuSample(self.instance, t_s, self.counter, tuple(accel.tolist()), tuple(gyro.tolist()))
         self.counter += 1

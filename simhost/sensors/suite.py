@@ -1,11 +1,13 @@
 """One vehicle's sensors on the 100 Hz base tick.
 
 Interface: ``SensorSuite(vehicle_id, seed, config=None)``;
-``sample(t_s, pos_m, vel_mps, accel_mps2, thrust_total_n, dt_s, body_rate_rps=None) -> SensorFrames``
+``sample(t_s, pos_m, vel_mps, specific_force_mps2, thrust_total_n, dt_s, body_rate_rps=None) -> SensorFrames``
 is called on every base tick, t_s = k / BASE_RATE_HZ, with the true state at t_s
-(ENU: position m, velocity m/s, acceleration m/s²; total rotor thrust N, for the
-point-mass plant ‖u + m·g·ẑ‖; body rate rad/s, FLU, zero if omitted) and the tick
-length ``dt_s`` (s), over which the battery carries this tick's load. It returns only
+(ENU: position m, velocity m/s), what an ideal IMU reads over the tick just ended (body
+FLU: specific force m/s², (0, 0, +9.80665) at rest; body rate rad/s, zero if omitted;
+both from :meth:`simhost.dynamics.plant.Plant.imu_truth`), the total rotor thrust (N,
+:meth:`~simhost.dynamics.plant.Plant.rotor_thrust_n`) and the tick length ``dt_s`` (s),
+over which the battery carries this tick's load. It returns only
 the frames due or delivered at this tick:
 
 - IMU ×2 every tick (100 Hz);
@@ -102,12 +104,12 @@ class SensorSuite:
             raise ValueError(f"t_s = {t_s} is not on the {BASE_RATE_HZ} Hz base tick")
         return k
 
-    def sample(self, t_s: float, pos_m: np.ndarray, vel_mps: np.ndarray, accel_mps2: np.ndarray,
+    def sample(self, t_s: float, pos_m: np.ndarray, vel_mps: np.ndarray, specific_force_mps2: np.ndarray,
                thrust_total_n: float, dt_s: float, body_rate_rps: np.ndarray | None = None) -> SensorFrames:
         """The frames due or delivered at base tick ``t_s`` (see the module docstring)."""
         k = self._tick(t_s)
         self.battery.step(dt_s, thrust_total_n)
-        imu_frames = (tuple(u.sample(t_s, accel_mps2, body_rate_rps) for u in self.imus)
+        imu_frames = (tuple(u.sample(t_s, specific_force_mps2, body_rate_rps) for u in self.imus)
                       if k % self._imu_every == 0 else ())
         if k % self._gps_every == 0:
             for receiver in self.gps:

@@ -16,15 +16,18 @@ class CorridorWalls:
 
 
 @dataclass(frozen=True)
-class World:
+class Geometry:
+    """The run's fixed world: obstacles, the corridor's walls, the ground, and the vehicles' size."""
+
     centers_m: np.ndarray          # K×3 obstacle centres, ENU
     radii_m: np.ndarray            # K
     corridor: CorridorWalls | None
     ground: bool                   # a ground plane at z = 0
     vehicle_radius_m: float
 
-    def enforce(self, state: np.ndarray) -> np.ndarray:
-        """Apply the hard constraints in place to an N×6 [pos, vel] state.
+    def enforce(self, pos_m: np.ndarray, vel_mps: np.ndarray) -> np.ndarray:
+        """Apply the hard constraints in place to the N×3 positions and velocities (ENU; the
+        plant's views of its state, :class:`simhost.dynamics.plant.Plant`).
 
         Returns each vehicle's impact speed on the ground this step (m/s, the downward
         speed it hit the ground with; 0 where it did not). A vehicle on the ground does
@@ -35,17 +38,17 @@ class World:
             c = self.corridor
             for axis, half in ((0, c.x_half_m), (1, c.y_half_m)):
                 limit = half - c.clamp_m
-                outside = np.abs(state[:, axis]) > limit
+                outside = np.abs(pos_m[:, axis]) > limit
                 if outside.any():
-                    state[outside, axis] = np.clip(state[outside, axis], -limit, limit)
-                    state[outside, 3 + axis] = 0.0
-        impact = np.zeros(len(state))
+                    pos_m[outside, axis] = np.clip(pos_m[outside, axis], -limit, limit)
+                    vel_mps[outside, axis] = 0.0
+        impact = np.zeros(len(pos_m))
         if self.ground:
-            below = state[:, 2] < 0.0
+            below = pos_m[:, 2] < 0.0
             if below.any():
-                impact[below] = np.maximum(-state[below, 5], 0.0)
-                state[below, 2] = 0.0
-                state[below, 5] = np.maximum(state[below, 5], 0.0)
-            resting = (state[:, 2] <= 0.0) & (state[:, 5] <= 0.0)
-            state[resting, 3:5] = 0.0
+                impact[below] = np.maximum(-vel_mps[below, 2], 0.0)
+                pos_m[below, 2] = 0.0
+                vel_mps[below, 2] = np.maximum(vel_mps[below, 2], 0.0)
+            resting = (pos_m[:, 2] <= 0.0) & (vel_mps[:, 2] <= 0.0)
+            vel_mps[resting, :2] = 0.0
         return impact

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simhost.world.geometry import World
+from simhost.world.geometry import Geometry
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,7 +24,7 @@ class WorldEvent:
 class ContactMonitor:
     """Clearances and separations each step; a collision event at each contact onset."""
 
-    def __init__(self, world: World, vehicle_ids: list[int]) -> None:
+    def __init__(self, world: Geometry, vehicle_ids: list[int]) -> None:
         self.world = world
         self.ids = vehicle_ids
         n = len(vehicle_ids)

@@ -1,0 +1,66 @@
+"""How the world loop reaches the flight software: the transport interface and the tick's typed inputs and answers.
+
+A transport (:class:`Transport`) carries one base tick's :class:`TickInputs` to every vehicle's
+flight software and brings back a :class:`FleetTick`:
+
+- ``start()``: once, after the record is opened and before tick 0;
+- ``fly(k, inputs) -> FleetTick``: base tick k (``t = k · 0.01 s``);
+- ``finish() -> list[list[dict]]``: stop the flight software and return each vehicle's rate-group
+  report (name, cycles, slips, max_time_s);
+- ``close()``: release buses, endpoints and processes (idempotent; also after an exception).
+
+The transports (:mod:`simhost.fleet`, :mod:`simhost.freerun`):
+
+- lockstep: ``DirectFleet`` (in memory), ``VirtualBusFleet`` (the CAN lockstep over python-can
+  virtual buses in this process), ``ProcessFleet`` (one ``python -m fsw`` per vehicle, the CAN
+  lockstep over a socketcand hub and the rig link). Each answers every vehicle exactly once a tick.
+- free-running: ``FreeRunningFleet`` (one ``python -m fsw --clock wall`` per vehicle; sensor
+  frames published on CAN without SYNC, whatever actuator commands and reports have arrived
+  collected). Each vehicle answers zero or more times a tick.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from fsw.interface import Command, FailureRequest, FswOutputs, NeighborMsg, SensorFrames
+
+Hangs = tuple[tuple[float, bool], ...]      # (rate_hz, hung) per rate-group hang due this tick
+
+
+@dataclass(frozen=True, slots=True)
+class TickInputs:
+    """One tick's inputs, per vehicle in order: the sensor frames (filtered by its fault injector),
+    the radio frames delivered, the operator's commands and the rate-group hangs due."""
+
+    frames: Sequence[SensorFrames]
+    radio_rx: Sequence[tuple[NeighborMsg, ...]]
+    commands: Sequence[tuple[Command, ...]]
+    hangs: Sequence[Hangs]
+
+
+@dataclass(slots=True)
+class FleetTick:
+    """One tick's answers, per vehicle in order: the actuator commands the plant flies from now
+    (N×M, the plant's actuator layout), the flight-software outputs that arrived this tick (in
+    order; exactly one per vehicle in lockstep, any number free-running), the INJECT_FAILURE
+    requests, and MAVLink datagrams (t_s, direction, bytes)."""
+
+    actuators: np.ndarray
+    outputs: list[tuple[FswOutputs, ...]]
+    failure_requests: list[tuple[FailureRequest, ...]]
+    mavlink: list[tuple[tuple[float, str, bytes], ...]] = field(default_factory=list)
+
+
+class Transport(Protocol):
+    """How the loop reaches every vehicle's flight software (see the module docstring)."""
+
+    def start(self) -> None: ...
+
+    def fly(self, k: int, inputs: TickInputs) -> FleetTick: ...
+
+    def finish(self) -> list[list[dict]]: ...
+
+    def close(self) -> None: ...
