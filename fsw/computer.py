@@ -16,7 +16,8 @@ Usage::
 - ``--rig stdio``: the rig link (:mod:`fsw.rig`) on stdin/stdout, as a supervisor launches it;
   ``none``: a flight computer on its own, commanded over MAVLink only.
 - ``--clock lockstep`` (default): one tick per SYNC on CAN. ``wall``: free-running on the
-  WallClock at 100 Hz; sensor frames are taken as they arrive and no SYNC/ACK is exchanged.
+  WallClock at 100 Hz under :class:`fsw.scheduler.executive.WallClockExecutive` (whose docstring
+  states the late-tick rule); sensor frames are taken as they arrive and no SYNC/ACK is exchanged.
 
 Exit status 0 on a clean stop (RigStop, end of the rig input, SIGTERM or SIGINT), 2 on bad
 arguments, 1 on a fault of the process itself. Diagnostics go to stderr, never to stdout
@@ -99,7 +100,7 @@ class FlightComputer:
     def run_wall_clock(self) -> None:
         """Free-running: tick at 100 Hz on the wall clock, on the simulator's tick grid, under the
         :class:`~fsw.scheduler.executive.WallClockExecutive` (its docstring states the late-tick
-        rule: absolute deadlines, a late tick runs at once, a stall skips to the latest tick due).
+        rule).
 
         Alignment: tick k carries ``t_s = k · 0.01 s``, the time the simulator stamps the sensor
         samples of its own tick k with. RigTick k leaves the simulator when its tick k starts and

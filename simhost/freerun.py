@@ -7,7 +7,8 @@ they are ready, and each side takes what has arrived when it ticks.
 
 Interface
 ---------
-- :class:`FreeRunner` ``(scenario, seed=None, extra_faults=(), capture_buses=False, options=None)``;
+- :class:`FreeRunner` ``(scenario, seed=None, extra_faults=(), capture_buses=False, options=None, mavlink=None,
+  stop=None)``;
   ``run(progress=None) -> FlightRecord``: the same record as :class:`~simhost.runner.LockstepRunner`
   (the summary sink, the plot and the candump read it unchanged), plus ``record.final[vid]
   ["free_running"]`` per vehicle and ``record.free_running`` for the run (below).
@@ -21,8 +22,8 @@ Interface
 
 The simulator's loop is the world loop (:class:`simhost.loop.loop.Loop`) with the
 :class:`~simhost.loop.clock.FreeRunning` clock policy (base tick k, simulated time ``t_k = k ·
-0.01 s`` = wall time since the loop started, absolute deadlines; its docstring states the late-tick
-rule: a late tick runs at once and every tick runs) and the :class:`FreeRunningFleet` transport:
+0.01 s`` = wall time since the loop started; its docstring states the late-tick rule) and the
+:class:`FreeRunningFleet` transport:
 the world senses (:mod:`simhost.loop.world`); the :class:`~fsw.rig.RigTick` k (radio frames
 delivered, operator commands due, rate-group hangs) goes to each flight computer, then the samples
 on CAN (:class:`~simhost.can.freerun.CanFreeRun`); the actuator commands that arrived are drained

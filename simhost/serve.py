@@ -5,11 +5,9 @@ ServeResult``. Stops on SIGINT or SIGTERM (or after ``duration_s`` simulated sec
 finishes the flight record, so the summary and the recordings can be written.
 
 Time: the world loop (:class:`simhost.loop.loop.Loop`) under the
-:class:`~simhost.loop.clock.Paced` clock policy, whose docstring states the late-tick rule: tick k
-runs no earlier than ``k · 0.01 s / speed`` wall seconds after the start, and a tick more than a
-period late is not made up by a burst: the pacing restarts from it (``late_ticks`` and
-``max_lateness_s`` report how late the simulation fell, wall seconds). ``--clock wall`` flies the
-free-running loop instead (:mod:`simhost.freerun`, the
+:class:`~simhost.loop.clock.Paced` clock policy at ``speed``; its docstring states the late-tick
+rule, and ``late_ticks`` and ``max_lateness_s`` (wall s) report how late the simulation fell.
+``--clock wall`` flies the free-running loop instead (:mod:`simhost.freerun`, the
 :class:`~simhost.loop.clock.FreeRunning` policy). Heartbeats do not depend on the pacing: each
 endpoint's keepalive thread sends one whenever none went out for 0.5 s of wall time. The flight
 software still sees simulated time only.

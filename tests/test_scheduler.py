@@ -6,7 +6,6 @@ import os
 
 import pytest
 
-from fsw.scheduler.executive import WallClockExecutive
 from fsw.scheduler import (
     RateGroup,
     RateGroupDriver,
@@ -17,6 +16,7 @@ from fsw.scheduler import (
     run_wall_clock,
     standard_rate_groups,
 )
+from fsw.scheduler.executive import WallClockExecutive
 
 
 class FakeTime:

@@ -185,3 +185,13 @@ def test_free_running_runs_every_late_tick_at_once_and_keeps_its_lateness():
         policy.finish()
     assert policy.lateness_s == pytest.approx([0.0, 0.035, 0.025, 0.015, 0.005, 0.0])
     assert policy.summary()["late_ticks"] == 3
+
+
+def test_serve_paces_the_lockstep_loop_to_its_duration():
+    """`fsil serve` in process at x50 for 0.5 simulated s: the paced loop runs its 50 ticks and stops on the
+    duration (the scenario's end conditions are off), and the record holds them."""
+    from simhost.serve import ServeOptions, serve
+    result = serve(load_scenario(SCENARIO), ServeOptions(speed=50.0, duration_s=0.5, gcs_port_base=24540,
+                                                         bind_port_base=24580), announce=lambda line: None)
+    assert (result.stopped_by, result.ticks, result.record.n) == ("duration", 50, 50)
+    assert result.max_lateness_s >= 0.0 and 0 <= result.late_ticks <= 50

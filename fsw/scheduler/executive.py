@@ -179,9 +179,9 @@ def run_wall_clock(
     rt_priority: int = DEFAULT_RT_PRIORITY,
 ) -> WallClockTelemetry:
     """Run the base ticks of ``round(duration_s × base_rate_hz)`` periods in real time, on a
-    :class:`WallClockExecutive` whose grid starts now (its late-tick rule: a late tick runs at
-    once, a stall skips the ticks it passed over). Each tick runs ``driver.tick(k, lateness_s)``,
-    so a group whose tick started more than one of its periods late counts a cycle slip.
+    :class:`WallClockExecutive` whose grid starts now (its late-tick rule applies). Each tick runs
+    ``driver.tick(k, lateness_s)``, so a group whose tick started more than one of its periods
+    late counts a cycle slip.
 
     ``stop()`` is checked before each tick and ends the run early. With ``realtime`` the
     process asks for SCHED_FIFO at ``rt_priority`` where permitted, and its previous policy

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from simhost.dynamics.plant import GRAVITY_MPS2, PV_STATE, ActuatorLayout, ImuTruth, MeanAcceleration, \
-    translational_imu_truth
+from simhost.dynamics.plant import (GRAVITY_MPS2, PV_STATE, ActuatorLayout, ImuTruth, MeanAcceleration,
+                                    translational_imu_truth)
 
 
 class KinematicPlant:

@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from simhost.dynamics.integrators import rk4_step
-from simhost.dynamics.plant import GRAVITY_MPS2, PV_STATE, ActuatorLayout, ImuTruth, MeanAcceleration, \
-    translational_imu_truth
+from simhost.dynamics.plant import (GRAVITY_MPS2, PV_STATE, ActuatorLayout, ImuTruth, MeanAcceleration,
+                                    translational_imu_truth)
 
 __all__ = ["GRAVITY_MPS2", "PointMassPlant"]
 
