@@ -117,15 +117,16 @@ class ThrustAttitudeMapper:
 
 def attitude_from_body_z(z_d: Vec3, yaw_rad: float) -> Quat:
     """The attitude with body z along the unit vector ``z_d`` whose body x lies in the vertical
-    plane of heading ψ (ENU): x_c = (cos ψ, sin ψ, 0), y = z × x_c / |…|, x = y × z."""
-    xc = (math.cos(yaw_rad), math.sin(yaw_rad), 0.0)
+    plane of heading ψ (ENU), PX4's bodyzToAttitude: y_c = (−sin ψ, cos ψ, 0), x = y_c × z / |…|,
+    y = z × x. (x is perpendicular to y_c, so its horizontal projection points along ψ.)"""
+    ycx, ycy = -math.sin(yaw_rad), math.cos(yaw_rad)
     zx, zy, zz = z_d
-    yx, yy, yz = zy * xc[2] - zz * xc[1], zz * xc[0] - zx * xc[2], zx * xc[1] - zy * xc[0]
-    n = math.sqrt(yx * yx + yy * yy + yz * yz)
-    if n < 1e-9:   # z_d horizontal along x_c: cannot happen under a tilt limit < 90°
+    xx, xy, xz = ycy * zz, -ycx * zz, ycx * zy - ycy * zx
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if n < 1e-9:   # z_d horizontal along y_c: cannot happen under a tilt limit < 90°
         return quat.from_two_vectors((0.0, 0.0, 1.0), z_d)
-    yx, yy, yz = yx / n, yy / n, yz / n
-    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    xx, xy, xz = xx / n, xy / n, xz / n
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
     return quat.from_dcm(((xx, yx, zx), (xy, yy, zy), (xz, yz, zz)))
 
 
