@@ -220,6 +220,11 @@ class AttitudeEstimator:
         """``q0``: initial attitude, or None to take it from the first accel and mag frames;
         ``tilt_sd0_rad``/``heading_sd0_rad``: its 1-σ errors (used only with ``q0``)."""
         c = config
+        if c.w_acc > 0.0 and c.bias_max_rps / c.w_acc >= math.sin(c.bias_gate_rad):
+            # A bias of ATT_BIAS_MAX holds the tilt error at bias/ATT_W_ACC: beyond the gate it
+            # could never be learnt.
+            raise ValueError(f"ATT_BIAS_GATE ({math.degrees(c.bias_gate_rad):.1f} deg) must exceed the error "
+                             f"ATT_BIAS_MAX/ATT_W_ACC leaves ({math.degrees(c.bias_max_rps / c.w_acc):.1f} deg)")
         self.config = c
         self._q = q0
         self._bias = [0.0, 0.0, 0.0]
@@ -249,7 +254,9 @@ class AttitudeEstimator:
         else:
             q = quat.mul(self._q, quat.from_rotation_vector(rate[0] * dt, rate[1] * dt, rate[2] * dt))
         acc = self._accel_innovation(q, accel_mps2, accel_enu_mps2)
-        hdg = self._heading_innovation(q, mag, acc, accel_mps2) if mag is not None else None
+        hdg = None
+        if mag is not None:
+            hdg = self._heading_innovation(q, mag, self._measured_up(q, acc, accel_mps2, accel_enu_mps2))
         cx = cy = cz = 0.0
         if acc is not None and acc.fused:
             r = acc.residual_rad
@@ -290,18 +297,24 @@ class AttitudeEstimator:
         residual = (uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx)
         return AccelInnovation(residual, variance, fused)
 
-    def _heading_innovation(self, q: Quat, mag: Vec3, acc: AccelInnovation | None,
-                            f: Vec3) -> HeadingInnovation | None:
+    def _measured_up(self, q: Quat, acc: AccelInnovation | None, f: Vec3,
+                     accel_enu: Vec3 | None) -> tuple[Vec3, float]:
+        """World up in body as the accelerometer sees it, f − q̂*·a (the gravity part of the
+        specific force), with its angular noise variance; the estimate's own up (variance 0 here:
+        its error is in the prediction term) when the accelerometer is not fused."""
+        if acc is None or not acc.fused:
+            return quat.world_z_in_body(q), 0.0
+        if accel_enu is not None:
+            ab = quat.rotate_inverse(q, accel_enu)
+            f = (f[0] - ab[0], f[1] - ab[1], f[2] - ab[2])
+        n = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+        return (f[0] / n, f[1] / n, f[2] / n), self._acc_var / (n * n)
+
+    def _heading_innovation(self, q: Quat, mag: Vec3, measured_up: tuple[Vec3, float]) -> HeadingInnovation | None:
         """Tilt-compensated with the *measured* up (the accelerometer's, when it is fused), so
         that a tilt error of the estimate does not leak the field's large vertical part into
         the heading: east_b = m × up_b, rotated into ENU with q̂, against the reference east."""
-        if acc is not None and acc.fused:
-            n = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-            up = (f[0] / n, f[1] / n, f[2] / n)
-            acc_var = self._acc_var / (n * n)
-        else:
-            up = quat.world_z_in_body(q)
-            acc_var = 0.0
+        up, acc_var = measured_up
         mx, my, mz = mag
         ex, ey, ez = my * up[2] - mz * up[1], mz * up[0] - mx * up[2], mx * up[1] - my * up[0]
         total = math.sqrt(mx * mx + my * my + mz * mz)
