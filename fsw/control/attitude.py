@@ -34,6 +34,14 @@ direction in which the mixer saturated that axis on the previous tick, less for 
 [−1, 1]. Its design (see fsw.control.params and :func:`rate_p_for_bandwidth`): with D = P·τ_m the
 closed loop has one pole at −1/τ_m and one at −ω_c, where the sampled loop puts it at
 z = 1 − P·b·dt (b = τ_max/I, the angular acceleration per unit normalised torque).
+
+Interface: ``ThrustAttitudeMapper(ThrustMapConfig).map(force_enu_n, yaw_sp_rad, q_now) ->
+ThrustAttitudeSetpoint``; ``AttitudeController(AttitudeGains).update(q, q_desired, yaw_rate_ff_rps)
+-> AttitudeControlOutput``; ``RateController(RateGains, dt_s).step(rate_sp_rps, rate_rps, saturated)
+-> RateControlOutput`` and ``reset()``; ``ControlChain.from_params(params).step(force_enu_n,
+yaw_sp_rad, q, rate_rps) -> ControlChainOutput``. Configs are frozen dataclasses with
+``from_params``; the per-tick outputs are plain (slotted, not frozen) dataclasses, to be treated as
+read-only: a frozen dataclass costs about 2 µs more to build, and the chain builds six per tick.
 """
 from __future__ import annotations
 
@@ -68,7 +76,7 @@ class ThrustMapConfig:
                    collective_min_n=float(params["MPC_THR_MIN"]) * full_n, collective_max_n=full_n)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ThrustAttitudeSetpoint:
     """``collective_n``: thrust along body z to command (N); ``q_desired``: attitude set-point;
     ``body_z_desired``: its z axis (ENU unit vector); ``tilt_rad``: its tilt from vertical;
@@ -149,7 +157,7 @@ class AttitudeGains:
                                       ("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX")))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class AttitudeControlOutput:
     """``rate_sp_rps``: body-rate set-point (FLU, rad/s); ``error_rad``: the (yaw-weighted) attitude
     error vector 2·sin(α/2)·axis in body FLU (rad for small errors)."""
@@ -226,7 +234,7 @@ class RateGains:
                    int_lim=tuple(float(params[n]) for n in ("MC_RR_INT_LIM", "MC_PR_INT_LIM", "MC_YR_INT_LIM")))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RateControlOutput:
     """``torque_norm``: body torque (FLU) normalised to full authority, each in [−1, 1];
     ``integral``: the integrator's state (normalised torque)."""
@@ -258,28 +266,26 @@ class RateController:
         g, dt = self.gains, self.dt_s
         last = self._last_rate if self._last_rate is not None else rate_rps
         self._last_rate = rate_rps
-        torque = []
-        for axis in range(3):
+        integral = self._integral
+        torque = [0.0, 0.0, 0.0]
+        for axis in (0, 1, 2):
             err = rate_sp_rps[axis] - rate_rps[axis]
-            accel = (rate_rps[axis] - last[axis]) / dt
-            u = g.p[axis] * err + self._integral[axis] - g.d[axis] * accel
-            torque.append(min(max(u, -1.0), 1.0))
-            self._integrate(axis, err, u, saturated[axis])
-        return RateControlOutput(tuple(torque), tuple(self._integral))
-
-    def _integrate(self, axis: int, err: float, u: float, saturated: bool) -> None:
-        # Stop growing into a saturation (the mixer's, or the output clip's).
-        if (saturated or abs(u) >= 1.0) and err * u > 0.0:
-            return
-        factor = max(0.0, 1.0 - (err / _I_FACTOR_RATE_RPS) ** 2)
-        lim = self.gains.int_lim[axis]
-        value = self._integral[axis] + factor * self.gains.i[axis] * err * self.dt_s
-        self._integral[axis] = min(max(value, -lim), lim)
+            u = g.p[axis] * err + integral[axis] - g.d[axis] * (rate_rps[axis] - last[axis]) / dt
+            torque[axis] = -1.0 if u < -1.0 else (1.0 if u > 1.0 else u)
+            # Stop growing into a saturation (the mixer's, or the output clip's).
+            if (saturated[axis] or u >= 1.0 or u <= -1.0) and err * u > 0.0:
+                continue
+            ratio = err / _I_FACTOR_RATE_RPS
+            factor = 1.0 - ratio * ratio if ratio * ratio < 1.0 else 0.0
+            lim = g.int_lim[axis]
+            value = integral[axis] + factor * g.i[axis] * err * dt
+            integral[axis] = -lim if value < -lim else (lim if value > lim else value)
+        return RateControlOutput((torque[0], torque[1], torque[2]), (integral[0], integral[1], integral[2]))
 
 
 # ---------------------------------------------------------------------------- the whole chain
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ControlChainOutput:
     """One tick of the chain: its set-points and the mixer's motor commands."""
 

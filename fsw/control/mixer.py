@@ -44,7 +44,8 @@ frames carry.
 
 Interface: ``QuadMixer(QuadGeometry)``; ``mix(MixerInput) -> MixerOutput``;
 ``unmix(thrusts_n) -> (collective_n, torque_nm)`` (the effectiveness, for checks and for the
-allocated torque); ``QuadGeometry.from_params(params)``.
+allocated torque); ``QuadGeometry.from_params(params)``. MixerInput/MixerOutput are slotted,
+not frozen, dataclasses (read-only by convention; frozen ones cost about 2 µs more each).
 """
 from __future__ import annotations
 
@@ -106,7 +107,7 @@ class QuadGeometry:
         return tuple((sx * self.arm_x_m, sy * self.arm_y_m) for sx, sy in zip(_X_SIGN, _Y_SIGN))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class MixerInput:
     """``collective_n``: total thrust wanted along body z (N); ``torque_norm``: roll, pitch, yaw
     torque (FLU) normalised to the axis's full authority (:attr:`QuadGeometry.torque_max_nm`)."""
@@ -115,7 +116,7 @@ class MixerInput:
     torque_norm: Vec3
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class MixerOutput:
     """``commands``: motor 1..4 commands in [0, 1] (rotor speed fraction for THR_MDL_FAC = 1);
     ``thrust_n``: each motor's thrust they give (N); ``collective_n`` and ``torque_norm``: what is
@@ -146,30 +147,37 @@ class QuadMixer:
             raise ValueError(f"THR_MDL_FAC must be in [0, 1], got {geometry.thrust_model_factor}")
         self.geometry = geometry
         self._thrust_max = geometry.thrust_max_n
-        # Thrust-fraction change per motor for a unit normalised torque: ±0.5 (see docstring).
-        self._roll_col = tuple(0.5 * s for s in _Y_SIGN)
-        self._pitch_col = tuple(-0.5 * s for s in _X_SIGN)
-        self._yaw_col = tuple(0.5 * s for s in _SPIN)
+        # A unit normalised torque moves each motor's thrust fraction by ±0.5 (see the module
+        # docstring): roll by 0.5·y-sign, pitch by −0.5·x-sign, yaw by 0.5·spin, unrolled in mix.
 
     def mix(self, demand: MixerInput) -> MixerOutput:
         roll, pitch, yaw = demand.torque_norm
-        wanted = demand.collective_n / (4.0 * self._thrust_max)
-        collective = min(max(wanted, 0.0), 1.0)
-        rp = [roll * a + pitch * b for a, b in zip(self._roll_col, self._pitch_col)]
+        t_max = self._thrust_max
+        wanted = demand.collective_n / (4.0 * t_max)
+        collective = 0.0 if wanted < 0.0 else (1.0 if wanted > 1.0 else wanted)
+        # Per-motor thrust-fraction offsets, PX4 order; unrolled, with conditional expressions
+        # rather than min/max calls (this runs every tick for every vehicle).
+        r, p = 0.5 * roll, 0.5 * pitch
+        rp = [-r - p, r + p, r - p, -r + p]
         rp, rp_scale = _fit_roll_pitch(rp, collective, self.geometry.airmode)
-        collective_fit = _fit_collective(rp, collective)
-        base = [collective_fit + d for d in rp]
-        yaw_col = [yaw * c for c in self._yaw_col]
-        yaw_scale = _yaw_scale(base, yaw_col)
-        fractions = tuple(min(max(b + yaw_scale * e, 0.0), 1.0) for b, e in zip(base, yaw_col))
+        lo, hi = min(rp), max(rp)
+        c = -lo if collective < -lo else collective
+        c = 1.0 - hi if c > 1.0 - hi else c
+        base = (c + rp[0], c + rp[1], c + rp[2], c + rp[3])
+        y = 0.5 * yaw
+        yaw_col = (-y, -y, y, y)
+        k = _yaw_scale(base, yaw_col)
+        f1, f2, f3, f4 = (_clip01(base[0] - k * y), _clip01(base[1] - k * y),
+                          _clip01(base[2] + k * y), _clip01(base[3] + k * y))
+        command = self._command
         return MixerOutput(
-            commands=tuple(self._command(f) for f in fractions),
-            thrust_n=tuple(f * self._thrust_max for f in fractions),
-            collective_n=4.0 * self._thrust_max * collective_fit,
-            torque_norm=(roll * rp_scale, pitch * rp_scale, yaw * yaw_scale),
+            commands=(command(f1), command(f2), command(f3), command(f4)),
+            thrust_n=(f1 * t_max, f2 * t_max, f3 * t_max, f4 * t_max),
+            collective_n=4.0 * t_max * c,
+            torque_norm=(roll * rp_scale, pitch * rp_scale, yaw * k),
             roll_pitch_limited=rp_scale < 1.0,
-            yaw_limited=yaw_scale < 1.0,
-            collective_limited=collective_fit != wanted)
+            yaw_limited=k < 1.0,
+            collective_limited=c != wanted)
 
     def unmix(self, thrusts_n: Motors) -> tuple[float, Vec3]:
         """The effectiveness: motor thrusts (N) → (collective N, torque N·m FLU)."""
@@ -194,6 +202,9 @@ class QuadMixer:
             return math.sqrt(fraction)
         return (-(1.0 - f) + math.sqrt((1.0 - f) ** 2 + 4.0 * f * fraction)) / (2.0 * f)
 
+    # The collective kept (in mix) is the one nearest to the one asked for with collective +
+    # offset in [0, 1] for every motor: min(max(c, −min offset), 1 − max offset).
+
 
 def _fit_roll_pitch(rp: list[float], collective: float, airmode: int) -> tuple[list[float], float]:
     """Scale the roll/pitch thrust-fraction offsets down (direction kept) so that some collective
@@ -210,12 +221,11 @@ def _fit_roll_pitch(rp: list[float], collective: float, airmode: int) -> tuple[l
     return [d * scale for d in rp], scale
 
 
-def _fit_collective(rp: list[float], collective: float) -> float:
-    """The collective nearest to the one asked for with collective + offset in [0, 1] for all."""
-    return min(max(collective, -min(rp)), 1.0 - max(rp))
+def _clip01(x: float) -> float:
+    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
-def _yaw_scale(base: list[float], yaw: list[float]) -> float:
+def _yaw_scale(base: Motors, yaw: Motors) -> float:
     """The largest k in [0, 1] with base_i + k·yaw_i in [0, 1] for every motor (base is in range)."""
     k = 1.0
     for b, e in zip(base, yaw):
@@ -223,4 +233,4 @@ def _yaw_scale(base: list[float], yaw: list[float]) -> float:
             k = min(k, (1.0 - b) / e)
         elif e < 0.0 and b + e < 0.0:
             k = min(k, -b / e)
-    return max(k, 0.0)
+    return k if k > 0.0 else 0.0

@@ -54,7 +54,9 @@ first accelerometer and magnetometer frames (TRIAD: up from f, east from m × up
 
 Interface: ``AttitudeEstimator(config, q0=None)``; ``step(gyro_rps, accel_mps2, mag=None,
 accel_enu_mps2=None) -> AttitudeEstimate``; ``AttitudeEstimate.rotation_body_to_enu`` and
-``specific_force_enu(f)`` for the navigation filter. ``PARAMS``: the ATT_* declarations.
+``specific_force_enu(f)`` for the navigation filter. ``PARAMS``: the ATT_* declarations (to be
+gathered into fsw.params with the other packages'). The per-tick outputs are slotted, not frozen,
+dataclasses (read-only by convention: frozen ones cost about 2 µs more each at 100 Hz).
 """
 from __future__ import annotations
 
@@ -125,7 +127,7 @@ class AttitudeEstimatorConfig:
         return (ci * math.sin(self.mag_decl_rad), ci * math.cos(self.mag_decl_rad), -math.sin(self.mag_incl_rad))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class AccelInnovation:
     """``residual_rad``: u × v in body FLU (2 dof, perpendicular to the predicted direction);
     ``variance_rad2``: its variance per tangent axis; ``fused``: False when the gate refused it
@@ -148,7 +150,7 @@ class AccelInnovation:
         return (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / self.variance_rad2
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class HeadingInnovation:
     """``residual_rad``: reference minus measured magnetic heading (rad, about world up);
     ``variance_rad2``: its variance."""
@@ -163,7 +165,7 @@ class HeadingInnovation:
         return self.residual_rad * self.residual_rad / self.variance_rad2
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class AttitudeEstimate:
     """``q``: attitude (FLU → ENU); ``rate_rps``: bias-corrected body rates (FLU); ``gyro_bias_rps``;
     ``tilt_sd_rad``/``heading_sd_rad``: 1-σ of the estimate's tilt (per axis) and heading errors;
