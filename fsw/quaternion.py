@@ -155,9 +155,11 @@ def from_two_vectors(src: Vec3, dst: Vec3) -> Quat:
 
 
 def angle_between(a: Quat, b: Quat) -> float:
-    """The rotation angle (rad, in [0, π]) of a* ⊗ b: how far apart two attitudes are."""
-    dot = abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
-    return 2.0 * math.acos(min(1.0, dot))
+    """The rotation angle (rad, in [0, π]) of a* ⊗ b: how far apart two attitudes are.
+
+    2·atan2(|vector part|, |w|) rather than 2·acos(w): acos loses half the digits near 0."""
+    w, x, y, z = mul(conj(a), b)
+    return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
 
 
 def yaw_enu(q: Quat) -> float:

@@ -187,3 +187,29 @@ def test_a_measured_acceleration_is_compensated():
         b = untold.step((0.0, 0.0, 0.0), f, m)
     assert _error_deg(a.q, quat.IDENTITY) < 0.05
     assert _error_deg(b.q, quat.IDENTITY) > 5.0
+
+
+def test_quaternion_conventions():
+    """fsw.quaternion's conventions, which the estimate publishes: Euler angles round-trip; the
+    DCM's columns are the body axes in ENU; yaw 0 is east and +π/2 north; MAVLink's NED angles
+    flip pitch (nose up positive) and measure yaw clockwise from north; a right-side-down roll
+    is positive in both."""
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        e = (rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0))
+        q = quat.from_euler_enu(*e)
+        assert quat.to_euler_enu(q) == pytest.approx(e, abs=1e-9)
+        assert quat.angle_between(quat.from_dcm(quat.to_dcm(q)), q) < 1e-9
+        r = np.array(quat.to_dcm(q))
+        assert tuple(r[:, 0]) == pytest.approx(quat.rotate(q, (1.0, 0.0, 0.0)), abs=1e-12)
+    north = quat.from_euler_enu(0.0, 0.0, math.pi / 2)
+    assert quat.rotate(north, (1.0, 0.0, 0.0)) == pytest.approx((0.0, 1.0, 0.0), abs=1e-12)
+    assert quat.to_euler_ned(north)[2] == pytest.approx(0.0, abs=1e-12)
+    east = quat.IDENTITY
+    assert quat.to_euler_ned(east)[2] == pytest.approx(math.pi / 2)
+    nose_up = quat.from_euler_enu(0.0, -0.2, 0.0)
+    assert quat.rotate(nose_up, (1.0, 0.0, 0.0))[2] > 0.0
+    assert quat.to_euler_ned(nose_up)[1] == pytest.approx(0.2)
+    right_down = quat.from_euler_enu(0.3, 0.0, 0.0)
+    assert quat.rotate(right_down, (0.0, -1.0, 0.0))[2] < 0.0      # the right side (−y FLU) goes down
+    assert quat.to_euler_ned(right_down)[0] == pytest.approx(0.3)

@@ -197,8 +197,9 @@ class AttitudeController:
         """q_d reduced to the full tilt correction plus MC_YAW_WEIGHT of the yaw correction."""
         ez, ez_d = quat.z_axis(q), quat.z_axis(qd)
         red = quat.from_two_vectors(ez, ez_d)
-        if abs(red[1]) > 1.0 - 1e-5 or abs(red[2]) > 1.0 - 1e-5:
-            # Thrust axes opposite: the full attitude error already gives a consistent rotation.
+        if abs(red[0]) < 1e-5:
+            # Thrust axes opposite (a half turn, w = 0, about an arbitrary axis): the full
+            # attitude error already gives a consistent rotation (PX4 does the same).
             return qd
         red = quat.mul(red, q)                           # q with its thrust axis turned onto ez_d
         dyaw = quat.canonical(quat.mul(quat.conj(red), qd))   # what is left: a rotation about body z

@@ -49,6 +49,9 @@ magnitude, over its horizontal part, and the accelerometer's tilt noise turning 
 NIS = |r_a|²/S_a (χ², 2 dof) and r_m²/S_m (1 dof) are what the KalmanDetector takes. Unmodelled
 accelerations and magnetic disturbances are outside this model and show as a raised NIS.
 
+FDIR should take the NIS only of innovations that were fused (``fused``): a refused accelerometer
+frame is one the gate judged to be a manoeuvre, not noise.
+
 Initial state: given (``q0`` with its 1-σ tilt and heading errors), or, by default, from the
 first accelerometer and magnetometer frames (TRIAD: up from f, east from m × up).
 
@@ -257,7 +260,9 @@ class AttitudeEstimator:
             q = quat.mul(self._q, quat.from_rotation_vector(rate[0] * dt, rate[1] * dt, rate[2] * dt))
         acc = self._accel_innovation(q, accel_mps2, accel_enu_mps2)
         hdg = None
-        if mag is not None:
+        if mag is None:
+            self._heading.propagate(0.0, 0.0)      # no heading information this tick
+        else:
             hdg = self._heading_innovation(q, mag, self._measured_up(q, acc, accel_mps2, accel_enu_mps2))
         cx = cy = cz = 0.0
         if acc is not None and acc.fused:
