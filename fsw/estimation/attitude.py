@@ -88,7 +88,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_ACC_GATE", 2.0, "m/s^2", 0.1, 20.0,
              "Largest | |f| - |a + g| | at which the accelerometer is fused"),
     ParamDef("ATT_BIAS_GATE", 10.0, "deg", 0.1, 90.0,
-             "Tilt innovation beyond which the gyro bias is not learnt (a large error is not a bias)"),
+             "Tilt or heading innovation beyond which the gyro bias is not learnt"),
     ParamDef("ATT_BIAS_SD0", 0.003, "rad/s", 0.0, 1.0, "Initial 1-sigma of the gyro bias, per axis"),
 )
 
