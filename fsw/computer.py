@@ -140,7 +140,7 @@ class FlightComputer:
                 return False
             # The bus carries validity ticks modulo 4096 (40.96 s); the decoder restores them
             # nearest its reference tick, which only SYNC frames move: here it is our own tick.
-            self.node._decoder.set_reference_tick(k)
+            self.node.set_reference_tick(k)
             commands, heartbeats = self._mavlink_in(t_s)
             self.node.run_free(t_s, tuple(pending_radio), tuple(pending_commands) + commands, heartbeats)
             pending_radio.clear()

@@ -34,6 +34,11 @@ class Gcs:
         self._next_heartbeat_s = 0.0
         flight.on_step.append(self._on_tick)
 
+    @property
+    def next_heartbeat_s(self) -> float:
+        """When (simulated s) this ground station sends its next heartbeat."""
+        return self._next_heartbeat_s
+
     def close(self) -> None:
         self.flight.on_step.remove(self._on_tick)
         self.sock.close()

@@ -86,7 +86,7 @@ def test_a_child_exits_when_its_supervisor_goes_away(two_vehicles):
     computer by itself within seconds."""
     processes = two_vehicles
     processes.start()
-    for child in processes._children:
-        child.process.stdin.close()
+    for process in processes.processes:
+        process.stdin.close()
     # wait() reaps the child (a dead child stays a zombie, visible to kill(pid, 0), until reaped)
-    assert [child.process.wait(timeout=10) for child in processes._children] == [0, 0]
+    assert [process.wait(timeout=10) for process in processes.processes] == [0, 0]

@@ -195,7 +195,7 @@ def test_gcs_link_loss_returns_home_per_nav_dll_act():
         flight.await_time(flight.t_s + 5.0)
         assert flight.state() == "CRUISE"                 # holding while the GCS is heard
         gcs.heartbeat_period_s = None
-        silent_from = gcs._next_heartbeat_s - 1.0
+        silent_from = gcs.next_heartbeat_s - 1.0
         t_rth = flight.await_state("RETURN_TO_HOME", within_s=6)
         assert 3.0 <= t_rth - silent_from <= 4.2
         assert any("gcs" in t for t in gcs.texts())

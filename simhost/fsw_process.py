@@ -100,6 +100,15 @@ class FswProcesses:
         return [c.process.pid for c in self._children]
 
     @property
+    def processes(self) -> list[subprocess.Popen]:
+        """Each vehicle's flight-software process, in vehicle order (after start())."""
+        return [c.process for c in self._children]
+
+    def adopt(self, vehicle_id: int, process: subprocess.Popen, stderr_path: Path) -> None:
+        """Supervise a process started elsewhere as vehicle ``vehicle_id``'s (a test's stand-in child)."""
+        self._children.append(_Child(vehicle_id, process, stderr_path))
+
+    @property
     def buses(self) -> list[can.BusABC]:
         """The simulator's end of each vehicle's bus (after start())."""
         return list(self._buses)

@@ -34,7 +34,9 @@ def test_simhost_uses_only_the_published_interface():
 
 
 # Attribute names that are a public API although they start with an underscore.
-_PUBLIC_UNDERSCORE = {"_asdict", "_replace", "_fields", "_make", "_field_defaults", "_exit", "_getframe"}
+# pymavlink's messages carry their tlog time as ``_timestamp``, which mavutil's own tools read that way.
+_PUBLIC_UNDERSCORE = {"_asdict", "_replace", "_fields", "_make", "_field_defaults", "_exit", "_getframe",
+                      "_timestamp"}
 
 
 def _own_private_names(tree: ast.AST) -> set[str]:

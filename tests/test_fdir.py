@@ -390,7 +390,7 @@ def test_reconfigure_takes_new_thresholds_at_once_and_keeps_history():
     params.set("FD_SNS_JIT_MIN", 0.4)
     fdir.reconfigure(params)
     assert fdir.watchdog.config.misses == 5
-    channel = fdir.kalman._channels["gps1:pos"]
-    assert channel.threshold == pytest.approx(chi2.isf(1e-3, window * 3)) and list(channel.samples) == [1.0]
-    assert fdir.heartbeat._sources["gps1"].jitter_s == pytest.approx(fdir.config.heartbeat.sensor_jitter_s(0.1))
-    assert fdir.heartbeat._sources["gps1"].jitter_s >= 0.4
+    assert fdir.kalman.threshold("gps1:pos") == pytest.approx(chi2.isf(1e-3, window * 3))
+    assert fdir.kalman.window_samples("gps1:pos") == (1.0,)
+    assert fdir.heartbeat.jitter_s("gps1") == pytest.approx(fdir.config.heartbeat.sensor_jitter_s(0.1))
+    assert fdir.heartbeat.jitter_s("gps1") >= 0.4

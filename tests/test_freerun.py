@@ -30,7 +30,7 @@ from fsw.rig import RigReport, RigStop, RigTick, read_message, write_message
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.cli import main as cli_main
 from simhost.freerun import _VehicleTally
-from simhost.fsw_process import FswProcessError, FswProcesses, _Child
+from simhost.fsw_process import FswProcessError, FswProcesses
 from simhost.loop.clock import TickPacer, lateness_summary
 from simhost.runner import vehicle_configs
 from simhost.scenario.loader import load_scenario
@@ -326,7 +326,7 @@ def _fake_child(tmp_path: Path, script: str) -> FswProcesses:
     procs = FswProcesses([], {})
     process = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                stderr=subprocess.DEVNULL, cwd=Path(__file__).resolve().parents[1])
-    procs._children.append(_Child(0, process, tmp_path / "stderr"))
+    procs.adopt(0, process, tmp_path / "stderr")
     return procs
 
 
@@ -335,7 +335,7 @@ def test_poll_reports_raises_when_a_child_dies_without_its_final(tmp_path):
     procs = _fake_child(tmp_path, "pass")
     try:
         procs.poll_reports()
-        procs._children[0].process.wait(10)
+        procs.processes[0].wait(10)
         time.sleep(0.1)
         with pytest.raises(FswProcessError, match="vehicle 0"):
             procs.poll_reports()

@@ -138,6 +138,10 @@ class KalmanDetector:
         """The windowed-sum threshold of ``source`` (χ² quantile for window·dof)."""
         return self._channels[source].threshold
 
+    def window_samples(self, source: str) -> tuple[float, ...]:
+        """The NIS values of ``source`` in its current window, oldest first."""
+        return tuple(self._channels[source].samples)
+
     def window_sum(self, source: str) -> float:
         """The latest full-window NIS sum of ``source`` (0 before the window first fills)."""
         return self._channels[source].last_sum
