@@ -32,7 +32,6 @@ from simhost.can.transports import rig_buses
 from simhost.case import Case, CaseError
 from simhost.faults.spec import FaultSpecError
 from simhost.fsw_process import FswProcessOptions
-from simhost.record import FlightRecord
 from simhost.runner import LockstepRunner
 from simhost.scenario import Scenario, ScenarioError
 from simhost.sinks.base import Sink, SinkSet
@@ -149,12 +148,9 @@ def _bus_sinks(tlog_dir: str | None, candump_path: str | None) -> list[Sink]:
     return sinks
 
 
-def _feed(sinks: SinkSet, record: FlightRecord) -> None:
-    """Hand a finished run to the sinks: start, every row as one batch, end.
-
-    The runners do not call the sinks themselves yet, so the CLI feeds them once the run is over."""
-    sinks.start(record)
-    sinks.end(record)
+# fsil serve hands its sinks a batch every 10 simulated ms × this many ticks while it flies (a live
+# recording shows the flight 0.1 s behind); fsil run, which nobody watches, hands them one at the end.
+SERVE_BATCH_TICKS = 10
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -183,10 +179,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                 process_options=FswProcessOptions(can_bus=args.can))
     summary = SummarySink(args.json)
     sinks = _run_sinks(args, summary)
-    record = runner.run(_progress_bar(sys.stderr) if show_progress else None)
+    record = runner.run(_progress_bar(sys.stderr) if show_progress else None, sinks)
     if show_progress:
         sys.stderr.write("\n")
-    _feed(sinks, record)
+    sinks.end(record)
     if not args.quiet:
         for label, written in sinks.outputs():
             print(f"{label}: {written}")
@@ -219,14 +215,14 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
     options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
                            fsw_process=args.fsw_process, clock=args.clock, can_bus=args.can,
-                           duration_s=duration, seed=case.seed, capture_buses=bool(args.tlog or args.candump))
-    result = serve(scenario, options, announce=lambda line: print(line, flush=True))
+                           duration_s=duration, capture_buses=bool(args.tlog or args.candump))
     summary = SummarySink(args.json)
+    sinks = SinkSet([summary, *_bus_sinks(args.tlog, args.candump)], batch_ticks=SERVE_BATCH_TICKS)
+    result = serve(case, options, announce=lambda line: print(line, flush=True), sinks=sinks)
     summary.add_section("serve", {"stopped_by": result.stopped_by, "ticks": result.ticks,
                                   "late_ticks": result.late_ticks, "max_lateness_s": result.max_lateness_s,
                                   "speed": args.speed})
-    sinks = SinkSet([summary, *_bus_sinks(args.tlog, args.candump)])
-    _feed(sinks, result.record)
+    sinks.end(result.record)
     print(f"stopped ({result.stopped_by}) at {result.record.sim_time_s:.2f} s simulated; "
           f"{result.late_ticks} late ticks, max lateness {result.max_lateness_s * 1000:.1f} ms", flush=True)
     for label, written in sinks.outputs():

@@ -110,6 +110,7 @@ from simhost.loop.transport import FleetTick, TickInputs
 from simhost.loop.world import World, vehicle_configs
 from simhost.record import FlightRecord
 from simhost.scenario.model import Scenario
+from simhost.sinks.base import SinkSet
 
 # Launch parameters for flying free-running on a host that is not real-time (see the docstring):
 # every timing allowance 0.3 s, still inside the estimator's replay window EKF_HORIZON (0.5 s).
@@ -277,8 +278,10 @@ class FreeRunner:
         """Whether the simulator's loop got SCHED_FIFO (set by run)."""
         return self.clock.realtime_granted
 
-    def run(self, progress: ProgressFn | None = None) -> FlightRecord:
-        record = self.loop.run(progress)
+    def run(self, progress: ProgressFn | None = None, sinks: SinkSet | None = None) -> FlightRecord:
+        """Fly the run (``sinks`` streamed as by :meth:`simhost.loop.loop.Loop.run`); the record's
+        ``free_running`` report is complete on return, before the caller ends the sinks."""
+        record = self.loop.run(progress, sinks)
         self._report(record)
         return record
 

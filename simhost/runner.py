@@ -23,6 +23,7 @@ from simhost.loop.transport import Transport
 from simhost.loop.world import Operator, Sensed, World, build_geometry, start_positions, vehicle_configs
 from simhost.record import FlightRecord
 from simhost.scenario.model import Scenario
+from simhost.sinks.base import SinkSet
 
 __all__ = ["LockstepRunner", "Operator", "ProgressFn", "Sensed", "build_geometry", "start_positions",
            "vehicle_configs"]
@@ -136,5 +137,5 @@ class LockstepRunner:
         """Release the fleet (buses, endpoints, processes) without finishing the record."""
         self.loop.close()
 
-    def run(self, progress: ProgressFn | None = None) -> FlightRecord:
-        return self.loop.run(progress)
+    def run(self, progress: ProgressFn | None = None, sinks: SinkSet | None = None) -> FlightRecord:
+        return self.loop.run(progress, sinks)

@@ -1,8 +1,10 @@
 """``fsil serve``: the lockstep run paced to the wall clock, every vehicle's MAVLink endpoint open.
 
-Interface: :class:`ServeOptions` and :func:`serve` ``(scenario, options, announce=print) ->
-ServeResult``. Stops on SIGINT or SIGTERM (or after ``duration_s`` simulated seconds) and
-finishes the flight record, so the summary and the recordings can be written.
+Interface: :class:`ServeOptions` and :func:`serve` ``(case, options, announce=print, stop=None,
+sinks=None) -> ServeResult``: ``case`` is a :class:`~simhost.case.Case` (or a Scenario, flown with its
+own seed); serve flies ``case.for_serve(options.duration_s)``. Stops on SIGINT or SIGTERM (or after
+``duration_s`` simulated seconds) and finishes the flight record; ``sinks`` are streamed batch by batch
+while it flies (a live recording), and the caller ends them once it has added serve's own report.
 
 Time: the world loop (:class:`simhost.loop.loop.Loop`) under the
 :class:`~simhost.loop.clock.Paced` clock policy at ``speed``; its docstring states the late-tick
@@ -19,15 +21,17 @@ from __future__ import annotations
 
 import signal
 import threading
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable
 
+from simhost.case import Case
 from simhost.fleet import MavlinkOptions
 from simhost.fsw_process import FswProcessOptions
 from simhost.loop.clock import Paced
 from simhost.record import FlightRecord
 from simhost.runner import LockstepRunner
 from simhost.scenario.model import Scenario
+from simhost.sinks.base import SinkSet
 
 DEFAULT_SERVE_DURATION_S = 900.0     # simulated s; the record is sized for it
 
@@ -40,7 +44,6 @@ class ServeOptions:
     fsw_process: bool = False
     clock: str = "lockstep"           # "wall": free-running flight computers (needs fsw_process)
     duration_s: float = DEFAULT_SERVE_DURATION_S
-    seed: int | None = None
     capture_buses: bool = False
     can_bus: str | None = None        # with fsw_process: the rig's own buses (a --can template); None: a private hub
 
@@ -73,22 +76,22 @@ class _StopFlag:
         self._saved.clear()
 
 
-def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], None] = print,
-          stop: threading.Event | None = None) -> ServeResult:
+def serve(case: Case | Scenario, options: ServeOptions, announce: Callable[[str], None] = print,
+          stop: threading.Event | None = None, sinks: SinkSet | None = None) -> ServeResult:
     if options.speed <= 0:
         raise ValueError(f"speed {options.speed} must be positive")
     if options.clock == "wall" and not options.fsw_process:
         raise ValueError("serve --clock wall needs fsw_process: a free-running flight computer keeps its own clock")
-    served = replace(scenario, duration_s=options.duration_s,
-                     operator=scenario.operator if scenario.serve_autostart else ())
+    served = (case if isinstance(case, Case) else Case.of(case)).for_serve(options.duration_s)
+    scenario = served.scenario
     mavlink = MavlinkOptions(scenario.origin_lla, options.gcs_port_base, options.bind_port_base)
     flag = _StopFlag()
     stop_event = stop if stop is not None else flag.event
     flag.event = stop_event
     if options.clock == "wall":
-        return _free_running(served, options, mavlink, flag, announce)
+        return _free_running(served, options, mavlink, flag, announce, sinks)
     pacing = Paced(options.speed, stop_event)
-    runner = LockstepRunner(served, seed=options.seed, fsw_process=options.fsw_process, mavlink=mavlink,
+    runner = LockstepRunner(scenario, seed=served.seed, extra_faults=served.extra_faults, fsw_process=options.fsw_process, mavlink=mavlink,
                             capture_buses=options.capture_buses,
                             process_options=(FswProcessOptions(wait_s=30.0, can_bus=options.can_bus)
                                              if options.fsw_process else None),
@@ -102,7 +105,7 @@ def serve(scenario: Scenario, options: ServeOptions, announce: Callable[[str], N
             announce(f"flight software processes: {pids}")
         where = "one process per vehicle" if options.fsw_process else "in process"
         announce(f"serving {scenario.name} at x{options.speed:g} ({where}); Ctrl-C or SIGTERM stops")
-        record = runner.run()
+        record = runner.run(sinks=sinks)
     finally:
         flag.restore()
     return ServeResult(record, "signal" if runner.loop.stopped else "duration", runner.k, pacing.late_ticks,
@@ -115,13 +118,14 @@ def _announce_links(scenario: Scenario, options: ServeOptions, announce: Callabl
                  f"-> 127.0.0.1:{options.gcs_port_base + vid}")
 
 
-def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
-                  announce: Callable[[str], None]) -> ServeResult:
+def _free_running(served: Case, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
+                  announce: Callable[[str], None], sinks: SinkSet | None) -> ServeResult:
     """Free-running flight computers (``--clock wall``): the simulator on the wall clock at x1."""
     from simhost.freerun import FreeRunner, FreeRunOptions      # the free-running loop, only when asked for
     if options.speed != 1.0:
         raise ValueError(f"serve --clock wall runs in real time; --speed {options.speed:g} is not 1")
-    runner = FreeRunner(scenario, seed=options.seed, capture_buses=options.capture_buses, mavlink=mavlink,
+    scenario = served.scenario
+    runner = FreeRunner(scenario, seed=served.seed, extra_faults=served.extra_faults, capture_buses=options.capture_buses, mavlink=mavlink,
                         stop=flag.event, options=FreeRunOptions(can_bus=options.can_bus))
     runner.world.end_conditions = False
     flag.install()
@@ -129,7 +133,7 @@ def _free_running(scenario: Scenario, options: ServeOptions, mavlink: MavlinkOpt
         _announce_links(scenario, options, announce)
         announce(f"flight software processes: {' '.join(str(p) for p in runner.processes.pids)}")
         announce(f"serving {scenario.name} free-running (wall clock); Ctrl-C or SIGTERM stops")
-        record = runner.run()
+        record = runner.run(sinks=sinks)
     finally:
         flag.restore()
     sim = record.free_running["simulator"]

@@ -195,3 +195,41 @@ def test_serve_paces_the_lockstep_loop_to_its_duration():
                                                          bind_port_base=24580), announce=lambda line: None)
     assert (result.stopped_by, result.ticks, result.record.n) == ("duration", 50, 50)
     assert result.max_lateness_s >= 0.0 and 0 <= result.late_ticks <= 50
+
+
+class _BatchLog:
+    """A sink that notes each call and how many rows the record held at that moment."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def start(self, record) -> None:
+        self.calls.append(("start", record.n))
+
+    def batch(self, record, first_tick: int, stop_tick: int) -> None:
+        self.calls.append(("batch", first_tick, stop_tick, record.n))
+
+    def end(self, record) -> None:
+        self.calls.append(("end", record.n))
+
+    def outputs(self) -> list:
+        return []
+
+
+def test_serve_streams_its_sinks_batch_by_batch_while_it_flies():
+    """`fsil serve` hands its sinks the record as it grows (a live recording): start before the first tick,
+    a batch of every 10 new rows while the loop runs — each batch is handed over when its rows are the
+    newest in the record — and the rest at the end, every row exactly once."""
+    from simhost.serve import ServeOptions, serve
+    from simhost.sinks.base import SinkSet
+    log = _BatchLog()
+    sinks = SinkSet([log], batch_ticks=10)
+    result = serve(load_scenario(SCENARIO), ServeOptions(speed=50.0, duration_s=0.5, gcs_port_base=24640,
+                                                         bind_port_base=24680), announce=lambda line: None,
+                   sinks=sinks)
+    assert log.calls[0] == ("start", 0)
+    live = [c for c in log.calls if c[0] == "batch"]
+    assert [c[1:3] for c in live] == [(0, 10), (10, 20), (20, 30), (30, 40)]
+    assert all(record_rows == stop for _, _, stop, record_rows in live)     # handed over as they were added
+    sinks.end(result.record)
+    assert log.calls[-2:] == [("batch", 40, 50, 50), ("end", 50)]

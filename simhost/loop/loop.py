@@ -3,13 +3,18 @@ flight software, a clock policy for when each tick runs.
 
 :class:`Loop` ``(world, transport, clock)``: ``start() -> FlightRecord``, ``step() -> bool`` (one
 base tick; False once the run is over or stopped), ``finish() -> FlightRecord``, ``close()``, and
-``run(progress=None)`` doing all of them. Base tick k:
+``run(progress=None, sinks=None)`` doing all of them. Base tick k:
 
 1. ``clock.wait(k)``: when the tick may run (False: stopped);
 2. ``world.sense(t_k)``: monitors, sensors through the fault injectors, operator commands;
 3. ``transport.fly(k, world.tick_inputs(sensed))``: the flight software's answers;
 4. ``world.take(t_k, answers)``: actuator commands held, requests, events, telemetry, radio;
 5. ``world.record_row`` and ``world.step_plant``; ``world.advance()``.
+
+Outputs: ``run(sinks=...)`` streams the record to a :class:`~simhost.sinks.base.SinkSet` as it grows —
+``start`` once the record is open, ``advance`` after every tick (a batch each ``batch_ticks`` rows) —
+and leaves ``end`` to the run's owner, which calls it once its own report is complete (``fsil serve``
+adds its pacing report to the summary first).
 
 The loop reads the wall clock only to measure how long the ticks take (``busy_s``, the record's
 wall time under the lockstep and paced policies).
@@ -23,6 +28,7 @@ from simhost.loop.clock import ClockPolicy
 from simhost.loop.transport import Transport
 from simhost.loop.world import World
 from simhost.record import FlightRecord
+from simhost.sinks.base import SinkSet
 
 ProgressFn = Callable[[float, float], None]
 PROGRESS_EVERY_TICKS = 500
@@ -88,11 +94,16 @@ class Loop:
         finally:
             self.transport.close()
 
-    def run(self, progress: ProgressFn | None = None) -> FlightRecord:
-        """start, step until the run is over, finish; ``progress(t_s, duration_s)`` every 5 simulated s."""
-        self.start()
+    def run(self, progress: ProgressFn | None = None, sinks: SinkSet | None = None) -> FlightRecord:
+        """start, step until the run is over, finish; ``progress(t_s, duration_s)`` every 5 simulated s;
+        ``sinks`` started and advanced tick by tick (their ``end`` is the caller's: see the module docstring)."""
+        record = self.start()
+        if sinks is not None:
+            sinks.start(record)
         try:
             while self.step():
+                if sinks is not None:
+                    sinks.advance(record)
                 if progress is not None and self.world.k % PROGRESS_EVERY_TICKS == 0:
                     progress(self.world.t_s, self.world.scenario.duration_s)
         except BaseException:
