@@ -52,8 +52,11 @@ class Flight:
         return self.runner.t_s
 
     def state(self, vehicle: int = 0) -> str | None:
-        tm = self.runner.telemetry[vehicle]
-        return tm.state if tm is not None else None
+        """The flight phase vehicle ``vehicle`` reported on the last tick run; None before the first tick
+        (the world's boot telemetry until then is not a report of the flight software)."""
+        if self.runner.k == 0:
+            return None
+        return self.runner.telemetry[vehicle].state
 
     def _step(self) -> None:
         if not self._running:
