@@ -11,12 +11,11 @@ from fsw.scheduler import (
     RateGroupDriver,
     SimClock,
     WallClock,
+    WallClockExecutive,
+    lateness_stats,
     rate_divisor,
-    run_lockstep,
-    run_wall_clock,
     standard_rate_groups,
 )
-from fsw.scheduler.executive import WallClockExecutive
 
 
 class FakeTime:
@@ -48,6 +47,31 @@ def costing(timer: FakeTime, costs_s: list[float]):
         timer.now_s += next(calls)
 
     return member
+
+
+def run_lockstep(driver: RateGroupDriver, clock: SimClock, n_ticks: int, first_tick: int = 0) -> int:
+    """What a lockstep host does: base ticks ``first_tick ..`` each after advancing ``clock`` to its time;
+    the next tick, so calls chain. ValueError (from the clock) if it is already past a tick's time."""
+    for k in range(first_tick, first_tick + n_ticks):
+        clock.advance_to(driver.time_of_tick(k))
+        driver.tick(k)
+    return first_tick + n_ticks
+
+
+def run_wall_clock(driver: RateGroupDriver, clock: WallClock, duration_s: float, stop=lambda: False) -> dict:
+    """What the flight computer does free-running (fsw.computer): ``driver`` ticked on a
+    WallClockExecutive whose grid starts now, for ``duration_s``; the run's lateness_stats, with
+    ``stopped_early``."""
+    executive = WallClockExecutive(clock, driver.base_period_s, epoch_s=clock.now_s())
+
+    def tick(k: int, t_s: float, late_s: float) -> bool:
+        driver.tick(k, lateness_s=late_s)
+        return True
+
+    run = executive.run(tick, stop, first_tick=0, end_tick=round(duration_s * driver.base_rate_hz))
+    groups = [(g.name, round(driver.base_rate_hz / g.rate_hz)) for g in driver.groups]
+    return {**lateness_stats(run, driver.base_period_s, groups), "stopped_early": run.ended_by == "stop",
+            "next_tick": run.next_tick}
 
 
 def standard_driver_logging(log: list) -> RateGroupDriver:
@@ -240,11 +264,12 @@ def test_wall_clock_executive_skips_the_ticks_a_stall_passed_over():
     group = RateGroup("rg", 100.0, [("m", member)], cost_timer=fake)
     driver = RateGroupDriver(100.0, [group])
     clock = WallClock(spin_margin_s=0.0, time_source=fake, sleep=fake.sleep)
-    tlm = run_wall_clock(driver, clock, 0.1, realtime=False)
+    tlm = run_wall_clock(driver, clock, 0.1)
     assert log == [k / 100.0 for k in (0, 1, 2, 3, 8, 9)]
-    assert (tlm.ticks, tlm.skipped_ticks, tlm.late_ticks) == (6, 4, 0)
-    assert tlm.lateness_max_s == pytest.approx(0.005, abs=1e-4)
-    assert group.telemetry.cycle_slips == 1
+    assert (tlm["ticks"], tlm["skipped_ticks"], tlm["skipped_max_run"], tlm["late_ticks"]) == (6, 4, 4, 0)
+    assert tlm["lateness_max_s"] == pytest.approx(0.005, abs=1e-4)
+    assert group.telemetry.cycle_slips == 1            # the group's own count: the overrun of tick 3
+    assert tlm["slips"] == {"rg": 5}                   # the executive's: 4 skipped cycle ticks + the overrun
 
 
 def test_wall_clock_executive_follows_a_realigned_grid():
@@ -269,26 +294,23 @@ def test_wall_clock_executive_follows_a_realigned_grid():
 
 def test_wall_clock_executive_short_real_run():
     """A 0.2 s real-time run at 100 Hz covers 20 ticks (run, or skipped by a host stall) and reports
-    non-negative, ordered lateness statistics; the scheduling policy is the same afterwards."""
+    non-negative, ordered lateness statistics."""
     log: list = []
     driver = standard_driver_logging(log)
-    policy_before = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
     tlm = run_wall_clock(driver, WallClock(), 0.2)
-    assert tlm.ticks + tlm.skipped_ticks == 20 and tlm.ticks >= 10     # a host stall may skip a few
-    assert not tlm.stopped_early
-    assert 0.0 <= tlm.lateness_p50_s <= tlm.lateness_p99_s <= tlm.lateness_max_s
-    assert isinstance(tlm.realtime, bool)
-    assert driver.group("rg_100hz").telemetry.cycles == tlm.ticks
-    if policy_before is not None:
-        assert os.sched_getscheduler(0) == policy_before
+    assert tlm["next_tick"] == 20 and tlm["ticks"] >= 10     # a host stall may skip a few
+    assert tlm["ticks"] + tlm["skipped_ticks"] == tlm["last_tick"] - tlm["first_tick"] + 1
+    assert not tlm["stopped_early"]
+    assert 0.0 <= tlm["lateness_p50_s"] <= tlm["lateness_p99_s"] <= tlm["lateness_max_s"]
+    assert driver.group("rg_100hz").telemetry.cycles == tlm["ticks"]
 
 
 def test_wall_clock_executive_stops_when_asked():
     """stop() is checked before each tick: returning True after 5 ticks ends the run there."""
     log: list = []
     driver = RateGroupDriver(100.0, [RateGroup("rg", 100.0, [("m", recorder(log, "m"))])])
-    tlm = run_wall_clock(driver, WallClock(), 1.0, stop=lambda: len(log) >= 5, realtime=False)
-    assert (tlm.ticks, tlm.stopped_early, len(log)) == (5, True, 5)
+    tlm = run_wall_clock(driver, WallClock(), 1.0, stop=lambda: len(log) >= 5)
+    assert (tlm["ticks"], tlm["stopped_early"], len(log)) == (5, True, 5)
 
 
 def test_try_realtime_returns_a_bool_and_never_raises():

@@ -8,15 +8,15 @@ Interface (times in seconds; rates in hertz):
   execution-time telemetry :class:`RateGroupTelemetry`, hang/resume fault, watchdog stroke
   ``on_cycle_complete(group_name, t_s)``), :class:`RateGroupDriver` (integer base tick
   ``k``, ``t_s = k / base_rate_hz``) and :func:`standard_rate_groups` (100/50/10/1 Hz).
-- ``executive``: :func:`run_lockstep` and :func:`run_wall_clock` (absolute deadlines,
-  lateness statistics :class:`WallClockTelemetry`).
+- ``executive``: :class:`WallClockExecutive` (the flight computer's free-running loop: absolute
+  deadlines, a stall skips ticks), :class:`ExecutiveRun` and :func:`lateness_stats`.
 
 The scheduler declares no parameters.
 """
 from __future__ import annotations
 
 from fsw.scheduler.clock import SimClock, WallClock
-from fsw.scheduler.executive import WallClockTelemetry, run_lockstep, run_wall_clock
+from fsw.scheduler.executive import ExecutiveRun, WallClockExecutive, lateness_stats
 from fsw.scheduler.rate_group import (
     STANDARD_RATES_HZ,
     Member,
@@ -35,9 +35,9 @@ __all__ = [
     "RateGroupTelemetry",
     "SimClock",
     "WallClock",
-    "WallClockTelemetry",
+    "WallClockExecutive",
+    "ExecutiveRun",
     "rate_divisor",
-    "run_lockstep",
-    "run_wall_clock",
+    "lateness_stats",
     "standard_rate_groups",
 ]

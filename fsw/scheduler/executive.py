@@ -1,12 +1,12 @@
-"""The executives: the loops that feed base ticks to the flight software.
+"""The wall-clock executive: the loop that feeds base ticks to the flight software on the wall clock.
 
-- :func:`run_lockstep` advances a :class:`SimClock` to each tick's time and runs the tick;
-  simulated time is all there is, so nothing is ever late.
-- :class:`WallClockExecutive`: the flight computer's wall-clock loop (``python -m fsw --clock
+- :class:`WallClockExecutive`: the flight computer's free-running loop (``python -m fsw --clock
   wall``, :mod:`fsw.computer`), whose docstring states the one late-tick rule of flight software
-  on the wall clock; :func:`lateness_stats` summarises a run of it.
-- :func:`run_wall_clock` runs a :class:`RateGroupDriver` on a :class:`WallClockExecutive` and
-  returns :class:`WallClockTelemetry` (lateness statistics in seconds).
+  on the wall clock; :func:`lateness_stats` summarises a run of it (:class:`ExecutiveRun`).
+
+In lockstep there is no executive of the flight software's own: the host calls
+``FlightSoftware.tick`` once per base tick (in memory, or one tick per CAN SYNC in
+:mod:`fsw.computer`), and simulated time is all there is, so nothing is ever late.
 
 Members always receive the tick's nominal time ``t_s = k / base_rate_hz`` (s), never the
 wall time at which they happen to run; lateness is telemetry, not an input.
@@ -16,50 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import numpy as np
-
-from fsw.scheduler.clock import DEFAULT_RT_PRIORITY, SimClock, WallClock
-from fsw.scheduler.rate_group import RateGroupDriver
+from fsw.scheduler.clock import WallClock
 
 # A tick of the wall-clock executive: (k, t_s = k · period_s, lateness_s) -> False to end the run.
 TickFn = Callable[[int, float, float], bool]
-
-
-@dataclass(frozen=True, slots=True)
-class WallClockTelemetry:
-    """What one wall-clock run measured.
-
-    ``ticks``: base ticks run; ``late_ticks``: ticks that started more than one base period
-    after their deadline; ``lateness_p50_s`` / ``lateness_p99_s`` / ``lateness_max_s``: start
-    lateness (s) over the ticks run, 0 if none ran; ``realtime``: whether SCHED_FIFO was granted;
-    ``stopped_early``: ``stop()`` ended the run before ``duration_s``; ``elapsed_s``: wall
-    seconds from the first deadline to the end of the last tick; ``skipped_ticks``: ticks a stall
-    passed over (never run).
-    """
-
-    ticks: int
-    late_ticks: int
-    lateness_p50_s: float
-    lateness_p99_s: float
-    lateness_max_s: float
-    realtime: bool
-    stopped_early: bool
-    elapsed_s: float
-    skipped_ticks: int = 0
-
-
-def run_lockstep(driver: RateGroupDriver, clock: SimClock, n_ticks: int, first_tick: int = 0) -> int:
-    """Run base ticks ``first_tick .. first_tick + n_ticks - 1``, each after advancing ``clock``
-    to its time. Returns the next tick index, so calls can be chained.
-
-    ValueError (from the clock) if the clock is already past a tick's time.
-    """
-    if n_ticks < 0:
-        raise ValueError(f"n_ticks must be non-negative, got {n_ticks}")
-    for k in range(first_tick, first_tick + n_ticks):
-        clock.advance_to(driver.time_of_tick(k))
-        driver.tick(k)
-    return first_tick + n_ticks
 
 
 @dataclass(slots=True)
@@ -168,61 +128,3 @@ def lateness_stats(run: ExecutiveRun, period_s: float, groups: list[tuple[str, i
             "skipped_max_run": longest, "late_ticks": sum(1 for x in late if x > period_s),
             "lateness_p50_s": pick(late, 0.5), "lateness_p99_s": pick(late, 0.99), "lateness_max_s": late[-1],
             "busy_p99_s": pick(cost, 0.99), "busy_max_s": cost[-1], "slips": slips}
-
-
-def run_wall_clock(
-    driver: RateGroupDriver,
-    clock: WallClock,
-    duration_s: float,
-    stop: Callable[[], bool] = lambda: False,
-    realtime: bool = True,
-    rt_priority: int = DEFAULT_RT_PRIORITY,
-) -> WallClockTelemetry:
-    """Run the base ticks of ``round(duration_s × base_rate_hz)`` periods in real time, on a
-    :class:`WallClockExecutive` whose grid starts now (its late-tick rule applies). Each tick runs
-    ``driver.tick(k, lateness_s)``, so a group whose tick started more than one of its periods
-    late counts a cycle slip.
-
-    ``stop()`` is checked before each tick and ends the run early. With ``realtime`` the
-    process asks for SCHED_FIFO at ``rt_priority`` where permitted, and its previous policy
-    is restored when the run ends (also on an exception).
-    """
-    if duration_s < 0.0:
-        raise ValueError(f"duration_s must be non-negative, got {duration_s}")
-    n_ticks = round(duration_s * driver.base_rate_hz)
-    granted = clock.try_realtime(rt_priority) if realtime else False
-    try:
-        executive = WallClockExecutive(clock, driver.base_period_s, epoch_s=clock.now_s())
-
-        def tick(k: int, t_s: float, late_s: float) -> bool:
-            driver.tick(k, lateness_s=late_s)
-            return True
-
-        run = executive.run(tick, stop, first_tick=0, end_tick=n_ticks)
-        elapsed_s = clock.now_s() - executive.epoch_s
-    finally:
-        if granted:
-            clock.release_realtime()
-    return _summarise(run, n_ticks, driver.base_period_s, granted, elapsed_s)
-
-
-def _summarise(run: ExecutiveRun, n_ticks: int, base_period_s: float, realtime: bool,
-               elapsed_s: float) -> WallClockTelemetry:
-    lateness_s = np.asarray(run.lateness_s)
-    if lateness_s.size == 0:
-        p50 = p99 = worst = 0.0
-    else:
-        p50, p99 = (float(v) for v in np.percentile(lateness_s, [50.0, 99.0]))
-        worst = float(lateness_s.max())
-    skipped = min(run.next_tick, n_ticks) - len(run.ticks_run)      # the grid from tick 0, less the ticks run
-    return WallClockTelemetry(
-        ticks=int(lateness_s.size),
-        late_ticks=int(np.count_nonzero(lateness_s > base_period_s)),
-        lateness_p50_s=p50,
-        lateness_p99_s=p99,
-        lateness_max_s=worst,
-        realtime=realtime,
-        stopped_early=run.ended_by == "stop",
-        elapsed_s=elapsed_s,
-        skipped_ticks=skipped,
-    )
