@@ -19,6 +19,7 @@ from simhost.can import transports
 from simhost.can.socketcand_hub import SocketcandHub
 from simhost.can.transports import BusConfig, open_bus
 
+BACKLOG_TIMEOUT_S = 30.0   # s: a hub working through a client's queued backlog
 RECV_TIMEOUT_S = 2.0
 QUIET_S = 0.2  # how long "nothing arrives" is watched for
 
@@ -227,7 +228,10 @@ def test_a_client_that_stops_reading_is_disconnected() -> None:
             while hub.stats().slow_client_disconnects == 0 and time.monotonic() < deadline_s:
                 sender.sendall(burst)
             sender.sendall(b"< echo >")
-            sender.settimeout(RECV_TIMEOUT_S)
+            # The echo is answered after every frame the sender queued before it: on a loaded 2-core
+            # machine that backlog (up to 5 s of bursts) takes the hub seconds, so this wait is a
+            # liveness bound, not a timing figure (it was RECV_TIMEOUT_S and timed out under load).
+            sender.settimeout(BACKLOG_TIMEOUT_S)
             assert sender.recv(256) == b"< echo >"  # still served
             stats = hub.stats()
             assert stats.slow_client_disconnects == 1
