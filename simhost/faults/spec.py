@@ -20,40 +20,41 @@ of the run or an ``ok``). ``magnitude`` is set for ``wrong`` only, in the unit's
 (m/s), accelerometer bias (m/s²), gyro bias (rad/s), baro altitude drift rate (m/s),
 battery capacity lost (fraction of what remains, in (0, 1]).
 
-Which (unit, type) pairs exist is :data:`SUPPORTED`; anything else is refused with a
-:class:`FaultSpecError` naming the spec and the reason. A scenario entry is refused
-with :class:`FaultTableError`, which is both a FaultSpecError and a
-:class:`~simhost.scenario.errors.ScenarioError` (``file: faults[2].type: reason``).
+Which (unit, type) pairs exist, and what each takes, is the registry's
+(:data:`simhost.faults.catalog.CATALOG`): :data:`SUPPORTED`, :data:`UNITS`, :data:`TYPES`,
+:data:`DEFAULT_MAGNITUDE` and :data:`MAGNITUDE_UNIT` are read from it, and so is every
+refusal below. Anything else is refused with a :class:`FaultSpecError` naming the spec and
+the reason. A scenario entry is refused with :class:`FaultTableError`, which is both a
+FaultSpecError and a :class:`~simhost.scenario.errors.ScenarioError`
+(``file: faults[2].type: reason``). :func:`from_px4` answers a request it cannot carry out
+with :class:`Px4Unsupported`, whose reason is the same text.
 """
 from __future__ import annotations
 
 import math
 import re
 from dataclasses import dataclass
-from enum import IntEnum
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from simhost.faults.catalog import CATALOG, TASK_RATES_HZ
+from simhost.faults.px4 import Px4FailureType, Px4FailureUnit
+from simhost.faults.registry import Registration
 from simhost.scenario.errors import ScenarioError
 
-SENSOR_UNITS: tuple[str, ...] = ("gps", "accel", "gyro", "baro", "battery")
-UNITS: tuple[str, ...] = SENSOR_UNITS + ("task",)
-TYPES: tuple[str, ...] = ("ok", "off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent", "hang")
-TASK_RATES_HZ: tuple[int, ...] = (100, 50, 10, 1)
-
-_SENSOR_TYPES = ("off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent", "ok")
-SUPPORTED: Mapping[str, tuple[str, ...]] = MappingProxyType({
-    "gps": _SENSOR_TYPES,
-    "accel": _SENSOR_TYPES,
-    "gyro": _SENSOR_TYPES,
-    "baro": _SENSOR_TYPES,
-    "battery": ("off", "wrong", "ok"),
-    "task": ("hang",),
-})
+UNITS: tuple[str, ...] = CATALOG.units
+SENSOR_UNITS: tuple[str, ...] = tuple(u for u in UNITS if CATALOG.unit(u).frame_kind is not None)
+TYPES: tuple[str, ...] = CATALOG.types
+SUPPORTED: Mapping[str, tuple[str, ...]] = CATALOG.supported()
+# The ``wrong`` faults' defaults and units, by unit (the registry holds them per unit and type).
 DEFAULT_MAGNITUDE: Mapping[str, float] = MappingProxyType(
-    {"gps": 0.3, "accel": 0.5, "gyro": 0.05, "baro": 0.2, "battery": 0.8})
+    {r.unit: r.default_magnitude for r in CATALOG.registrations() if r.type == "wrong"})
 MAGNITUDE_UNIT: Mapping[str, str] = MappingProxyType(
-    {"gps": "m/s", "accel": "m/s^2", "gyro": "rad/s", "baro": "m/s", "battery": "fraction"})
+    {r.unit: r.effect.magnitude_unit for r in CATALOG.registrations() if r.type == "wrong"})
+
+__all__ = ["DEFAULT_MAGNITUDE", "MAGNITUDE_UNIT", "SENSOR_UNITS", "SUPPORTED", "TASK_RATES_HZ", "TYPES", "UNITS",
+           "FaultSpec", "FaultSpecError", "FaultTableError", "Px4FailureType", "Px4FailureUnit", "Px4Unsupported",
+           "check_vehicle", "from_px4", "from_table", "parse_fault", "to_px4"]
 
 
 class FaultSpecError(ValueError):
@@ -149,57 +150,62 @@ def _validate(vehicle: Any, unit: Any, type_: Any, instance: Any, t_start_s: Any
     """Check one fault's fields; return the magnitude to store (the default for ``wrong``)."""
     if not _is_int(vehicle) or vehicle < 0:
         raise _Invalid("vehicle", f"vehicle must be an integer >= 0, got {vehicle!r}")
-    _check_unit_type(unit, type_)
+    registration = _check_unit_type(unit, type_)
     _check_instance(unit, type_, instance)
     if not _is_number(t_start_s) or t_start_s < 0:
         raise _Invalid("at_s", f"start time must be a finite number >= 0 s, got {t_start_s!r}")
-    _check_duration(unit, type_, duration_s)
-    return _magnitude(unit, type_, magnitude)
+    _check_duration(registration, duration_s)
+    return _magnitude(registration, magnitude)
 
 
-def _check_unit_type(unit: Any, type_: Any) -> None:
-    if unit not in UNITS:
-        raise _Invalid("unit", f"unknown unit {unit!r}: expected one of {', '.join(UNITS)}")
-    if type_ not in TYPES:
-        raise _Invalid("type", f"unknown type {type_!r}: expected one of {', '.join(TYPES)}")
-    if type_ not in SUPPORTED[unit]:
-        raise _Invalid("type", f"{unit}:{type_} is unsupported: {unit} supports {', '.join(SUPPORTED[unit])}")
+def _check_unit_type(unit: Any, type_: Any) -> Registration:
+    """The registration serving ``unit:type``, or why there is none."""
+    if not CATALOG.has_unit(unit):
+        raise _Invalid("unit", f"unknown unit {unit!r}: expected one of {', '.join(CATALOG.units)}")
+    if type_ not in CATALOG.types:
+        raise _Invalid("type", f"unknown type {type_!r}: expected one of {', '.join(CATALOG.types)}")
+    registration = CATALOG.lookup(unit, type_)
+    if registration is None:
+        supported = ", ".join(CATALOG.supported()[unit])
+        raise _Invalid("type", f"{unit}:{type_} is unsupported: {unit} supports {supported}")
+    return registration
+
+
+def _default_instance(unit: str) -> int | None:
+    """The instance a spec naming none gets (None: the unit needs one, e.g. a rate group)."""
+    return CATALOG.unit(unit).instances.default if CATALOG.has_unit(unit) else 0
 
 
 def _check_instance(unit: str, type_: str, instance: Any) -> None:
-    rates = ", ".join(str(r) for r in TASK_RATES_HZ)
-    if unit == "task" and instance is None:
-        raise _Invalid("instance", f"task:{type_} needs the rate group's rate in Hz as instance "
-                                   f"(task:{type_}:RATE@T, RATE one of {rates})")
-    if not _is_int(instance) or instance < 0:
-        raise _Invalid("instance", f"instance must be an integer >= 0 (0 = all instances), got {instance!r}")
-    if unit == "task" and instance not in TASK_RATES_HZ:
-        raise _Invalid("instance", f"task rate {instance} Hz is not a rate group: expected one of {rates}")
+    reason = CATALOG.unit(unit).instances.refusal(unit, type_, instance)
+    if reason is not None:
+        raise _Invalid("instance", reason)
 
 
-def _check_duration(unit: str, type_: str, duration_s: Any) -> None:
+def _check_duration(registration: Registration, duration_s: Any) -> None:
     if duration_s is None:
         return
     if not _is_number(duration_s) or duration_s <= 0:
         raise _Invalid("duration_s", f"duration must be a finite number > 0 s, got {duration_s!r}")
-    if type_ == "ok":
-        raise _Invalid("duration_s", f"{unit}:ok clears faults at an instant and takes no duration")
-    if unit == "battery" and type_ == "wrong":
-        raise _Invalid("duration_s", "battery:wrong loses capacity for good and takes no duration")
+    instant = registration.effect.instant
+    if instant is not None:
+        raise _Invalid("duration_s", f"{registration.unit}:{registration.type} {instant} and takes no duration")
 
 
-def _magnitude(unit: str, type_: str, magnitude: Any) -> float | None:
-    if type_ != "wrong":
+def _magnitude(registration: Registration, magnitude: Any) -> float | None:
+    effect, name = registration.effect, f"{registration.unit}:{registration.type}"
+    if effect.magnitude_unit is None:
         if magnitude is not None:
-            raise _Invalid("magnitude", f"magnitude applies only to wrong faults, not {unit}:{type_}")
+            kinds = "/".join(CATALOG.magnitude_types())
+            raise _Invalid("magnitude", f"magnitude applies only to {kinds} faults, not {name}")
         return None
     if magnitude is None:
-        return DEFAULT_MAGNITUDE[unit]
+        return registration.default_magnitude
     if not _is_number(magnitude):
         raise _Invalid("magnitude", f"magnitude must be a finite number, got {magnitude!r}")
-    if unit == "battery" and not 0.0 < magnitude <= 1.0:
-        raise _Invalid("magnitude", f"battery:wrong magnitude is the fraction of capacity lost, "
-                                    f"in (0, 1], got {magnitude!r}")
+    if not effect.magnitude_range.contains(magnitude):
+        raise _Invalid("magnitude", f"{name} magnitude is {effect.magnitude_meaning}, "
+                                    f"in {effect.magnitude_range.text}, got {magnitude!r}")
     return float(magnitude)
 
 
@@ -235,7 +241,7 @@ def _parse(text: str) -> FaultSpec:
         raise _Invalid("instance", f"too many ':' fields in {head!r}: expected UNIT:TYPE[:INSTANCE]")
     unit, type_ = fields[0], fields[1]
     _check_unit_type(unit, type_)
-    instance = _instance_field(fields[2]) if len(fields) == 3 else (None if unit == "task" else 0)
+    instance = _instance_field(fields[2]) if len(fields) == 3 else _default_instance(unit)
     t_start_s, duration_s = _when(when)
     magnitude = _validate(vehicle, unit, type_, instance, t_start_s, duration_s, None)
     return FaultSpec(vehicle, unit, type_, instance, t_start_s, duration_s, magnitude)  # type: ignore[arg-type]
@@ -309,7 +315,7 @@ def from_table(path: str, index: int, table: Any) -> FaultSpec:
         if not isinstance(unit, str) or not isinstance(type_, str):
             raise _Invalid("unit" if not isinstance(unit, str) else "type", "must be a string")
         vehicle = table.get("vehicle", 0)
-        instance = table.get("instance", None if unit == "task" else 0)
+        instance = table.get("instance", _default_instance(unit))
         t_start_s, duration_s = table["at_s"], table.get("duration_s")
         magnitude = _validate(vehicle, unit, type_, instance, t_start_s, duration_s, table.get("magnitude"))
     except _Invalid as exc:
@@ -326,48 +332,6 @@ def check_vehicle(spec: FaultSpec, n_vehicles: int) -> None:
 
 
 # -- PX4 MAV_CMD_INJECT_FAILURE numbering ------------------------------------------------------
-
-
-class Px4FailureUnit(IntEnum):
-    """MAVLink FAILURE_UNIT (MAV_CMD_INJECT_FAILURE param1)."""
-
-    SENSOR_GYRO = 0
-    SENSOR_ACCEL = 1
-    SENSOR_MAG = 2
-    SENSOR_BARO = 3
-    SENSOR_GPS = 4
-    SENSOR_OPTICAL_FLOW = 5
-    SENSOR_VIO = 6
-    SENSOR_DISTANCE_SENSOR = 7
-    SENSOR_AIRSPEED = 8
-    SYSTEM_BATTERY = 100
-    SYSTEM_MOTOR = 101
-    SYSTEM_SERVO = 102
-    SYSTEM_AVOIDANCE = 103
-    SYSTEM_RC_SIGNAL = 104
-    SYSTEM_MAVLINK_SIGNAL = 105
-
-
-class Px4FailureType(IntEnum):
-    """MAVLink FAILURE_TYPE (MAV_CMD_INJECT_FAILURE param2); the names are our TYPES."""
-
-    OK = 0
-    OFF = 1
-    STUCK = 2
-    GARBAGE = 3
-    WRONG = 4
-    SLOW = 5
-    DELAYED = 6
-    INTERMITTENT = 7
-
-
-_PX4_UNIT: Mapping[Px4FailureUnit, str] = MappingProxyType({
-    Px4FailureUnit.SENSOR_GYRO: "gyro",
-    Px4FailureUnit.SENSOR_ACCEL: "accel",
-    Px4FailureUnit.SENSOR_BARO: "baro",
-    Px4FailureUnit.SENSOR_GPS: "gps",
-    Px4FailureUnit.SYSTEM_BATTERY: "battery",
-})
 
 
 @dataclass(frozen=True, slots=True)
@@ -388,12 +352,12 @@ def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int
 
     if unit_id not in Px4FailureUnit._value2member_map_:
         return unsupported(f"unknown PX4 failure unit {unit_id}")
-    unit_enum = Px4FailureUnit(unit_id)
-    if unit_enum not in _PX4_UNIT:
-        return unsupported(f"PX4 unit {unit_enum.name} ({unit_id}) is not simulated by simhost")
+    simulated = CATALOG.px4_unit(unit_id)
+    if simulated is None:
+        return unsupported(f"PX4 unit {Px4FailureUnit(unit_id).name} ({unit_id}) is not simulated by simhost")
     if type_id not in Px4FailureType._value2member_map_:
         return unsupported(f"unknown PX4 failure type {type_id}")
-    unit, type_ = _PX4_UNIT[unit_enum], Px4FailureType(type_id).name.lower()
+    unit, type_ = simulated.name, Px4FailureType(type_id).name.lower()
     try:
         magnitude = _validate(vehicle, unit, type_, instance, t_s, None, None)
     except _Invalid as exc:
@@ -403,7 +367,7 @@ def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int
 
 def to_px4(spec: FaultSpec) -> tuple[int, int, int] | None:
     """(unit id, type id, instance) of PX4's numbering, or None for a fault PX4 has no id for (task)."""
-    unit_ids = {name: unit for unit, name in _PX4_UNIT.items()}
-    if spec.unit not in unit_ids:
+    unit_id, type_id = CATALOG.unit(spec.unit).px4_unit, CATALOG.px4_type_id(spec.type)
+    if unit_id is None or type_id is None:
         return None
-    return int(unit_ids[spec.unit]), int(Px4FailureType[spec.type.upper()]), spec.instance
+    return int(unit_id), type_id, spec.instance

@@ -1,0 +1,67 @@
+"""The catalog: every unit that can fail and every effect class, registered in one place.
+
+This is the topology of the fault effects: read top to bottom, it says which unit
+supports which fault type and which class (:mod:`simhost.faults.effects`) carries it out.
+The spec checks, the CLI's and the scenario table's refusal messages, INJECT_FAILURE's
+UNSUPPORTED answers and the injector all read :data:`CATALOG`. The order of registration
+is the order the refusal messages list a unit's types in.
+
+To add an effect, write its class and add one ``CATALOG.register(NewEffect, "unit", ...)``
+line here (and a ``CATALOG.add_unit`` line if the unit is new); see the example in
+:mod:`simhost.faults.effects`.
+"""
+from __future__ import annotations
+
+from simhost.faults.effects import (
+    AccelBias,
+    AccelGarbage,
+    BaroDrift,
+    BaroGarbage,
+    CellFailure,
+    Clear,
+    Delayed,
+    GpsDrift,
+    GpsGarbage,
+    GyroBias,
+    GyroGarbage,
+    Intermittent,
+    Off,
+    RateGroupHang,
+    Slow,
+    Stuck,
+)
+from simhost.faults.px4 import Px4FailureType, Px4FailureUnit
+from simhost.faults.registry import FaultRegistry, RateGroupInstances, Unit
+
+TASK_RATES_HZ: tuple[int, ...] = (100, 50, 10, 1)     # fsw's rate groups (Hz)
+
+CATALOG = FaultRegistry(px4_type_ids={t.name.lower(): int(t) for t in Px4FailureType})
+
+# -- units, in the order the refusal messages list them ------------------------------------------
+CATALOG.add_unit(Unit("gps", Px4FailureUnit.SENSOR_GPS, frame_kind="gps"))
+CATALOG.add_unit(Unit("accel", Px4FailureUnit.SENSOR_ACCEL, frame_kind="imu", frame_field="accel_mps2"))
+CATALOG.add_unit(Unit("gyro", Px4FailureUnit.SENSOR_GYRO, frame_kind="imu", frame_field="gyro_rps"))
+CATALOG.add_unit(Unit("baro", Px4FailureUnit.SENSOR_BARO, frame_kind="baro"))
+CATALOG.add_unit(Unit("battery", Px4FailureUnit.SYSTEM_BATTERY, frame_kind="battery"))
+CATALOG.add_unit(Unit("task", None, instances=RateGroupInstances(TASK_RATES_HZ)))   # PX4 has no id for it
+
+# -- effects: the sensor faults, PX4's types in PX4's order, then ok ------------------------------
+SENSORS = ("gps", "accel", "gyro", "baro")
+CATALOG.register(Off, *SENSORS, "battery")
+CATALOG.register(Stuck, *SENSORS)
+CATALOG.register(GpsGarbage, "gps")
+CATALOG.register(AccelGarbage, "accel")
+CATALOG.register(GyroGarbage, "gyro")
+CATALOG.register(BaroGarbage, "baro")
+CATALOG.register(GpsDrift, "gps", magnitude=0.3)          # m/s east
+CATALOG.register(AccelBias, "accel", magnitude=0.5)       # m/s^2 per axis
+CATALOG.register(GyroBias, "gyro", magnitude=0.05)        # rad/s per axis
+CATALOG.register(BaroDrift, "baro", magnitude=0.2)        # m/s up
+CATALOG.register(CellFailure, "battery", magnitude=0.8)   # fraction of the remaining capacity
+CATALOG.register(Slow, *SENSORS)
+CATALOG.register(Delayed, *SENSORS)
+CATALOG.register(Intermittent, *SENSORS)
+CATALOG.register(Clear, *SENSORS, "battery")
+
+# -- the flight software's rate groups -----------------------------------------------------------
+CATALOG.register(RateGroupHang, "task")

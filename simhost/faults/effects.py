@@ -1,0 +1,538 @@
+"""Fault effects: one class per thing a fault does, as PX4 has one class per check.
+
+An effect object is built by the injector for one :class:`~simhost.faults.spec.FaultSpec` of
+one vehicle (``Effect(spec, unit, context, index)``) and keeps that fault's state (a frozen
+frame, a frame count, a burst pattern) per instance. It acts from ``spec.t_start_s`` until
+``spec.t_end_s`` (or for good), on the instances it names (0 = every instance), unless an
+``ok`` (:class:`Clear`) registered on the same unit clears it first. Four kinds, by base
+class, for the four places a fault can act:
+
+- :class:`FrameEffect` — on the sensor frames of its unit, between the sensor models and
+  the flight software (``on_frame``). The frame passes the active effects in ``order``
+  (values first: stuck 10, garbage 20, wrong 30; then delivery: off 40, intermittent 50,
+  slow 60, delayed 70), ties by start time then listing; one that drops the frame ends
+  its passage.
+- :class:`PlantEffect` — on the simulated hardware (``due``: a :class:`PlantFault`, once).
+- :class:`TaskEffect` — on a flight-software rate group (hang and resume, merged per group).
+- :class:`ClearEffect` — ends earlier faults of its unit (``clears``, ``ends``).
+
+Each effect's class attributes are what the registry (:mod:`simhost.faults.registry`) and
+the spec checks read: ``type`` (the fault type it serves), ``magnitude_unit`` (None: it
+takes no magnitude), ``magnitude_meaning`` and ``magnitude_range``, and ``instant`` (None:
+it takes a duration; else why it does not, e.g. it acts for good). ``serves(unit)`` says
+why a unit cannot carry it. The classes are registered in :mod:`simhost.faults.catalog`.
+
+Adding an effect (the next issue adds motor, CAN, radio and gust faults) is a new class
+plus one registration, and touches no other effect::
+
+    class MotorOff(PlantEffect):
+        \"\"\"``off`` on a motor: from the start it gives no thrust, whatever it is commanded.\"\"\"
+        type = "off"
+        def due(self, t_s): ...     # once due, a MotorFault whose act_on(target) calls target.fail_motor(...)
+
+    # simhost/faults/catalog.py
+    CATALOG.add_unit(Unit("motor", px4_unit=Px4FailureUnit.SYSTEM_MOTOR))   # a new unit only
+    CATALOG.register(MotorOff, "motor")
+
+The CLI (``motor:off:2@20``), the scenario table, INJECT_FAILURE (unit 101, type 1) and
+their refusal messages then know it with no other change.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, ClassVar, Iterable, Literal, Protocol, Union
+
+import numpy as np
+
+from fsw.interface import BaroSample, BatterySample, GpsFix, ImuSample
+from simhost.rng import stream
+
+if TYPE_CHECKING:
+    from simhost.faults.registry import Unit
+    from simhost.faults.spec import FaultSpec
+
+Frame = Union[ImuSample, GpsFix, BaroSample, BatterySample]
+Vec3 = tuple[float, float, float]
+
+# Garbage ranges: what the devices could physically emit.
+ACCEL_FULL_SCALE_MPS2 = 16.0 * 9.80665
+GYRO_FULL_SCALE_RPS = math.radians(2000.0)
+GPS_GARBAGE_POS_M = 1.0e4
+GPS_GARBAGE_VEL_MPS = 100.0
+GPS_MAX_SATELLITES = 32
+BARO_GARBAGE_ALT_M = (-1000.0, 10000.0)
+
+
+@dataclass(frozen=True, slots=True)
+class InjectorConfig:
+    """Fixed sizes of the delivery faults."""
+
+    slow_divisor: int = 5          # slow: deliver 1 frame in this many
+    delay_s: float = 0.5           # delayed: hold-back (s)
+    burst_min_s: float = 0.2       # intermittent: shortest drop or pass burst (s)
+    burst_max_s: float = 1.0       # intermittent: longest drop or pass burst (s)
+
+
+@dataclass(slots=True)
+class EffectContext:
+    """What one vehicle's effects share: the run seed, the vehicle id, the sizes and the random
+    streams (``shared_stream``: one generator per purpose for the vehicle, drawn in frame order
+    by every effect that asks for it; ``own_stream``: a fresh one, for a pattern of its own)."""
+
+    seed: int
+    vehicle_id: int
+    config: InjectorConfig
+    _shared: dict[str, np.random.Generator] = field(default_factory=dict)
+
+    def shared_stream(self, purpose: str) -> np.random.Generator:
+        if purpose not in self._shared:
+            self._shared[purpose] = stream(self.seed, purpose, self.vehicle_id)
+        return self._shared[purpose]
+
+    def own_stream(self, purpose: str) -> np.random.Generator:
+        return stream(self.seed, purpose, self.vehicle_id)
+
+
+@dataclass(frozen=True, slots=True)
+class MagnitudeRange:
+    """The values a magnitude may take beyond being finite; ``text`` names them, e.g. ``(0, 1]``."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    text: str = ""
+
+    def contains(self, value: float) -> bool:
+        return self.low < value <= self.high
+
+
+ANY_FINITE = MagnitudeRange()
+
+
+@dataclass(frozen=True, slots=True)
+class PlantFault:
+    """A plant-side action: remove ``capacity_loss_fraction`` of the remaining capacity of
+    battery ``instance`` (0 = every pack) at t_s (s)."""
+
+    t_s: float
+    spec: FaultSpec
+    instance: int
+    capacity_loss_fraction: float
+
+    def act_on(self, target: FaultTarget) -> None:
+        target.lose_battery_capacity(self.instance, self.capacity_loss_fraction)
+
+
+@dataclass(frozen=True, slots=True)
+class TaskFault:
+    """A rate group (``rate_hz``) to hang or resume at t_s (s). Overlapping hangs of one rate
+    group merge: it resumes when the last of them ends."""
+
+    t_s: float
+    spec: FaultSpec
+    rate_hz: int
+    action: Literal["hang", "resume"]
+
+    def act_on(self, target: FaultTarget) -> None:
+        target.hang_rate_group(self.rate_hz, self.action == "hang")
+
+
+class FaultTarget(Protocol):
+    """What the plant and task effects act on (:meth:`FaultInjector.apply`): one vehicle's
+    hardware and flight software. A new kind of action (a motor's failure) adds its method here."""
+
+    def lose_battery_capacity(self, instance: int, fraction: float) -> None:
+        """Remove ``fraction`` of the remaining capacity of pack ``instance`` (0 = every pack)."""
+
+    def hang_rate_group(self, rate_hz: int, hung: bool) -> None:
+        """Hang (True) or resume (False) the flight software's ``rate_hz`` rate group."""
+
+
+@dataclass(slots=True)
+class InFlight:
+    """A sensor frame on its way through the frame effects: ``frame`` as it stands, the stream's
+    previous raw frame (``last_raw``, None before the first) and the hold-back asked (s)."""
+
+    frame: Frame
+    last_raw: Frame | None
+    delay_s: float = 0.0
+
+
+# -- the four kinds ---------------------------------------------------------------------------------
+
+
+class Effect:
+    """One fault of one vehicle; see the module docstring. Subclasses set the class attributes."""
+
+    type: ClassVar[str]
+    magnitude_unit: ClassVar[str | None] = None
+    magnitude_meaning: ClassVar[str] = ""
+    magnitude_range: ClassVar[MagnitudeRange] = ANY_FINITE
+    instant: ClassVar[str | None] = None
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        """``index``: the spec's place in its vehicle's list; with the start it orders effects."""
+        self.spec, self.unit, self.context = spec, unit, context
+        self.key: tuple[float, int] = (spec.t_start_s, index)
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        """Why ``unit`` cannot carry this effect, or None if it can (checked at registration)."""
+        return None
+
+    @property
+    def lasting(self) -> bool:
+        """An effect without a duration acts at its start, for good: it has no end to log."""
+        return self.instant is not None
+
+    def names(self, instance: int) -> bool:
+        return self.spec.instance in (0, instance)
+
+    def in_window(self, t_s: float) -> bool:
+        end_s = self.spec.t_end_s
+        return self.spec.t_start_s <= t_s and (end_s is None or t_s < end_s)
+
+
+class FrameEffect(Effect):
+    """Acts on each frame of its unit's stream while active; ``order`` places it in the passage."""
+
+    order: ClassVar[int]
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.frame_kind is not None else f"{unit.name} produces no sensor frames"
+
+    def on_frame(self, flight: InFlight) -> bool:
+        """Act on the frame in flight; False drops it (no later effect sees it)."""
+        raise NotImplementedError
+
+
+class PlantEffect(Effect):
+    """Acts on the simulated hardware: ``due`` returns the action once its time has come."""
+
+    def due(self, t_s: float) -> PlantFault | None:
+        raise NotImplementedError
+
+
+class TaskEffect(Effect):
+    """Acts on a flight-software rate group (its instance is the rate in Hz)."""
+
+
+class ClearEffect(Effect):
+    """Ends earlier faults of its unit."""
+
+    def clears(self, effect: Effect, instance: int, t_s: float) -> bool:
+        """Whether this clear has ended ``effect`` on ``instance`` by ``t_s``."""
+        raise NotImplementedError
+
+    def ends(self, effect: Effect) -> float | None:
+        """When this clear ends ``effect`` on every instance it names (s), or None."""
+        raise NotImplementedError
+
+
+class _ImuFieldEffect(FrameEffect):
+    """A frame effect on one field of the shared IMU frame (``unit.frame_field``)."""
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        if unit.frame_kind != "imu" or unit.frame_field is None:
+            return f"{unit.name} is not a field of the IMU frame"
+        return None
+
+
+# -- value effects ----------------------------------------------------------------------------------
+
+
+class Stuck(FrameEffect):
+    """``stuck``: the sensor repeats its last good frame, values AND counter (the counter, which
+    normally rises by one a frame, shows the repeat); ``t_s`` keeps advancing so no consumer
+    sees time go back. On a unit with its own field of a shared frame (IMU accel, gyro) only
+    that field and the counter freeze."""
+
+    type = "stuck"
+    order = 10
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        self._frozen: dict[int, Frame] = {}        # instance -> the frame it repeats
+
+    def on_frame(self, flight: InFlight) -> bool:
+        frame = flight.frame
+        if frame.instance not in self._frozen:
+            self._frozen[frame.instance] = flight.last_raw if flight.last_raw is not None else frame
+        frozen = self._frozen[frame.instance]
+        name = self.unit.frame_field
+        if name is not None:
+            flight.frame = replace(frame, counter=frozen.counter, **{name: getattr(frozen, name)})
+        else:
+            flight.frame = replace(frozen, t_s=frame.t_s)
+        return True
+
+
+def _uniform3(rng: np.random.Generator, half_range: float) -> Vec3:
+    x, y, z = rng.uniform(-half_range, half_range, 3)
+    return float(x), float(y), float(z)
+
+
+GARBAGE_STREAM = "fault-garbage"     # one stream per vehicle, drawn by every garbage effect in frame order
+
+
+class _ImuFieldGarbage(_ImuFieldEffect):
+    type = "garbage"
+    order = 20
+    full_scale: ClassVar[float]
+
+    def on_frame(self, flight: InFlight) -> bool:
+        rng = self.context.shared_stream(GARBAGE_STREAM)
+        flight.frame = replace(flight.frame, **{self.unit.frame_field: _uniform3(rng, self.full_scale)})
+        return True
+
+
+class AccelGarbage(_ImuFieldGarbage):
+    """``garbage`` on the accelerometer: each axis uniform over the full scale ±16 g (m/s²)."""
+
+    full_scale = ACCEL_FULL_SCALE_MPS2
+
+
+class GyroGarbage(_ImuFieldGarbage):
+    """``garbage`` on the gyro: each axis uniform over the full scale ±2000 °/s (in rad/s)."""
+
+    full_scale = GYRO_FULL_SCALE_RPS
+
+
+class GpsGarbage(FrameEffect):
+    """``garbage`` on a GPS fix: position uniform ±10 km per axis (m), velocity ±100 m/s, fix type
+    0..3, satellites 0..32, accuracies h/v 0..100 m and speed 0..20 m/s; the counter stays live."""
+
+    type = "garbage"
+    order = 20
+
+    def on_frame(self, flight: InFlight) -> bool:
+        rng = self.context.shared_stream(GARBAGE_STREAM)
+        flight.frame = replace(flight.frame, pos_m=_uniform3(rng, GPS_GARBAGE_POS_M),
+                               vel_mps=_uniform3(rng, GPS_GARBAGE_VEL_MPS),
+                               fix_type=int(rng.integers(0, 4)), satellites=int(rng.integers(0, GPS_MAX_SATELLITES + 1)),
+                               h_acc_m=float(rng.uniform(0.0, 100.0)), v_acc_m=float(rng.uniform(0.0, 100.0)),
+                               s_acc_mps=float(rng.uniform(0.0, 20.0)))
+        return True
+
+
+class BaroGarbage(FrameEffect):
+    """``garbage`` on the barometer: altitude uniform in [-1000, 10000] m; the counter stays live."""
+
+    type = "garbage"
+    order = 20
+
+    def on_frame(self, flight: InFlight) -> bool:
+        rng = self.context.shared_stream(GARBAGE_STREAM)
+        flight.frame = replace(flight.frame, alt_m=float(rng.uniform(*BARO_GARBAGE_ALT_M)))
+        return True
+
+
+class _ImuFieldBias(_ImuFieldEffect):
+    type = "wrong"
+    order = 30
+
+    def on_frame(self, flight: InFlight) -> bool:
+        magnitude = float(self.spec.magnitude or 0.0)
+        name = self.unit.frame_field
+        flight.frame = replace(flight.frame, **{name: tuple(float(v) + magnitude for v in getattr(flight.frame, name))})
+        return True
+
+
+class AccelBias(_ImuFieldBias):
+    """``wrong`` on the accelerometer: a constant bias of ``magnitude`` (m/s²) on every axis."""
+
+    magnitude_unit = "m/s^2"
+    magnitude_meaning = "the bias on every axis"
+
+
+class GyroBias(_ImuFieldBias):
+    """``wrong`` on the gyro: a constant bias of ``magnitude`` (rad/s) on every axis."""
+
+    magnitude_unit = "rad/s"
+    magnitude_meaning = "the bias on every axis"
+
+
+class _Drift(FrameEffect):
+    """A bias growing as ``magnitude`` × (t − t_start), t the frame's time of validity."""
+
+    type = "wrong"
+    order = 30
+    magnitude_unit = "m/s"
+
+    def drift(self, frame: Frame) -> float:
+        return float(self.spec.magnitude or 0.0) * max(0.0, frame.t_s - self.spec.t_start_s)
+
+
+class GpsDrift(_Drift):
+    """``wrong`` on a GPS: the position drifts east (+x) at ``magnitude`` m/s; velocity untouched,
+    so position and velocity disagree."""
+
+    magnitude_meaning = "the east position drift rate"
+
+    def on_frame(self, flight: InFlight) -> bool:
+        x, y, z = flight.frame.pos_m
+        flight.frame = replace(flight.frame, pos_m=(x + self.drift(flight.frame), y, z))
+        return True
+
+
+class BaroDrift(_Drift):
+    """``wrong`` on the barometer: the altitude drifts up at ``magnitude`` m/s."""
+
+    magnitude_meaning = "the altitude drift rate"
+
+    def on_frame(self, flight: InFlight) -> bool:
+        flight.frame = replace(flight.frame, alt_m=flight.frame.alt_m + self.drift(flight.frame))
+        return True
+
+
+# -- delivery effects -------------------------------------------------------------------------------
+
+
+class Off(FrameEffect):
+    """``off``: no frames of the unit are delivered (on a shared frame, the whole IMU frame)."""
+
+    type = "off"
+    order = 40
+
+    def on_frame(self, flight: InFlight) -> bool:
+        return False
+
+
+class _Bursts:
+    """Drop/pass periods from t0 on, alternating and each uniform in [lo, hi] s, first a drop."""
+
+    def __init__(self, t0_s: float, rng: np.random.Generator, lo_s: float, hi_s: float) -> None:
+        self._edges = [t0_s]
+        self._rng, self._lo_s, self._hi_s = rng, lo_s, hi_s
+
+    def dropping(self, t_s: float) -> bool:
+        while self._edges[-1] <= t_s:
+            self._edges.append(self._edges[-1] + float(self._rng.uniform(self._lo_s, self._hi_s)))
+        period = bisect.bisect_right(self._edges, t_s) - 1
+        return period >= 0 and period % 2 == 0
+
+
+class Intermittent(FrameEffect):
+    """``intermittent``: alternating drop and pass bursts from the start, each uniform in
+    [burst_min_s, burst_max_s] = [0.2, 1.0] s, first a drop (≈ 50 % of frames dropped); the
+    pattern is seeded per spec and instance (by the spec's text, so other specs change nothing)."""
+
+    type = "intermittent"
+    order = 50
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        self._bursts: dict[int, _Bursts] = {}
+
+    def on_frame(self, flight: InFlight) -> bool:
+        instance = flight.frame.instance
+        if instance not in self._bursts:
+            config = self.context.config
+            purpose = f"fault-intermittent:{self.spec.describe()}:{self.unit.frame_kind}{instance}"
+            self._bursts[instance] = _Bursts(self.spec.t_start_s, self.context.own_stream(purpose),
+                                             config.burst_min_s, config.burst_max_s)
+        return not self._bursts[instance].dropping(flight.frame.t_s)
+
+
+class Slow(FrameEffect):
+    """``slow``: one frame in ``slow_divisor`` (5) reaching it is delivered, the first included."""
+
+    type = "slow"
+    order = 60
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        self._seen: dict[int, int] = {}            # instance -> frames seen while active
+
+    def on_frame(self, flight: InFlight) -> bool:
+        instance = flight.frame.instance
+        seen = self._seen.get(instance, 0)
+        self._seen[instance] = seen + 1
+        return seen % self.context.config.slow_divisor == 0
+
+
+class Delayed(FrameEffect):
+    """``delayed``: frames are held back ``delay_s`` (0.5 s) past their time of validity. A stream
+    never reorders: once the delay ends, newer frames queue behind the held ones."""
+
+    type = "delayed"
+    order = 70
+
+    def on_frame(self, flight: InFlight) -> bool:
+        flight.delay_s = max(flight.delay_s, self.context.config.delay_s)
+        return True
+
+
+# -- clearing, plant, task --------------------------------------------------------------------------
+
+
+class Clear(ClearEffect):
+    """``ok``: from its time on, clears every earlier fault (earlier start, or the same start
+    listed before) of its unit on the instances it names; later faults are untouched."""
+
+    type = "ok"
+    instant = "clears faults at an instant"
+
+    def _covers(self, effect: Effect, instance: int) -> bool:
+        return effect.spec.unit == self.spec.unit and self.key > effect.key and self.spec.instance in (0, instance)
+
+    def clears(self, effect: Effect, instance: int, t_s: float) -> bool:
+        return self._covers(effect, instance) and self.spec.t_start_s <= t_s
+
+    def ends(self, effect: Effect) -> float | None:
+        return self.spec.t_start_s if self._covers(effect, effect.spec.instance) else None
+
+
+class CellFailure(PlantEffect):
+    """``wrong`` on the battery: a cell failure at the start removes ``magnitude`` (a fraction in
+    (0, 1]) of the capacity that remains, of pack ``instance`` (0 = every pack), for good."""
+
+    type = "wrong"
+    magnitude_unit = "fraction"
+    magnitude_meaning = "the fraction of capacity lost"
+    magnitude_range = MagnitudeRange(0.0, 1.0, "(0, 1]")
+    instant = "loses capacity for good"
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        self._done = False
+
+    def due(self, t_s: float) -> PlantFault | None:
+        if self._done or self.spec.t_start_s > t_s:
+            return None
+        self._done = True
+        return PlantFault(self.spec.t_start_s, self.spec, self.spec.instance, float(self.spec.magnitude or 0.0))
+
+
+class RateGroupHang(TaskEffect):
+    """``hang``: the flight software's rate group of ``instance`` Hz stops running its members
+    from the start until the end (or for good); the harness applies it through
+    ``FlightSoftware.hang_rate_group``. Overlapping hangs of one group merge (:meth:`changes`)."""
+
+    type = "hang"
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.frame_kind is None else f"{unit.name} is a sensor, not a rate group"
+
+    @staticmethod
+    def changes(hangs: Iterable[RateGroupHang], hung: bool, after_s: float, t_s: float) -> tuple[list[TaskFault], bool]:
+        """The hangs and resumes of one rate group whose edges fall in (after_s, t_s], given
+        whether it was ``hung`` before; returns them and whether it is hung after."""
+        hangs = list(hangs)
+        edges = {h.spec.t_start_s for h in hangs} | {e for h in hangs if (e := h.spec.t_end_s) is not None}
+        out: list[TaskFault] = []
+        for when_s in sorted(e for e in edges if after_s < e <= t_s):
+            holding = [h for h in hangs if h.in_window(when_s)]
+            if bool(holding) != hung:
+                hung = bool(holding)
+                if holding:
+                    out.append(TaskFault(when_s, holding[0].spec, holding[0].spec.instance, "hang"))
+                else:
+                    ended = [h for h in hangs if h.spec.t_end_s == when_s]
+                    out.append(TaskFault(when_s, ended[-1].spec, ended[-1].spec.instance, "resume"))
+        return out, hung
+
