@@ -75,8 +75,8 @@ PAIRS = [(unit, type_) for unit, types in SUPPORTED.items() for type_ in types]
 
 
 @st.composite
-def specs(draw) -> FaultSpec:
-    unit, type_ = draw(st.sampled_from(PAIRS))
+def specs(draw, units: tuple[str, ...] = tuple(SUPPORTED)) -> FaultSpec:
+    unit, type_ = draw(st.sampled_from([(u, t) for u, t in PAIRS if u in units]))
     instance = draw(st.sampled_from(TASK_RATES_HZ)) if unit == "task" else draw(st.sampled_from((0, 0, 1, 2)))
     start = draw(st.integers(0, 120)) * 0.05
     takes_duration = CATALOG.lookup(unit, type_).effect.instant is None
@@ -87,13 +87,32 @@ def specs(draw) -> FaultSpec:
     return FaultSpec(0, unit, type_, instance, start, duration, magnitude)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(specs(), min_size=1, max_size=6), st.lists(specs(), max_size=2), st.integers(0, 3))
-def test_effects_act_as_the_injector_they_replaced(listed, added, seed):
+# Specs on one or two units at a time, so that effects stack on one stream (and accel with gyro on the IMU's).
+SPEC_SETS = st.lists(st.sampled_from(tuple(SUPPORTED)), min_size=1, max_size=2).flatmap(
+    lambda units: st.tuples(st.lists(specs(tuple(units)), min_size=1, max_size=6),
+                            st.lists(specs(tuple(units)), max_size=2)))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(SPEC_SETS, st.integers(0, 3))
+def test_effects_act_as_the_injector_they_replaced(spec_sets, seed):
     """Random spec sets over 8 s of frames (and some added mid-run, at 4 s, starting no earlier):
     frames, plant faults, hangs and the log are the old injector's, draw for draw."""
+    listed, added = spec_sets
     late = [FaultSpec(0, s.unit, s.type, s.instance, s.t_start_s + 4.0, s.duration_s, s.magnitude) for s in added]
     fly_both(listed, 800, seed, late, add_at=400)
+
+
+@pytest.mark.parametrize("units", [("gps",), ("baro",), ("accel", "gyro"), ("battery",)])
+def test_every_effect_stacked_on_one_stream_acts_as_before(units):
+    """All of a unit's effects at once, staggered and overlapping, on every instance and on one:
+    the order of passage (values, then off, intermittent, slow, delayed) and every draw are the old ones."""
+    texts = []
+    for n, (unit, type_) in enumerate((u, t) for u, t in PAIRS if u in units):
+        duration = "" if CATALOG.lookup(unit, type_).effect.instant else f"+{2.0 + 0.5 * n:g}"
+        texts.append(f"{unit}:{type_}:{n % 2}@{0.5 + 0.25 * n:g}{duration}")
+    fly_both([parse_fault(t) for t in texts], 800, 5)
+    fly_both([parse_fault(t) for t in reversed(texts)], 800, 6)
 
 
 @pytest.mark.parametrize("unit, type_", PAIRS)
