@@ -187,9 +187,11 @@ class Effect:
         return self.instant is not None
 
     def names(self, instance: int) -> bool:
+        """Whether the spec names ``instance`` (its own, or 0 = every instance)."""
         return self.spec.instance in (0, instance)
 
     def in_window(self, t_s: float) -> bool:
+        """Whether ``t_s`` (s) is in [t_start, t_start + duration), clearing aside."""
         end_s = self.spec.t_end_s
         return self.spec.t_start_s <= t_s and (end_s is None or t_s < end_s)
 
