@@ -350,12 +350,12 @@ def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int
     def unsupported(reason: str) -> Px4Unsupported:
         return Px4Unsupported(unit_id, type_id, instance, reason)
 
-    if unit_id not in Px4FailureUnit._value2member_map_:
+    if unit_id not in {member.value for member in Px4FailureUnit}:
         return unsupported(f"unknown PX4 failure unit {unit_id}")
     simulated = CATALOG.px4_unit(unit_id)
     if simulated is None:
         return unsupported(f"PX4 unit {Px4FailureUnit(unit_id).name} ({unit_id}) is not simulated by simhost")
-    if type_id not in Px4FailureType._value2member_map_:
+    if type_id not in {member.value for member in Px4FailureType}:
         return unsupported(f"unknown PX4 failure type {type_id}")
     unit, type_ = simulated.name, Px4FailureType(type_id).name.lower()
     try:
