@@ -95,6 +95,9 @@ class NeighborMsg:
 
     ``t_s`` is the sender's time of validity, so a receiver can extrapolate.
     ``wp_index`` is the sender's active waypoint (its mission progress).
+    ``in_formation``: the sender flies its formation slot (TAKEOFF, CRUISE, WAYPOINT_TRACK, not
+    holding). False (SAFE_MODE, EMERGENCY, LAND, RETURN_TO_HOME, on the ground, holding): its
+    receivers drop it from the consensus graph and steer clear of it as they would of an obstacle.
     """
 
     sender_id: int
@@ -102,6 +105,7 @@ class NeighborMsg:
     pos_m: Vec3
     vel_mps: Vec3
     wp_index: int
+    in_formation: bool = True
 
 
 @dataclass(frozen=True, slots=True)

@@ -35,6 +35,12 @@ from fsw.mode.hold import HoldLatch
 from fsw.params import ParamStore
 from fsw.ports import EventLog, MachineEvents, PhasePort
 
+# The phases in which a vehicle flies its formation slot: climbing in it (TAKEOFF) and flying the
+# mission (CRUISE, WAYPOINT_TRACK). In any other (SAFE_MODE, EMERGENCY, LAND, RETURN_TO_HOME, on
+# the ground) or while holding it has left the formation: it says so on the radio, and the others
+# drop it from the consensus graph, which would otherwise pull them after it (issue 8).
+FORMATION_STATES = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
+
 
 def mission_law(config: VehicleConfig, p: ParamStore, mission: WaypointSequencer):
     """The law that turns a position into the mission's desired velocity, by the vehicle's role."""
@@ -94,6 +100,10 @@ class MissionFlight:
     def lands_at_mission_end(self) -> bool:
         """The mission is done and ends in a landing (NAV_LAND): LAND descends onto its last waypoint."""
         return self.flies_own_mission and self.sequencer.complete and self.sequencer.end_action == "land"
+
+    def in_formation(self, t_s: float) -> bool:
+        """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
+        return self.phase.state in FORMATION_STATES and not self.hold.holding
 
     def wp_index(self, t_s: float) -> int:
         if self.flies_own_mission:
@@ -181,7 +191,7 @@ class MissionFlight:
             self.events.add(FswEvent(t_s, "mission_hold", "last waypoint reached: holding there"))
 
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
-        heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets]
+        heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets and m.in_formation]
         # The leader is the graph's root: a neighbour of every follower, but it does not itself
         # yield to them. With the leader yielding too, its velocity (which the followers feed
         # forward) closes a second loop through the consensus, and the seed's gains oscillate
