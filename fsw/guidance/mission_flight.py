@@ -138,6 +138,8 @@ class MissionFlight:
             v_des = self.law.desired_velocity(pos, leader, R)
         else:
             v_des = self.law.desired_velocity(pos)
+        if self.config.guidance != "apf2d":
+            v_des = v_des + self._clearance(t_s, pos)
         v_cons, n = self._consensus(t_s, pos, R)
         return v_des, v_cons, n
 
@@ -189,6 +191,18 @@ class MissionFlight:
             self.hold.start()
             self.hold.point_m = self.last_waypoint_m
             self.events.add(FswEvent(t_s, "mission_hold", "last waypoint reached: holding there"))
+
+    def _clearance(self, t_s: float, pos: np.ndarray) -> np.ndarray:
+        """Repulsion (ENU m/s) from the neighbours heard that left the formation, each a point obstacle
+        at its predicted position (gains APF_ETA, APF_RHO0, APF_CLIP): a vehicle that stops and descends
+        in SAFE_MODE ahead of its wingmen is no longer where the consensus kept it apart from them
+        (measured in debris3d: v4, behind v1, passed it at 0.62 m between centres, contact at 0.5 m)."""
+        left = [m for m in self.neighbors.current(t_s) if not m.in_formation]
+        if not left:
+            return np.zeros(3)
+        centers = np.array([NeighborTable.predicted_position(m, t_s) for m in left])
+        p = self.params
+        return apf.sphere_repulsion(pos, centers, np.zeros(len(left)), p["APF_ETA"], p["APF_RHO0"], p["APF_CLIP"])
 
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
         heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets and m.in_formation]
