@@ -122,3 +122,19 @@ def test_the_rig_link_carries_in_formation():
     assert received == tick
     assert [m.in_formation for m in received.radio_rx] == [False, True]
     assert pickle.loads(pickle.dumps(msg(1, V1_STOPPED, False))).in_formation is False
+
+
+def test_a_leader_out_of_formation_is_no_slot_to_fly_but_still_gives_the_progress():
+    """The leader in SAFE_MODE (in_formation False): a follower does not chase its slot (v_des is
+    only the push away from it, no leader feed-forward) and still reports the leader's waypoint."""
+    mission = follower()
+    mission.neighbors.ingest((NeighborMsg(0, T_S, LEADER, (0.0, 0.0, -1.0), 2, False),))
+    v_des, v_cons, n = mission.fly(T_S, V4_POS, np.array([3.0, 0.0, 0.0]))
+    away = V4_POS - np.asarray(LEADER)
+    assert n == 0 and not v_cons.any()
+    assert v_des @ away / (np.linalg.norm(v_des) * np.linalg.norm(away)) == pytest.approx(1.0, abs=1e-9)
+    assert mission.wp_index(T_S) == 2
+    in_formation = follower()
+    in_formation.neighbors.ingest((NeighborMsg(0, T_S, LEADER, (0.0, 0.0, -1.0), 2, True),))
+    v_des_following, _, _ = in_formation.fly(T_S, V4_POS, np.array([3.0, 0.0, 0.0]))
+    assert v_des_following[2] < -0.9            # following it, v4 would feed its descent forward

@@ -4,11 +4,17 @@ Interface: :class:`MissionFlight` ``(config, params, phase, hold, neighbors, mac
 
 - ``fly(t_s, pos_m, vel_mps) -> (v_des, v_cons, neighbours)``: one 50 Hz step of the mission
   (ENU m/s): the leader or solo vehicle advances its own waypoints, a follower takes its
-  leader's progress; the mission law gives v_des and the consensus v_cons. Raises
+  leader's progress; the mission law gives v_des and the consensus v_cons. Only neighbours whose
+  frame says ``in_formation`` are formation members: the consensus graph, and the leader's slot
+  and frame (a follower whose leader left holds, with consensus among the rest, and still takes the
+  leader's progress); a neighbour out of the formation is steered clear of (a point repulsion at
+  its predicted position, APF_ETA, APF_RHO0, APF_CLIP; apf3d only). Raises
   FIRST_WAYPOINT_REACHED (in CRUISE), and at the last waypoint the mission's end: MISSION_COMPLETE
   (a return), LAND, or a hold at the last waypoint (:class:`~fsw.mode.hold.HoldLatch`).
 - ``repulsion(pos_m)``: the obstacles' repulsion (ENU m/s) added while holding or returning.
 - ``wp_index(t_s)``: the waypoint flown toward (a follower: its leader's progress).
+- ``in_formation(t_s)``: whether this vehicle flies its formation slot (:data:`FORMATION_STATES`,
+  not holding), what :class:`~fsw.formation.radio_out.RadioOut` sends in its frame.
 - ``waypoints_reached(wp_index)``, ``waypoint_count``, ``flies_own_mission``,
   ``lands_at_mission_end``, ``last_waypoint_m``.
 - The commands' side: ``load(points, leg_speeds, end_action)``, ``jump(index)``,
@@ -153,8 +159,8 @@ class MissionFlight:
         if self.config.is_leader:
             return LeaderView(pos, vel, self.sequencer.index)
         msg = self.neighbors.get(self.config.leader_id, t_s)
-        if msg is None:
-            return None
+        if msg is None or not msg.in_formation:
+            return None     # a leader out of the formation (SAFE_MODE, LAND...) is no slot to fly on
         return LeaderView(NeighborTable.predicted_position(msg, t_s), np.asarray(msg.vel_mps), msg.wp_index)
 
     def _formation_frame(self, leader: LeaderView | None) -> np.ndarray:
@@ -173,7 +179,7 @@ class MissionFlight:
                 self.events.add(FswEvent(t_s, "waypoint_reached", str(self.sequencer.index - 1)))
             progress = self.sequencer.index
         else:
-            progress = leader.wp_index if leader is not None else 0
+            progress = self.wp_index(t_s)     # the leader's, heard whether or not it flies the formation
         if progress >= 1 and self.phase.state is State.CRUISE:
             self.machine_events.raise_once(Event.FIRST_WAYPOINT_REACHED, "first waypoint reached")
         if progress >= len(self.sequencer.waypoints):
