@@ -4,11 +4,17 @@ Interface: :class:`MissionFlight` ``(config, params, phase, hold, neighbors, mac
 
 - ``fly(t_s, pos_m, vel_mps) -> (v_des, v_cons, neighbours)``: one 50 Hz step of the mission
   (ENU m/s): the leader or solo vehicle advances its own waypoints, a follower takes its
-  leader's progress; the mission law gives v_des and the consensus v_cons. Raises
+  leader's progress; the mission law gives v_des and the consensus v_cons. Only neighbours whose
+  frame says ``in_formation`` are formation members: the consensus graph, and the leader's slot
+  and frame (a follower whose leader left holds, with consensus among the rest, and still takes the
+  leader's progress); a neighbour out of the formation is steered clear of (a point repulsion at
+  its predicted position, APF_ETA, APF_RHO0, APF_CLIP; apf3d only). Raises
   FIRST_WAYPOINT_REACHED (in CRUISE), and at the last waypoint the mission's end: MISSION_COMPLETE
   (a return), LAND, or a hold at the last waypoint (:class:`~fsw.mode.hold.HoldLatch`).
 - ``repulsion(pos_m)``: the obstacles' repulsion (ENU m/s) added while holding or returning.
 - ``wp_index(t_s)``: the waypoint flown toward (a follower: its leader's progress).
+- ``in_formation(t_s)``: whether this vehicle flies its formation slot (:data:`FORMATION_STATES`,
+  not holding), what :class:`~fsw.formation.radio_out.RadioOut` sends in its frame.
 - ``waypoints_reached(wp_index)``, ``waypoint_count``, ``flies_own_mission``,
   ``lands_at_mission_end``, ``last_waypoint_m``.
 - The commands' side: ``load(points, leg_speeds, end_action)``, ``jump(index)``,
@@ -34,6 +40,12 @@ from fsw.interface import FswEvent, VehicleConfig
 from fsw.mode.hold import HoldLatch
 from fsw.params import ParamStore
 from fsw.ports import EventLog, MachineEvents, PhasePort
+
+# The phases in which a vehicle flies its formation slot: climbing in it (TAKEOFF) and flying the
+# mission (CRUISE, WAYPOINT_TRACK). In any other (SAFE_MODE, EMERGENCY, LAND, RETURN_TO_HOME, on
+# the ground) or while holding it has left the formation: it says so on the radio, and the others
+# drop it from the consensus graph, which would otherwise pull them after it (issue 8).
+FORMATION_STATES = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
 
 
 def mission_law(config: VehicleConfig, p: ParamStore, mission: WaypointSequencer):
@@ -95,6 +107,10 @@ class MissionFlight:
         """The mission is done and ends in a landing (NAV_LAND): LAND descends onto its last waypoint."""
         return self.flies_own_mission and self.sequencer.complete and self.sequencer.end_action == "land"
 
+    def in_formation(self, t_s: float) -> bool:
+        """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
+        return self.phase.state in FORMATION_STATES and not self.hold.holding
+
     def wp_index(self, t_s: float) -> int:
         if self.flies_own_mission:
             return self.sequencer.index
@@ -128,6 +144,8 @@ class MissionFlight:
             v_des = self.law.desired_velocity(pos, leader, R)
         else:
             v_des = self.law.desired_velocity(pos)
+        if self.config.guidance != "apf2d":
+            v_des = v_des + self._clearance(t_s, pos)
         v_cons, n = self._consensus(t_s, pos, R)
         return v_des, v_cons, n
 
@@ -141,8 +159,8 @@ class MissionFlight:
         if self.config.is_leader:
             return LeaderView(pos, vel, self.sequencer.index)
         msg = self.neighbors.get(self.config.leader_id, t_s)
-        if msg is None:
-            return None
+        if msg is None or not msg.in_formation:
+            return None     # a leader out of the formation (SAFE_MODE, LAND...) is no slot to fly on
         return LeaderView(NeighborTable.predicted_position(msg, t_s), np.asarray(msg.vel_mps), msg.wp_index)
 
     def _formation_frame(self, leader: LeaderView | None) -> np.ndarray:
@@ -161,7 +179,7 @@ class MissionFlight:
                 self.events.add(FswEvent(t_s, "waypoint_reached", str(self.sequencer.index - 1)))
             progress = self.sequencer.index
         else:
-            progress = leader.wp_index if leader is not None else 0
+            progress = self.wp_index(t_s)     # the leader's, heard whether or not it flies the formation
         if progress >= 1 and self.phase.state is State.CRUISE:
             self.machine_events.raise_once(Event.FIRST_WAYPOINT_REACHED, "first waypoint reached")
         if progress >= len(self.sequencer.waypoints):
@@ -180,8 +198,20 @@ class MissionFlight:
             self.hold.point_m = self.last_waypoint_m
             self.events.add(FswEvent(t_s, "mission_hold", "last waypoint reached: holding there"))
 
+    def _clearance(self, t_s: float, pos: np.ndarray) -> np.ndarray:
+        """Repulsion (ENU m/s) from the neighbours heard that left the formation, each a point obstacle
+        at its predicted position (gains APF_ETA, APF_RHO0, APF_CLIP): a vehicle that stops and descends
+        in SAFE_MODE ahead of its wingmen is no longer where the consensus kept it apart from them
+        (measured in debris3d: v4, behind v1, passed it at 0.62 m between centres, contact at 0.5 m)."""
+        left = [m for m in self.neighbors.current(t_s) if not m.in_formation]
+        if not left:
+            return np.zeros(3)
+        centers = np.array([NeighborTable.predicted_position(m, t_s) for m in left])
+        p = self.params
+        return apf.sphere_repulsion(pos, centers, np.zeros(len(left)), p["APF_ETA"], p["APF_RHO0"], p["APF_CLIP"])
+
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
-        heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets]
+        heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets and m.in_formation]
         # The leader is the graph's root: a neighbour of every follower, but it does not itself
         # yield to them. With the leader yielding too, its velocity (which the followers feed
         # forward) closes a second loop through the consensus, and the seed's gains oscillate
