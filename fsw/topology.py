@@ -101,7 +101,8 @@ class FlightSoftware:
                                self.events, self.machine_events)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
                                  self.machine_events, self.guide)
-        self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio)
+        self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
+                                  self.mission_flight.in_formation)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
         # -- after the groups: the tick's telemetry -------------------------------------------------
         self.telemetry = TelemetryAssembly(SENSORS_BY_KIND, self.nav_port, self.phase, self.land, self.guide,
