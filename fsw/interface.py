@@ -112,10 +112,16 @@ class ActuatorCmd:
     hover trim included (m·g up at hover), for the point-mass plant. ``mode ==
     "velocity"``: ``value`` is a velocity set-point in m/s (ENU), for an ideal inner
     loop (the 2-D corridor). Zero in either mode means motors stopped.
+
+    ``seq`` is the freshness sequence: the actuate member advances it by one each time it runs
+    and computes a command, so a stale command re-sent by a hung flight software keeps its
+    ``seq`` (the ESCs stop the motors when it stops advancing; simhost.dynamics.esc). Over the
+    CAN ICD it travels as ACT_CMD's ``counter``, i.e. modulo 16.
     """
 
     mode: ActuatorMode
     value: np.ndarray
+    seq: int = 0
 
 
 # -- Sensor frames (what the sensor nodes publish; over CAN, encoded by the ICD in fsw/icd) -----------

@@ -110,7 +110,8 @@ class DirectFleet:
             outputs.append((out,))
             failures.append(requests)
             taps.append(tap)
-        return FleetTick(np.array([o.actuator.value for (o,) in outputs]), outputs, failures, taps)
+        return FleetTick(np.array([o.actuator.value for (o,) in outputs]), outputs, failures, taps,
+                         [o.actuator.seq for (o,) in outputs])
 
     def finish(self) -> list[list[dict]]:
         return [sw.rate_group_report() for sw in self.vehicles]
@@ -155,7 +156,7 @@ class VirtualBusFleet:
             taps.append(tap)
         actuators = self.can.collect(k)
         return FleetTick(np.array([a.value for a in actuators]), [(n.last_outputs,) for n in self.nodes],
-                         failures, taps)
+                         failures, taps, [a.seq for a in actuators])
 
     def finish(self) -> list[list[dict]]:
         return [sw.rate_group_report() for sw in self.vehicles]
@@ -192,7 +193,8 @@ class ProcessFleet:
         actuators = self.can.collect(k, wait_s=self.processes.options.wait_s)
         reports = self.processes.reports()
         return FleetTick(np.array([a.value for a in actuators]), [(r.outputs,) for r in reports],
-                         [r.failure_requests for r in reports], [r.mavlink for r in reports])
+                         [r.failure_requests for r in reports], [r.mavlink for r in reports],
+                         [a.seq for a in actuators])
 
     def finish(self) -> list[list[dict]]:
         if self._finals is None:

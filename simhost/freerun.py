@@ -161,6 +161,11 @@ class _VehicleTally:
             self._held_run += 1
             self.held_max_run = max(self.held_max_run, self._held_run)
 
+    @property
+    def flown(self) -> bool:
+        """A first actuator command has arrived."""
+        return self._flown
+
     def reported(self, k: int, reports: list[RigReport]) -> None:
         self.reports += len(reports)
         if reports:
@@ -220,7 +225,9 @@ class FreeRunningFleet:
             outputs.append(tuple(report.outputs for report in reports))
             failures.append(tuple(r for report in reports for r in report.failure_requests))
             taps.append(tuple(d for report in reports for d in report.mavlink))
-        return FleetTick(np.array([a.command.value for a in arrivals]), outputs, failures, taps)
+        # A held command is not fresh: it keeps its sequence, and the ESCs time it out.
+        seqs = [a.command.seq if tally.flown else None for a, tally in zip(arrivals, self.tallies)]
+        return FleetTick(np.array([a.command.value for a in arrivals]), outputs, failures, taps, seqs)
 
     def finish(self) -> list[list[dict]]:
         if not self.finals:

@@ -267,10 +267,12 @@ def test_sample_counters_wrap_to_their_field():
 
 
 def test_encoder_counters_roll_over_per_message_and_instance():
-    """The encoder's own counters (records without one) run 0..15 then 0 again, one per message name:
-    ESC1 and ESC2 count separately, and all ACT_CMD variants share one counter."""
+    """The counters run 0..15 then 0 again, one per message name: ESC1 and ESC2 count separately; a
+    thrust command's counter is its freshness sequence modulo 16, and the motors variant of ACT_CMD
+    continues from the last ACT_CMD counter (the variants share one counter)."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
-    act = [decoder.decode(codec.encode_actuator(ActuatorCmd("thrust", np.zeros(3)))[0]).counter for _ in range(17)]
+    act = [decoder.decode(codec.encode_actuator(ActuatorCmd("thrust", np.zeros(3), seq))[0]).counter
+           for seq in range(17)]
     motors = decoder.decode(codec.encode_motors(MotorCmd((0.0, 0.0, 0.0, 0.0)))[0]).counter
     esc1 = [decoder.decode(codec.encode_esc_status(EscStatus(1, 0.0, 0.0, 20.0))[0]).counter for _ in range(3)]
     esc2 = decoder.decode(codec.encode_esc_status(EscStatus(2, 0.0, 0.0, 20.0))[0]).counter

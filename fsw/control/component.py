@@ -8,7 +8,9 @@ Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, 
   hung 50 Hz group cannot stop it. ``control == "velocity"`` passes it on as a velocity
   command; otherwise the LQR turns it into a thrust (ENU N). While climbing or descending the
   land detector runs; its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
-  Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`.
+  Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`. Every run
+  stamps its command with the next freshness sequence (``ActuatorCmd.seq``, 1 on the first run):
+  the ESCs take a command whose sequence has stopped advancing for a hung flight software.
 - ``reconfigure(params)``: the LQR is designed again (VEH_MASS, VEH_DRAG, LQR_*, MPC_TILTMAX_AIR),
   hover thrust and FS_DESC_SPEED follow; the land detector reads LNDMC_* at every use.
 - ``lqr``, ``hover_thrust_n`` (N), ``safe_descent_speed_mps``, ``detector``: the effective settings.
@@ -48,6 +50,7 @@ class Actuate:
         self.events = events
         self.machine_events = machine_events
         self.detector = LandDetector(params)
+        self.seq = 0                    # the freshness sequence of the latest command written
         self.land.landed = self.detector.landed
         self.reconfigure(params)
 
@@ -57,6 +60,7 @@ class Actuate:
         self.hover_thrust_n = p["VEH_MASS"] * GRAVITY_MPS2
 
     def run(self, t_s: float) -> None:
+        self.seq += 1
         self._step(t_s)
         self.land.landed = self.detector.landed
 
@@ -66,17 +70,17 @@ class Actuate:
         directive = behavior_for(state).guidance
         idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
         if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
-            self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3))
+            self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
             return
         if directive is GuidanceDirective.SAFE_DESCENT:
             v_cmd = np.array([0.0, 0.0, -self.safe_descent_speed_mps])
         else:
             v_cmd = self.guidance.v_cmd
         if self.velocity_control:
-            self.out.cmd = ActuatorCmd("velocity", v_cmd)
+            self.out.cmd = ActuatorCmd("velocity", v_cmd, self.seq)
             pushing_up, pushing_down = v_cmd[2] > 0.0, v_cmd[2] < 0.0
         else:
-            self.out.cmd = ActuatorCmd("thrust", self.lqr.total_thrust(sol.vel_mps, v_cmd))
+            self.out.cmd = ActuatorCmd("thrust", self.lqr.total_thrust(sol.vel_mps, v_cmd), self.seq)
             thrust_z = self.out.cmd.value[2]
             pushing_up = thrust_z > self.hover_thrust_n
             pushing_down = thrust_z < self.params["LNDMC_THR_FRAC"] * self.hover_thrust_n

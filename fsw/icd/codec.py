@@ -23,9 +23,12 @@ Interface:
 Counters. Every periodic frame carries a rolling counter (4 bits; 8 bits for GPS). For records
 that carry their own ``counter`` (the sensor samples) the wire counter is that counter modulo
 2^bits: the counter belongs to the sending node, so a stuck node that repeats its last frame
-(simhost's ``stuck`` fault) stays visible as a repeat after the bus. For the records without one
-(actuator, motors, ESC status, heartbeats, SYNC, ACK) the encoder keeps one rolling counter per
-message name, i.e. per (message, instance). Decoded samples carry the wire counter.
+(simhost's ``stuck`` fault) stays visible as a repeat after the bus. An ``ActuatorCmd`` carries
+its freshness sequence ``seq``; ACT_CMD's counter (thrust and velocity variants) is ``seq``
+modulo 16, so a flight software that re-sends a stale command repeats the counter, and the
+decoded ``ActuatorCmd.seq`` is the wire counter. For the records without one (motors, ESC
+status, heartbeats, SYNC, ACK) the encoder keeps one rolling counter per message name, i.e. per
+(message, instance). Decoded samples carry the wire counter.
 
 Multi-frame samples. An IMU sample is an ACCEL frame then a GYRO frame; a GPS fix is POS_EN,
 POS_U, VEL, STATUS, in that (ascending id) order, all with the fix's sequence counter. The first
@@ -365,14 +368,18 @@ class IcdCodec:
 
     # -- records without a counter: the encoder's rolling counter ------------------------------
     def encode_actuator(self, cmd: ActuatorCmd) -> list[can.Message]:
-        """The thrust vector (N, ENU) or velocity set-point (m/s, ENU) as one ACT_CMD frame."""
+        """The thrust vector (N, ENU) or velocity set-point (m/s, ENU) as one ACT_CMD frame, its
+        counter the command's freshness sequence ``cmd.seq`` modulo 16."""
         spec = self.icd.message("ACT_CMD")
         prefixes = {"thrust": ("thrust", 0), "velocity": ("vel", 1)}
         if cmd.mode not in prefixes:
             raise IcdError(spec.frame_id, spec.name, f"unknown actuator mode {cmd.mode!r}")
         prefix, mode = prefixes[cmd.mode]
         values = _axes(spec, prefix, np.asarray(cmd.value, dtype=float).reshape(-1), ENU)
-        return [self._frame(spec, values, {"mode": mode, **self._next(spec)})]
+        # The counter is the command's freshness sequence, not the encoder's: a hung flight
+        # software that re-sends its last command repeats its counter, which the ESCs see.
+        counter = cmd.seq % spec.signals[COUNTER].modulus
+        return [self._frame(spec, values, {"mode": mode, COUNTER: counter})]
 
     def encode_motors(self, cmd: MotorCmd) -> list[can.Message]:
         """Four normalised motor commands as the ACT_CMD frame's motors variant."""
@@ -532,7 +539,7 @@ class Decoder:
             return BatterySample(spec.instance, self._t_valid(raws), raws[COUNTER], v["voltage"], v["current"],
                                  v["remaining"])
         if kind == "actuator":
-            return _actuator(v, raws["mode"])
+            return _actuator(v, raws["mode"], raws[COUNTER])
         if kind == "esc":
             return EscStatus(spec.instance, v["speed"], v["current"], v["temperature"])
         if kind == "node":
@@ -620,10 +627,10 @@ class _Values:
         return (x, y, z)
 
 
-def _actuator(v: _Values, mode: int) -> ActuatorCmd | MotorCmd:
+def _actuator(v: _Values, mode: int, counter: int) -> ActuatorCmd | MotorCmd:
     if mode == 0:
-        return ActuatorCmd("thrust", np.array(v.vec("thrust", ENU)))
+        return ActuatorCmd("thrust", np.array(v.vec("thrust", ENU)), counter)
     if mode == 1:
-        return ActuatorCmd("velocity", np.array(v.vec("vel", ENU)))
+        return ActuatorCmd("velocity", np.array(v.vec("vel", ENU)), counter)
     m1, m2, m3, m4 = (v[f"motor{k}"] for k in range(1, 5))
     return MotorCmd((m1, m2, m3, m4))

@@ -46,12 +46,15 @@ class FleetTick:
     """One tick's answers, per vehicle in order: the actuator commands the plant flies from now
     (N×M, the plant's actuator layout), the flight-software outputs that arrived this tick (in
     order; exactly one per vehicle in lockstep, any number free-running), the INJECT_FAILURE
-    requests, and MAVLink datagrams (t_s, direction, bytes)."""
+    requests, MAVLink datagrams (t_s, direction, bytes), and each command's freshness sequence
+    (``ActuatorCmd.seq``, over CAN the ACT_CMD counter; None for a vehicle that has sent none yet),
+    which the world's ESCs read (None for the whole fleet: no sequences, the ESCs pass through)."""
 
     actuators: np.ndarray
     outputs: list[tuple[FswOutputs, ...]]
     failure_requests: list[tuple[FailureRequest, ...]]
     mavlink: list[tuple[tuple[float, str, bytes], ...]] = field(default_factory=list)
+    actuator_seqs: Sequence[int | None] | None = None
 
 
 class Transport(Protocol):

@@ -13,7 +13,9 @@ clock (:mod:`simhost.loop.clock`). Base tick k (``t_k = k · 0.01 s``, from the 
    the operator's due commands are added. :meth:`World.tick_inputs` adds the radio frames
    delivered on this tick.
 2. (the transport carries them to the flight software and brings back its answers)
-3. :meth:`World.take` ``(t, answer)``: the actuator commands the plant flies from now; the
+3. :meth:`World.take` ``(t, answer)``: the actuator commands the plant flies from now, through
+   each vehicle's ESCs (:class:`simhost.dynamics.esc.Esc`: a set-point whose freshness sequence
+   has not advanced for ESC_TIMEOUT_S is cut to zero, world event ``esc_timeout``); the
    INJECT_FAILURE requests (to the injector from the next tick) and MAVLink traffic (to the bus
    log); the flight software's events, acks and telemetry to the record; the radio frames sent,
    delivered on the next tick to the vehicles in range.
@@ -36,6 +38,7 @@ from fsw.interface import (Command, Corridor, FailureRequest, FswOutputs, Neighb
                            SensorFrames, SphereObstacle, Telemetry, VehicleConfig)
 from fsw.launch import BASE_RATE_HZ
 from fsw.params import ParamStore
+from simhost.dynamics.esc import Esc
 from simhost.dynamics.kinematic import KinematicPlant
 from simhost.dynamics.plant import Plant
 from simhost.dynamics.point_mass import PointMassPlant
@@ -189,6 +192,7 @@ class World:
         self.k = 0
         self.radio_rx: list[tuple[NeighborMsg, ...]] = [() for _ in ids]
         self.command = np.zeros((len(ids), layout.size))       # the actuator commands held
+        self.escs = [Esc(dt_s=self.dt_s) for _ in ids]
         self.wind_now = self.wind.step()
         self._settle_left = int(round(sc.settle_s * BASE_RATE_HZ))
         self.telemetry: list[Telemetry] = [BOOT_TELEMETRY] * len(ids)
@@ -256,6 +260,8 @@ class World:
         """The flight software's answers of the tick at ``t`` (see the module docstring, step 3)."""
         record, ids = self.record, self.vehicle_ids
         self.command[:] = answer.actuators
+        if answer.actuator_seqs is not None:
+            self._through_escs(t, answer.actuator_seqs)
         self._take_requests(t, answer)
         sent: dict[int, NeighborMsg] = {}
         for i, outputs in enumerate(answer.outputs):
@@ -266,6 +272,17 @@ class World:
             if outputs:
                 self.telemetry[i] = outputs[-1].telemetry
         self.radio_rx = self._deliver_radio(sent)
+
+    def _through_escs(self, t: float, seqs) -> None:
+        """Each vehicle's command as its ESCs drive it: cut to zero once its sequence is stale."""
+        for i, (esc, seq) in enumerate(zip(self.escs, seqs)):
+            out = esc.update(self.k, seq, self.command[i])
+            self.command[i] = out.command
+            if out.cut_now:
+                last_fresh_s = esc.last_fresh_tick / BASE_RATE_HZ
+                self.record.event(t, self.vehicle_ids[i], "world", "esc_timeout",
+                                  f"no fresh set-point since {last_fresh_s:.2f} s",
+                                  {"last_fresh_s": last_fresh_s, "seq": int(seq)})
 
     def _deliver_radio(self, sent: dict[int, NeighborMsg]) -> list[tuple[NeighborMsg, ...]]:
         """What each vehicle receives on the next tick of the frames ``sent`` (by vehicle index) this tick."""
