@@ -23,7 +23,9 @@ sensor frames valid at t are encoded with the ICD's :class:`~fsw.icd.codec.IcdCo
 then SYNC(t). Each flight computer runs tick t and answers ACT_CMD, then ACK(t). :meth:`collect`
 returns each vehicle's latest actuator command once every bus has carried ACK(t); the caller steps
 the plant only then. A vehicle that acked without a fresh ACT_CMD keeps its previous command (zero
-thrust, motors stopped, before its first). ACKs of earlier ticks (a late flight computer) and
+thrust, motors stopped, before its first). Each command carries the ACT_CMD counter as its
+``ActuatorCmd.seq`` (the flight software's freshness sequence modulo 16), which the world's ESCs
+read: a command held or re-sent stale keeps it. ACKs of earlier ticks (a late flight computer) and
 frames the simulator does not consume (heartbeats, ESC status, 6-DOF motor commands) are ignored;
 malformed frames are counted and dropped.
 
