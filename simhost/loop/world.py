@@ -31,6 +31,7 @@ Nothing here reads the wall clock.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -273,7 +274,7 @@ class World:
                 self.telemetry[i] = outputs[-1].telemetry
         self.radio_rx = self._deliver_radio(sent)
 
-    def _through_escs(self, t: float, seqs) -> None:
+    def _through_escs(self, t: float, seqs: Sequence[int | None]) -> None:
         """Each vehicle's command as its ESCs drive it: cut to zero once its sequence is stale."""
         for i, (esc, seq) in enumerate(zip(self.escs, seqs)):
             out = esc.update(self.k, seq, self.command[i])
