@@ -27,12 +27,12 @@ the landing; no flight goes past 60 s simulated. The fault starts at 20 s, in th
 between the first two waypoints, so every detector has 16 s before the others finish. The
 flights run two at a time (39 flights of ~37 s simulated each).
 
-Found: 12 of the 39 kinds fail today; they are marked xfail (strict) in
-:data:`KNOWN_DEFECTS`, each with what happens. None of them is in simhost.faults: the
-others collide in the wedge while v1 descends in SAFE_MODE still on the radio (GPS lost or
-corrupted, a 10 Hz or 1 Hz hang; a silent v1, the 50 Hz hang, does not disturb them), v1's
-SAFE_MODE descent flies into the debris (GPS garbage or drift, accel bias) or off (accel
-garbage), and a 100 Hz hang leaves v1 in EMERGENCY on its last thrust command.
+Found (issue 8): 12 of the 39 kinds failed. The others collided in the wedge while v1 descended in
+SAFE_MODE still in their consensus graph (GPS lost or corrupted, a 10 Hz or 1 Hz hang), fixed by
+the formation membership on the radio; a 100 Hz hang left v1 in EMERGENCY flying its last thrust
+command away, fixed by the ESCs' signal-loss failsafe (for that hang the expected end is EMERGENCY,
+the motors cut and a fall: `mode` is hung, so SAFE_MODE cannot come). What still fails is marked
+xfail (strict) in :data:`KNOWN_DEFECTS`, each with what happens.
 """
 from __future__ import annotations
 
@@ -59,6 +59,10 @@ MISSION_WAYPOINTS = 3
 DECIDE_AFTER_OTHERS_S = 15.0     # how long v1 may take to decide once the others are done
 MAX_SIM_S = 60.0                 # the unbroken shortened mission is done by ~37 s; a stuck swarm stops here
 STATE_OF = {ActionKind.EMERGENCY: "SAFE_MODE", ActionKind.LAND: "LAND", ActionKind.RTL: "RETURN_TO_HOME"}
+# fsw/topology.py: the 100 Hz group runs `mode` and `actuate`. Hung, the machine cannot pass from EMERGENCY to
+# SAFE_MODE nor fly its descent; the ESCs' signal-loss failsafe (simhost.dynamics.esc) stops the motors instead.
+MODE_GROUP_HZ = 100
+WATCHDOG_CHECK_S = 0.1           # the 10 Hz group's second watchdog check
 DECIDED_STATES = ("SAFE_MODE", "LAND", "RETURN_TO_HOME")
 
 
@@ -75,28 +79,19 @@ def fault_kinds() -> list[str]:
 
 KINDS = fault_kinds()
 
-# Defects this test found (issue 8), outside simhost.faults: each kind fails today, as stated,
-# deterministically (seed 1). strict=True: the day one is fixed, its xfail fails and is removed.
-_WEDGE = ("v1 reaches SAFE_MODE and descends while still on the radio; 5-9 s later two of the others "
-          "touch each other (vehicle-vehicle contact, separation < 2 radii)")
+# Defects this test found (issue 8) and not yet fixed, outside simhost.faults: each kind fails today, as
+# stated, deterministically (seed 1). strict=True: the day one is fixed, its xfail fails and is removed.
+# Fixed in issue 8: the others colliding while a SAFE_MODE v1 stayed in their consensus graph (GPS lost,
+# 10 Hz and 1 Hz hangs: a vehicle out of formation now says so on the radio, fsw.guidance.mission_flight),
+# and a hung 100 Hz group flying its last thrust away (the ESC failsafe, simhost.dynamics.esc).
 _DEBRIS = "v1's SAFE_MODE descent has no obstacle avoidance: it carries its speed into obstacle 3 (33.6, 2.6, 11.2)"
 KNOWN_DEFECTS = {
-    f"v1/gps:{t}:0@20": f"{_WEDGE}: v2-v5 at 25.5 s and v0-v4 at 26.0 s (v1 SAFE_MODE at 20.3 s)"
-    for t in ("off", "stuck", "slow", "delayed", "intermittent")
-}
-KNOWN_DEFECTS.update({
-    "v1/gps:garbage:0@20": f"{_DEBRIS} at 23.9 s; then {_WEDGE}: v2-v5 at 26.6 s",
+    "v1/gps:garbage:0@20": f"{_DEBRIS} at 23.9 s",
     "v1/gps:wrong:0@20": f"{_DEBRIS} at 24.4 s",
     "v1/accel:wrong:0@20": f"{_DEBRIS} at 23.9 s",
     "v1/accel:garbage:0@20": ("v1 reaches SAFE_MODE at 20.15 s but its descent is flown on a navigation solution "
-                              "the garbage IMU corrupts: it flies off (1.7 km up within 45 s); the six others "
-                              "never reach waypoint 2 (stall after waypoint 1)"),
-    "v1/task:hang:100@20": ("the 100 Hz group runs mode and actuate: WDG_MISSED is latched at 20.1 s and v1 enters "
-                            "EMERGENCY, but never SAFE_MODE, and the plant holds its last thrust command (no ESC "
-                            "timeout), so v1 flies off west; v5 touches it"),
-    "v1/task:hang:10@20": f"{_WEDGE}: v5-v6 at 29.25 s (v1 SAFE_MODE at 20.2 s)",
-    "v1/task:hang:1@20": f"{_WEDGE}: v2-v5 at 28.3 s (v1 SAFE_MODE at 22.0 s)",
-})
+                              "the garbage IMU corrupts: it flies off (1.7 km up within 45 s)"),
+}
 
 
 def _cases() -> list:
@@ -118,25 +113,35 @@ def fly(kind: str) -> dict:
     others_done_s = None
     try:
         while runner.step() and runner.t_s < MAX_SIM_S:
-            reached = runner.waypoints.reached
+            reached = runner.world.waypoints.reached
             if others_done_s is None and all(reached[i] >= MISSION_WAYPOINTS for i in others):
                 others_done_s = runner.t_s
             if others_done_s is not None:
                 v1_state = runner.telemetry[BROKEN].state
-                if reached[BROKEN] >= MISSION_WAYPOINTS or v1_state in DECIDED_STATES \
+                if reached[BROKEN] >= MISSION_WAYPOINTS or v1_state in DECIDED_STATES or _motors_cut(runner) \
                         or runner.t_s > others_done_s + DECIDE_AFTER_OTHERS_S:
                     break
     except BaseException:
         runner.close()
         raise
-    summary = build_summary(runner.finish())
+    record = runner.finish()
+    summary = build_summary(record)
     keep = ("id", "states", "faults", "final_state", "safe_mode_t_s", "waypoints_reached", "waypoints_total",
             "collisions")
     return {"kind": kind, "sim_time_s": summary["sim_time_s"], "wall_s": time.perf_counter() - wall_start,
             "vehicles": [{k: v[k] for k in keep} for v in summary["vehicles"]],
             "recoveries": [e for e in summary["events"] if e["kind"] == "recovery" and e["vehicle"] == BROKEN],
             "injected": [e for e in summary["events"] if e["kind"] == "fault_injection" and e["vehicle"] == BROKEN],
+            "esc_cut_s": [e.t_s for e in record.events_of("esc_timeout", "world", BROKEN)],
+            "ground_contacts_s": [e.t_s for e in record.events_of("ground_contact", "world", BROKEN)],
             "min_separation_m": summary["metrics"]["min_separation_m"]}
+
+
+def _motors_cut(runner) -> bool:
+    """v1's ESCs have cut its motors and it has hit the ground: its outcome is decided."""
+    record = runner.record
+    cut = record.events_of("esc_timeout", "world", BROKEN)
+    return bool(cut) and any(e.t_s >= cut[0].t_s for e in record.events_of("ground_contact", "world", BROKEN))
 
 
 @pytest.fixture(scope="module")
@@ -203,6 +208,20 @@ def test_one_broken_vehicle_leaves_the_swarm_flying(kind, flights):
     else:
         assert expected in v1["states"], (kind, expected, v1["states"], v1["faults"])
     if ":hang:" in kind:
+        rate_hz = float(kind.split(":")[2].split("@")[0])
+        misses = ParamStore(load_scenario(SCENARIO).params)["FD_WDG_MISSES"]
+        # within 1 s (issue 8), or for a group slower than that, FD_WDG_MISSES of its periods and the next
+        # watchdog check (the 1 Hz group: 3.1 s)
+        detect_by_s = max(1.0, misses / rate_hz + WATCHDOG_CHECK_S)
         wdg = [f for f in v1["faults"] if f["fault_id"] == "WDG_MISSED"]
-        assert wdg and wdg[0]["t_s"] - FAULT_AT_S <= 1.0, (kind, v1["faults"])
-        assert expected == "SAFE_MODE" and v1["safe_mode_t_s"] - FAULT_AT_S <= 1.0, (kind, v1["safe_mode_t_s"])
+        assert wdg and wdg[0]["t_s"] - FAULT_AT_S <= detect_by_s, (kind, v1["faults"])
+        assert expected == "SAFE_MODE", (kind, expected)
+        if rate_hz == MODE_GROUP_HZ:
+            # EMERGENCY latched at once; SAFE_MODE needs `mode`, which is hung: the ESCs stop the motors
+            # ESC_TIMEOUT_S after the last fresh command and v1 falls where it hung.
+            from simhost.dynamics.esc import ESC_TIMEOUT_S
+            assert "EMERGENCY" in v1["states"], (kind, v1["states"])
+            assert flight["esc_cut_s"] and flight["esc_cut_s"][0] - FAULT_AT_S <= ESC_TIMEOUT_S + 0.02, flight
+            assert [t for t in flight["ground_contacts_s"] if t >= flight["esc_cut_s"][0]], flight
+        else:
+            assert v1["safe_mode_t_s"] - wdg[0]["t_s"] <= 0.02, (kind, v1["safe_mode_t_s"], wdg)
