@@ -5,7 +5,11 @@ Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, 
 - ``run(t_s)``: motors idle (zero command) unless the estimate is initialised, the motors are armed
   and the phase flies; else the velocity command is the :class:`~fsw.ports.GuidancePort`'s
   ``v_cmd`` (ENU m/s), or in SAFE_MODE a vertical descent at FS_DESC_SPEED computed here, so a
-  hung 50 Hz group cannot stop it. ``control == "velocity"`` passes it on as a velocity
+  hung 50 Hz group cannot stop it, plus the repulsion of the vehicle's known obstacle map
+  (``VehicleConfig.obstacles``, the APF terms of :mod:`fsw.guidance.apf` with the mission law's
+  gain: APF_K_AVOID_2D for apf2d, else APF_ETA; APF_RHO0, APF_CLIP) at the estimated position,
+  so the descent does not land on an obstacle below it (PX4's collision prevention in position
+  modes). Outside APF_RHO0 of every obstacle the repulsion is zero and the descent is vertical. ``control == "velocity"`` passes it on as a velocity
   command; otherwise the LQR turns it into a thrust (ENU N). While climbing or descending the
   land detector runs; its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
   Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`.
@@ -18,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from fsw.control.lqr import GRAVITY_MPS2, LqrVelocityController, design_lqr
+from fsw.guidance import apf
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, behavior_for, motors_armed
 from fsw.guidance.land import LandDetector
 from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
@@ -39,6 +44,10 @@ class Actuate:
                  guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
                  machine_events: MachineEvents) -> None:
         self.velocity_control = config.control == "velocity"
+        # the known obstacle map as arrays: centres K×3 (ENU, m), radii K (m)
+        self.obstacle_centers_m = np.array([o.center_m for o in config.obstacles], float).reshape(-1, 3)
+        self.obstacle_radii_m = np.array([o.radius_m for o in config.obstacles], float)
+        self.repulsion_gain_param = "APF_K_AVOID_2D" if config.guidance == "apf2d" else "APF_ETA"
         self.params = params
         self.nav = nav
         self.phase = phase
@@ -56,6 +65,16 @@ class Actuate:
         self.lqr = lqr_from_params(p)
         self.hover_thrust_n = p["VEH_MASS"] * GRAVITY_MPS2
 
+    def safe_descent_velocity(self, pos_m: np.ndarray) -> np.ndarray:
+        """SAFE_MODE's set-point (ENU m/s) at the estimated position ``pos_m``: zero horizontal
+        velocity and a descent at FS_DESC_SPEED, plus the known obstacles' repulsion."""
+        v_cmd = np.array([0.0, 0.0, -self.safe_descent_speed_mps])
+        if len(self.obstacle_radii_m) == 0:
+            return v_cmd
+        p = self.params
+        return v_cmd + apf.sphere_repulsion(np.asarray(pos_m, float), self.obstacle_centers_m, self.obstacle_radii_m,
+                                            p[self.repulsion_gain_param], p["APF_RHO0"], p["APF_CLIP"])
+
     def run(self, t_s: float) -> None:
         self._step(t_s)
         self.land.landed = self.detector.landed
@@ -69,7 +88,7 @@ class Actuate:
             self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3))
             return
         if directive is GuidanceDirective.SAFE_DESCENT:
-            v_cmd = np.array([0.0, 0.0, -self.safe_descent_speed_mps])
+            v_cmd = self.safe_descent_velocity(sol.pos_m)
         else:
             v_cmd = self.guidance.v_cmd
         if self.velocity_control:

@@ -420,8 +420,9 @@ class DelayedKalman:
     old time (a fix's position and velocity) cost one replay, not one each. The result is
     the same arithmetic in the same order as an eager replay.
 
-    The history is five parallel lists, one entry per epoch: time (s), the input held over
-    the step that reached it (a 3-tuple, m/s²), the posterior state and covariance in
+    The history is six parallel lists, one entry per epoch: time (s), the input held over
+    the step that reached it (a 3-tuple, m/s²), that step's process PSD (None: the
+    configured one; see :meth:`push_imu`), the posterior state and covariance in
     per-axis form (see the module docstring) and the events applied there (a tuple).
     """
 
@@ -430,13 +431,14 @@ class DelayedKalman:
         self._accel_psd = config.accel_psd
         self._t: list[float] = []
         self._accel: list[tuple[float, float, float]] = []
+        self._psd: list[float | None] = []   # per epoch: the step's process PSD, None for the config's
         self._x: list[AxisState] = []
         self._c: list[AxisCovariance] = []
         self._events: list[tuple[AxisMeasurement | StateReset, ...]] = []
         self._n_fresh = 0   # epochs[:_n_fresh] hold their true posterior; the rest await replay
-        self._pre_init_inputs: list[tuple[float, tuple[float, float, float]]] = []
-        # Step models by step length: an IMU clock has a handful of distinct float steps.
-        self._step_models: dict[float, StepModel] = {}
+        self._pre_init_inputs: list[tuple[float, tuple[float, float, float], float | None]] = []
+        # Step models by (step length, PSD): an IMU clock has a handful of distinct float steps.
+        self._step_models: dict[tuple[float, float | None], StepModel] = {}
 
     # -- state --------------------------------------------------------------------------
     @property
@@ -479,7 +481,7 @@ class DelayedKalman:
         t_last = self._t[-1]
         if t_s <= t_last:
             return self._x[-1], self._c[-1]
-        return propagate_axes(self._x[-1], self._c[-1], self._accel[-1], self._model(t_s - t_last))
+        return propagate_axes(self._x[-1], self._c[-1], self._accel[-1], self._model(t_s - t_last, self._psd[-1]))
 
     # -- inputs -------------------------------------------------------------------------
     def initialise(self, t_s: float, x0: np.ndarray, P0: np.ndarray) -> None:
@@ -487,30 +489,46 @@ class DelayedKalman:
         ``P0`` must be block-diagonal per axis (ValueError otherwise)."""
         x, c = axis_form(x0, P0)
         self._t, self._accel, self._x, self._c, self._events = [t_s], [(0.0, 0.0, 0.0)], [x], [c], [_NO_EVENTS]
+        self._psd = [None]
         self._n_fresh = 1
         buffered, self._pre_init_inputs = self._pre_init_inputs, []
-        for t_in, accel in buffered:
+        for t_in, accel, psd in buffered:
             if t_in > t_s + TIME_TOL_S:
-                self._append_prediction(t_in, accel)
+                self._append_prediction(t_in, accel, psd)
         self._trim()
 
-    def push_imu(self, t_s: float, specific_force_mps2: Sequence[float]) -> bool:
+    def push_imu(self, t_s: float, specific_force_mps2: Sequence[float], accel_psd: float | None = None) -> bool:
         """Predict to the sample's time with its acceleration over the step since the last one.
-        Samples not newer than the estimate are ignored (returns False)."""
+        Samples not newer than the estimate are ignored (returns False). ``accel_psd``
+        ((m/s²)²/Hz) replaces the configured process noise over this step (None: the
+        configured one): a prediction without an IMU (a coast on an assumed input) says here
+        how little it knows of the real acceleration."""
         f_e, f_n, f_u = specific_force_mps2
         accel = (float(f_e), float(f_n), float(f_u) - GRAVITY_UP_MPS2)
         if not self._t:
-            self._pre_init_inputs.append((t_s, accel))
+            self._pre_init_inputs.append((t_s, accel, accel_psd))
             horizon_start = t_s - self.config.horizon_s
-            self._pre_init_inputs = [(t, a) for t, a in self._pre_init_inputs if t >= horizon_start]
+            self._pre_init_inputs = [i for i in self._pre_init_inputs if i[0] >= horizon_start]
             return False
         if t_s <= self._t[-1] + TIME_TOL_S:
             return False
         if self._n_fresh < len(self._t):
             self._refresh()
-        self._append_prediction(t_s, accel)
+        self._append_prediction(t_s, accel, accel_psd)
         self._trim()
         return True
+
+    def rewrite_inputs(self, since_t_s: float, specific_force_mps2: Sequence[float], accel_psd: float | None) -> None:
+        """Replace the input (and process PSD) of every step that ends at or after ``since_t_s`` by
+        ``specific_force_mps2`` (m/s², ENU) and ``accel_psd``, and replay them with their
+        measurements: samples of an IMU found broken are taken back. Steps older than the
+        history are out of reach."""
+        f_e, f_n, f_u = specific_force_mps2
+        accel = (float(f_e), float(f_n), float(f_u) - GRAVITY_UP_MPS2)
+        first = max(1, bisect_left(self._t, since_t_s - TIME_TOL_S))
+        for k in range(first, len(self._t)):
+            self._accel[k], self._psd[k] = accel, accel_psd
+        self._n_fresh = min(self._n_fresh, first)
 
     # -- measurements ---------------------------------------------------------------------
     def timing(self, t_valid_s: float) -> Timing:
@@ -570,19 +588,22 @@ class DelayedKalman:
         return True
 
     # -- the history ----------------------------------------------------------------------
-    def _model(self, dt_s: float) -> StepModel:
-        model = self._step_models.get(dt_s)
+    def _model(self, dt_s: float, accel_psd: float | None = None) -> StepModel:
+        key = (dt_s, accel_psd)
+        model = self._step_models.get(key)
         if model is None:
             if len(self._step_models) >= _MAX_STEP_MODELS:
                 self._step_models.clear()
-            model = self._step_models[dt_s] = step_model(dt_s, self._accel_psd)
+            psd = self._accel_psd if accel_psd is None else accel_psd
+            model = self._step_models[key] = step_model(dt_s, psd)
         return model
 
-    def _append_prediction(self, t_s: float, accel: tuple[float, float, float]) -> None:
+    def _append_prediction(self, t_s: float, accel: tuple[float, float, float], accel_psd: float | None) -> None:
         """Append the prediction to ``t_s``; the history must be fresh."""
-        x, c = propagate_axes(self._x[-1], self._c[-1], accel, self._model(t_s - self._t[-1]))
+        x, c = propagate_axes(self._x[-1], self._c[-1], accel, self._model(t_s - self._t[-1], accel_psd))
         self._t.append(t_s)
         self._accel.append(accel)
+        self._psd.append(accel_psd)
         self._x.append(x)
         self._c.append(c)
         self._events.append(_NO_EVENTS)
@@ -594,7 +615,7 @@ class DelayedKalman:
         times = self._t
         drop = bisect_right(times, times[-1] - self.config.horizon_s, 1) - 1
         if drop > 0:
-            for column in (times, self._accel, self._x, self._c, self._events):
+            for column in (times, self._accel, self._psd, self._x, self._c, self._events):
                 del column[:drop]
             self._n_fresh -= drop
 
@@ -612,10 +633,11 @@ class DelayedKalman:
     def _split(self, i: int, t_s: float) -> int:
         """Insert an epoch at ``t_s`` inside the step (epoch i−1, epoch i], same held input.
         Epoch i's stored posterior stays valid: F and Q compose exactly over a split step."""
-        accel = self._accel[i]
-        x, c = propagate_axes(self._x[i - 1], self._c[i - 1], accel, self._model(t_s - self._t[i - 1]))
+        accel, psd = self._accel[i], self._psd[i]
+        x, c = propagate_axes(self._x[i - 1], self._c[i - 1], accel, self._model(t_s - self._t[i - 1], psd))
         self._t.insert(i, t_s)
         self._accel.insert(i, accel)
+        self._psd.insert(i, psd)
         self._x.insert(i, x)
         self._c.insert(i, c)
         self._events.insert(i, _NO_EVENTS)
@@ -634,10 +656,10 @@ class DelayedKalman:
         last = n - 1 if upto is None or upto >= n else upto
         if self._n_fresh > last:
             return
-        times, accels, xs, cs, events = self._t, self._accel, self._x, self._c, self._events
+        times, accels, psds, xs, cs, events = self._t, self._accel, self._psd, self._x, self._c, self._events
         x, c = xs[self._n_fresh - 1], cs[self._n_fresh - 1]
         for k in range(self._n_fresh, last + 1):
-            x, c = propagate_axes(x, c, accels[k], self._model(times[k] - times[k - 1]))
+            x, c = propagate_axes(x, c, accels[k], self._model(times[k] - times[k - 1], psds[k]))
             for event in events[k]:
                 x, c = apply_axis_event(x, c, event)
             xs[k], cs[k] = x, c

@@ -90,6 +90,12 @@ GPS_3D_FIX = 3
 
 _POS, _VEL, _ALT = (0, 1, 2), (3, 4, 5), (2,)   # the states a fix's position, velocity and a baro measure
 _COAST_FORCE = (0.0, 0.0, GRAVITY_UP_MPS2)      # the specific force of zero acceleration
+# The IMU range check: an instance is out of range when IMU_RANGE_MIN_OUT of its last
+# IMU_RANGE_WINDOW samples exceed EKF_IMU_ACC_MAX. One or two samples are not enough: a kinematic
+# plant's velocity step at take-off shows as two samples of ≈ 16 g; a garbage accelerometer
+# (uniform over ±16 g per axis) exceeds 8 g in 93 % of its samples, so it is caught in ≈ 60 ms.
+IMU_RANGE_WINDOW = 10
+IMU_RANGE_MIN_OUT = 5
 _SOURCE_NAME = re.compile(r"^(imu|gps|baro)([1-9][0-9]*)$")
 
 
@@ -117,6 +123,8 @@ class NavigatorConfig:
     imu_timeout_s: float
     gps_timeout_s: float
     baro_timeout_s: float
+    imu_accel_max_mps2: float = math.inf
+    coast_accel_noise_density: float | None = None   # None: coast with the IMU's process noise
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> NavigatorConfig:
@@ -141,7 +149,15 @@ class NavigatorConfig:
             imu_timeout_s=float(params["EKF_IMU_TOUT"]),
             gps_timeout_s=float(params["EKF_GPS_TOUT"]),
             baro_timeout_s=float(params["EKF_BARO_TOUT"]),
+            imu_accel_max_mps2=float(params["EKF_IMU_ACC_MAX"]),
+            coast_accel_noise_density=float(params["EKF_CST_ACC_NSD"]),
         )
+
+    @property
+    def coast_accel_psd(self) -> float | None:
+        """The process PSD ((m/s²)²/Hz) of a prediction without an IMU: the unknown acceleration."""
+        density = self.coast_accel_noise_density
+        return None if density is None else density ** 2
 
     @property
     def kalman(self) -> KalmanConfig:
@@ -190,6 +206,9 @@ class _InstanceBook:
 
     last_counter: int | None = None
     last_fresh_rx_s: float = -math.inf
+    # IMU only: (time of validity, out of range) of the last IMU_RANGE_WINDOW fresh samples
+    out_of_range: deque[tuple[float, bool]] = field(default_factory=lambda: deque(maxlen=IMU_RANGE_WINDOW))
+    range_reported: bool = False   # the IMU range check has reported this instance (once)
 
 
 @dataclass(slots=True)
@@ -246,6 +265,19 @@ def _valid_imu(sample: ImuSample) -> bool:
     return _finite(sample.accel_mps2) and _finite(sample.gyro_rps)
 
 
+def _specific_force_mps2(sample: ImuSample) -> float:
+    fe, fn, fu = sample.accel_mps2
+    return math.sqrt(fe * fe + fn * fn + fu * fu)
+
+
+def _out_of_range(sample: ImuSample, limit_mps2: float) -> Innovation:
+    """The range check's report of an IMU whose specific force keeps exceeding the vehicle's
+    limit: a hard bound, not a statistical test, so its NIS is infinite and FDIR latches at once."""
+    accel = np.asarray(sample.accel_mps2, float)
+    return Innovation(f"imu{sample.instance}:acc", sample.t_s, accel, np.eye(3) * limit_mps2 ** 2,
+                      math.inf, 3, False)
+
+
 def _valid_baro(sample: BaroSample) -> bool:
     return math.isfinite(sample.alt_m)
 
@@ -263,10 +295,12 @@ class Navigator:
         self._output: int | None = None            # the output lane's GPS instance
         self._clock_s = -math.inf                  # time of the last input given to the lanes
         # (t_s, specific force) within the horizon
-        self._inputs: deque[tuple[float, tuple[float, float, float]]] = deque()
+        self._inputs: deque[tuple[float, tuple[float, float, float], float | None]] = deque()   # + the step's PSD
         self._baro_fused: deque[AxisMeasurement] = deque()   # selected-baro measurements within the horizon
         self._pending: list[GpsFix | BaroSample] = []  # waiting for the IMU clock to reach them
         self._solution: NavSolution | None = None
+        self._range_faults: list[Innovation] = []   # this tick's IMU samples beyond EKF_IMU_ACC_MAX
+        self._out_of_range: set[int] = set()         # IMU instances the range check found broken
 
     # -- FDIR's handles ---------------------------------------------------------------------
     def enable(self, source: str, enabled: bool) -> None:
@@ -304,6 +338,8 @@ class Navigator:
     # -- the tick -----------------------------------------------------------------------------
     def step(self, t_s: float, frames: SensorFrames) -> NavSolution:
         imu = self._fresh("imu", frames.imu, t_s, _valid_imu)
+        if imu:
+            self._range_check(imu)
         gps = self._fresh("gps", frames.gps, t_s, self._usable_fix)
         baro = self._fresh("baro", frames.baro, t_s, _valid_baro)
         selection = _Selection(self._select("imu", t_s), self._usable("gps", t_s), self._select("baro", t_s))
@@ -313,10 +349,40 @@ class Navigator:
             self._create_lanes(t_s, measurements)
         output = self._output_lane(selection)
         innovations = self._fuse_measurements(t_s, measurements, selection, output) if measurements else []
+        if self._range_faults:
+            innovations = self._range_faults + innovations
+            self._range_faults = []
         self._solution = self._solution_at(t_s, innovations, selection, output)
         return self._solution
 
     # -- 1. book-keeping ----------------------------------------------------------------------
+    def _range_check(self, imu: list[ImuSample]) -> None:
+        """Book each fresh IMU sample against EKF_IMU_ACC_MAX; an instance out of range in
+        IMU_RANGE_MIN_OUT of its last IMU_RANGE_WINDOW samples is reported once, as an
+        ``imu<i>:acc`` innovation of infinite NIS (FDIR's isolation then removes it). The samples
+        themselves are used until then: a single one out of range can be real (a velocity step)."""
+        limit = self.config.imu_accel_max_mps2
+        books = self._books["imu"]
+        for sample in imu:
+            book = books[sample.instance]
+            book.out_of_range.append((sample.t_s, _specific_force_mps2(sample) > limit))
+            if not book.range_reported and sum(out for _, out in book.out_of_range) >= IMU_RANGE_MIN_OUT:
+                book.range_reported = True
+                self._range_faults.append(_out_of_range(sample, limit))
+                self._take_back(sample.instance, next(t for t, out in book.out_of_range if out))
+
+    def _take_back(self, instance: int, since_t_s: float) -> None:
+        """Stop using IMU ``instance`` (as FDIR's isolation will) and replace every input since
+        its first out-of-range sample by the coast prediction, replayed in every lane."""
+        self._out_of_range.add(instance)
+        if since_t_s > self._clock_s + TIME_TOL_S:
+            return
+        psd = self.config.coast_accel_psd
+        self._inputs = deque((t, _COAST_FORCE, psd) if t >= since_t_s - TIME_TOL_S else (t, f, p)
+                             for t, f, p in self._inputs)
+        for lane in self._lanes.values():
+            lane.kf.rewrite_inputs(since_t_s, _COAST_FORCE, psd)
+
     def _usable_fix(self, fix: GpsFix) -> bool:
         return (fix.fix_type >= GPS_3D_FIX and fix.satellites >= self.config.gps_min_sats
                 and _finite(fix.pos_m) and _finite(fix.vel_mps)
@@ -343,6 +409,8 @@ class Navigator:
     def _usable(self, kind: SourceKind, t_s: float) -> tuple[int, ...]:
         """The healthy enabled instances of ``kind``, ascending."""
         timeout, disabled = self._timeout_s[kind], self._disabled[kind]
+        if kind == "imu" and self._out_of_range:
+            disabled = disabled | self._out_of_range
         usable = [inst for inst, book in self._books[kind].items()
                   if inst not in disabled and t_s - book.last_fresh_rx_s <= timeout]
         if len(usable) > 1:
@@ -359,20 +427,22 @@ class Navigator:
             if sample.instance == primary:
                 self._push_input(sample.t_s, sample.accel_mps2)
         if primary is None and self._clock_s < t_s - TIME_TOL_S:
-            self._push_input(t_s, _COAST_FORCE)  # coast: no IMU, assume zero acceleration
+            # coast: no IMU, assume zero acceleration, with the process noise of the unknown one
+            self._push_input(t_s, _COAST_FORCE, self.config.coast_accel_psd)
 
-    def _push_input(self, t_s: float, specific_force_mps2: tuple[float, float, float]) -> None:
+    def _push_input(self, t_s: float, specific_force_mps2: tuple[float, float, float],
+                    accel_psd: float | None = None) -> None:
         if t_s <= self._clock_s + TIME_TOL_S:
             return
         self._clock_s = t_s
         horizon_start = t_s - self.config.horizon_s - TIME_TOL_S
-        self._inputs.append((t_s, specific_force_mps2))
+        self._inputs.append((t_s, specific_force_mps2, accel_psd))
         while self._inputs[0][0] < horizon_start:
             self._inputs.popleft()
         while self._baro_fused and self._baro_fused[0].t_s < horizon_start:
             self._baro_fused.popleft()
         for lane in self._lanes.values():
-            lane.kf.push_imu(t_s, specific_force_mps2)
+            lane.kf.push_imu(t_s, specific_force_mps2, accel_psd)
 
     # -- 4. lanes -------------------------------------------------------------------------------
     def _ready_measurements(self, gps: list[GpsFix], baro: list[BaroSample]) -> list[GpsFix | BaroSample]:
@@ -400,8 +470,8 @@ class Navigator:
     def _new_lane(self, t_s: float, fix: GpsFix) -> _Lane:
         cfg = self.config
         kf = DelayedKalman(cfg.kalman)
-        for t_in, force in self._inputs:
-            kf.push_imu(t_in, force)
+        for t_in, force, psd in self._inputs:
+            kf.push_imu(t_in, force, psd)
         x0 = np.concatenate([np.asarray(fix.pos_m, float), np.asarray(fix.vel_mps, float)])
         var_h = max(cfg.init_pos_sd_m, fix.h_acc_m) ** 2
         var_v = max(cfg.init_pos_sd_m, fix.v_acc_m) ** 2

@@ -66,6 +66,11 @@ _PARAMS: tuple[ParamDef, ...] = (
     ParamDef("EKF2_NOAID_TOUT", 5.0, "s", 0.1, 60.0, "Longest dead-reckoning without position aiding"),
     ParamDef("EKF_POS_SD_MAX", 10.0, "m", 0.1, 1000.0, "Position 1-sigma above which the EKF is unhealthy"),
     ParamDef("EKF_VEL_SD_MAX", 3.0, "m/s", 0.1, 100.0, "Velocity 1-sigma above which the EKF is unhealthy"),
+    # IMU loss: the range check and the prediction without an IMU.
+    ParamDef("EKF_IMU_ACC_MAX", 78.5, "m/s^2", 5.0, 200.0,
+             "Largest specific force a healthy IMU can report on this vehicle (8 g); beyond it a sample is rejected"),
+    ParamDef("EKF_CST_ACC_NSD", 3.0, "m/s^2/sqrt(Hz)", 0.1, 50.0,
+             "Process-noise density of the zero-acceleration prediction used while no IMU is healthy"),
     ParamDef("EKF_IMU_TOUT", 0.05, "s", 0.005, 1.0, "An IMU silent for this long is not healthy"),
     ParamDef("EKF_GPS_TOUT", 0.5, "s", 0.1, 10.0, "A GPS without a usable fix for this long is not healthy"),
     ParamDef("EKF_BARO_TOUT", 0.2, "s", 0.02, 10.0, "A baro silent for this long is not healthy"),

@@ -31,14 +31,16 @@ watchdog   any               any      FD_WDG_MISSES missed         EMERGENCY (so
 heartbeat  any               gcs      GCS silent COM_DL_LOSS_T     NAV_DLL_ACT: 0 NONE, 2 RTL, 3 LAND
 heartbeat  any               radio    neighbour silent             NONE (formation drops it itself)
 any        any               gps      heartbeat or NIS             FAILOVER, ISOLATE, EMERGENCY
-any        any               imu      heartbeat or NIS             FAILOVER, EMERGENCY
+any        any               imu      heartbeat, NIS or range      FAILOVER, ISOLATE, EMERGENCY
 any        any               baro     heartbeat or NIS             FAILOVER, ISOLATE (GPS altitude)
 any        any               battery  battery monitor silent       FAILOVER, RTL (charge unknown)
 any        any               any      anything else                EMERGENCY
 =========  ================  =======  ==========================  ==================================
 
 So losing gps1 fails over to gps2, losing gps2 as well isolates GPS and declares EMERGENCY
-(the vehicle reaches SAFE_MODE); losing every IMU declares EMERGENCY.
+(the vehicle reaches SAFE_MODE); losing every IMU isolates the IMUs (the navigator then
+predicts on zero acceleration with its process noise inflated, EKF_CST_ACC_NSD, fused with GPS
+and baro, so the SAFE_MODE descent flies on the best remaining estimate) and declares EMERGENCY.
 
 Interface: :class:`ActionKind`, :class:`RecoveryAction` ``(kind, target)``,
 :class:`RecoveryRule`, :class:`RecoveryPolicy` (``rule_for(fault)``), :class:`RecoveryConfig`
@@ -128,7 +130,7 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
         RecoveryRule("heartbeat", None, "gcs", (config.dll_action,), "GCS link lost: NAV_DLL_ACT"),
         RecoveryRule("heartbeat", None, "radio", (A.NONE,), "neighbour silent: formation drops it"),
         RecoveryRule(None, None, "gps", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "GPS lost"),
-        RecoveryRule(None, None, "imu", (A.FAILOVER, A.EMERGENCY), "IMU lost"),
+        RecoveryRule(None, None, "imu", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "IMU lost: coast on GPS and baro"),
         RecoveryRule(None, None, "baro", (A.FAILOVER, A.ISOLATE), "baro lost: GPS altitude"),
         RecoveryRule(None, None, "battery", (A.FAILOVER, A.RTL), "battery monitor lost"),
         RecoveryRule(None, None, None, (A.EMERGENCY,), "unforeseen fault"),
