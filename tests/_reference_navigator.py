@@ -197,6 +197,7 @@ class _Epoch:
     x: np.ndarray
     P: np.ndarray
     events: list[Measurement | StateReset] = field(default_factory=list)
+    accel_psd: float | None = None   # the step's process PSD; None: the configured one
 
 
 Timing = Literal["stale", "ready", "future"]
@@ -220,7 +221,7 @@ class DelayedKalman:
         self.config = config
         self._epochs: list[_Epoch] = []
         self._n_fresh = 0   # epochs[:_n_fresh] hold their true posterior; the rest await replay
-        self._pre_init_inputs: list[tuple[float, np.ndarray]] = []
+        self._pre_init_inputs: list[tuple[float, np.ndarray, float | None]] = []
         # (F, Q) by step length: an IMU clock has a handful of distinct float steps, and
         # building F and Q was a third of the cost of a prediction. Same values, bit for bit.
         self._step_models: dict[float, tuple[np.ndarray, np.ndarray]] = {}
@@ -256,7 +257,7 @@ class DelayedKalman:
         last = self._epochs[-1]
         if t_s <= last.t_s:
             return last.x.copy(), last.P.copy()
-        return self._predict(last.x, last.P, last.accel_mps2, t_s - last.t_s)
+        return self._predict(last.x, last.P, last.accel_mps2, t_s - last.t_s, last.accel_psd)
 
     # -- inputs -------------------------------------------------------------------------
     def initialise(self, t_s: float, x0: np.ndarray, P0: np.ndarray) -> None:
@@ -265,24 +266,24 @@ class DelayedKalman:
         self._epochs = [_Epoch(t_s, first_accel, np.asarray(x0, float).copy(), np.asarray(P0, float).copy())]
         self._n_fresh = 1
         buffered, self._pre_init_inputs = self._pre_init_inputs, []
-        for t_in, accel in buffered:
+        for t_in, accel, psd in buffered:
             if t_in > t_s + TIME_TOL_S:
-                self._append_prediction(t_in, accel)
+                self._append_prediction(t_in, accel, psd)
         self._trim()
 
-    def push_imu(self, t_s: float, specific_force_mps2: np.ndarray) -> bool:
+    def push_imu(self, t_s: float, specific_force_mps2: np.ndarray, accel_psd: float | None = None) -> bool:
         """Predict to the sample's time with its acceleration over the step since the last one.
         Samples not newer than the estimate are ignored (returns False)."""
         accel = np.asarray(specific_force_mps2, dtype=float) - GRAVITY_MPS2
         if not self.initialised:
-            self._pre_init_inputs.append((t_s, accel))
+            self._pre_init_inputs.append((t_s, accel, accel_psd))
             horizon_start = t_s - self.config.horizon_s
-            self._pre_init_inputs = [(t, a) for t, a in self._pre_init_inputs if t >= horizon_start]
+            self._pre_init_inputs = [i for i in self._pre_init_inputs if i[0] >= horizon_start]
             return False
         if t_s <= self.t_s + TIME_TOL_S:
             return False
         self._refresh()
-        self._append_prediction(t_s, accel)
+        self._append_prediction(t_s, accel, accel_psd)
         self._trim()
         return True
 
@@ -324,19 +325,21 @@ class DelayedKalman:
         return True
 
     # -- the history ----------------------------------------------------------------------
-    def _predict(self, x: np.ndarray, P: np.ndarray, accel: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        model = self._step_models.get(dt_s)
+    def _predict(self, x: np.ndarray, P: np.ndarray, accel: np.ndarray, dt_s: float,
+                 accel_psd: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        model = self._step_models.get((dt_s, accel_psd))
         if model is None:
             if len(self._step_models) >= _MAX_STEP_MODELS:
                 self._step_models.clear()
-            model = self._step_models[dt_s] = (transition_matrix(dt_s), process_noise(dt_s, self.config.accel_psd))
+            psd = self.config.accel_psd if accel_psd is None else accel_psd
+            model = self._step_models[(dt_s, accel_psd)] = (transition_matrix(dt_s), process_noise(dt_s, psd))
         return propagate(x, P, accel, dt_s, *model)
 
-    def _append_prediction(self, t_s: float, accel: np.ndarray) -> None:
+    def _append_prediction(self, t_s: float, accel: np.ndarray, accel_psd: float | None = None) -> None:
         """Append the prediction to ``t_s``; the history must be fresh."""
         last = self._epochs[-1]
-        x, P = self._predict(last.x, last.P, accel, t_s - last.t_s)
-        self._epochs.append(_Epoch(t_s, accel, x, P))
+        x, P = self._predict(last.x, last.P, accel, t_s - last.t_s, accel_psd)
+        self._epochs.append(_Epoch(t_s, accel, x, P, accel_psd=accel_psd))
         self._n_fresh = len(self._epochs)
 
     def _trim(self) -> None:
@@ -365,8 +368,8 @@ class DelayedKalman:
         """Insert an epoch at ``t_s`` inside the step (epoch i−1, epoch i], same held input.
         Epoch i's stored posterior stays valid: F and Q compose exactly over a split step."""
         before, after = self._epochs[i - 1], self._epochs[i]
-        x, P = self._predict(before.x, before.P, after.accel_mps2, t_s - before.t_s)
-        self._epochs.insert(i, _Epoch(t_s, after.accel_mps2, x, P))
+        x, P = self._predict(before.x, before.P, after.accel_mps2, t_s - before.t_s, after.accel_psd)
+        self._epochs.insert(i, _Epoch(t_s, after.accel_mps2, x, P, accel_psd=after.accel_psd))
         self._n_fresh += 1   # the new epoch is fresh, and epoch i (now i+1) keeps its status
         return i
 
@@ -386,7 +389,7 @@ class DelayedKalman:
         last = len(self._epochs) - 1 if upto is None else min(upto, len(self._epochs) - 1)
         for k in range(self._n_fresh, last + 1):
             prev, epoch = self._epochs[k - 1], self._epochs[k]
-            x, P = self._predict(prev.x, prev.P, epoch.accel_mps2, epoch.t_s - prev.t_s)
+            x, P = self._predict(prev.x, prev.P, epoch.accel_mps2, epoch.t_s - prev.t_s, epoch.accel_psd)
             for event in epoch.events:
                 x, P = apply_event(x, P, event)
             epoch.x, epoch.P = x, P
@@ -445,6 +448,12 @@ class NavigatorConfig:
     imu_timeout_s: float
     gps_timeout_s: float
     baro_timeout_s: float
+    coast_accel_noise_density: float | None = None
+
+    @property
+    def coast_accel_psd(self) -> float | None:
+        d = self.coast_accel_noise_density
+        return None if d is None else d ** 2
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> NavigatorConfig:
@@ -469,6 +478,7 @@ class NavigatorConfig:
             imu_timeout_s=float(params["EKF_IMU_TOUT"]),
             gps_timeout_s=float(params["EKF_GPS_TOUT"]),
             baro_timeout_s=float(params["EKF_BARO_TOUT"]),
+            coast_accel_noise_density=float(params["EKF_CST_ACC_NSD"]),
         )
 
     @property
@@ -574,7 +584,7 @@ class Navigator:
         self._lanes: dict[int, _Lane] = {}
         self._output: int | None = None            # the output lane's GPS instance
         self._clock_s = -math.inf                  # time of the last input given to the lanes
-        self._inputs: deque[tuple[float, np.ndarray]] = deque()   # (t_s, specific force) within the horizon
+        self._inputs: deque[tuple[float, np.ndarray, float | None]] = deque()   # (t_s, specific force, PSD) within the horizon
         self._baro_fused: deque[Measurement] = deque()   # selected-baro measurements within the horizon
         self._pending: list[GpsFix | BaroSample] = []  # waiting for the IMU clock to reach them
         self._solution: NavSolution | None = None
@@ -658,20 +668,21 @@ class Navigator:
             if sample.instance == primary:
                 self._push_input(sample.t_s, np.asarray(sample.accel_mps2, dtype=float))
         if primary is None and self._clock_s < t_s - TIME_TOL_S:
-            self._push_input(t_s, GRAVITY_MPS2)  # coast: no IMU, assume zero acceleration
+            # coast: no IMU, assume zero acceleration, with the process noise of the unknown one
+            self._push_input(t_s, GRAVITY_MPS2, self.config.coast_accel_psd)
 
-    def _push_input(self, t_s: float, specific_force_mps2: np.ndarray) -> None:
+    def _push_input(self, t_s: float, specific_force_mps2: np.ndarray, accel_psd: float | None = None) -> None:
         if t_s <= self._clock_s + TIME_TOL_S:
             return
         self._clock_s = t_s
         horizon_start = t_s - self.config.horizon_s - TIME_TOL_S
-        self._inputs.append((t_s, specific_force_mps2))
+        self._inputs.append((t_s, specific_force_mps2, accel_psd))
         while self._inputs[0][0] < horizon_start:
             self._inputs.popleft()
         while self._baro_fused and self._baro_fused[0].t_s < horizon_start:
             self._baro_fused.popleft()
         for lane in self._lanes.values():
-            lane.kf.push_imu(t_s, specific_force_mps2)
+            lane.kf.push_imu(t_s, specific_force_mps2, accel_psd)
 
     # -- 4. lanes -------------------------------------------------------------------------------
     def _ready_measurements(self, gps: list[GpsFix], baro: list[BaroSample]) -> list[GpsFix | BaroSample]:
@@ -693,8 +704,8 @@ class Navigator:
     def _new_lane(self, t_s: float, fix: GpsFix) -> _Lane:
         cfg = self.config
         kf = DelayedKalman(cfg.kalman)
-        for t_in, force in self._inputs:
-            kf.push_imu(t_in, force)
+        for t_in, force, psd in self._inputs:
+            kf.push_imu(t_in, force, psd)
         x0 = np.concatenate([np.asarray(fix.pos_m, float), np.asarray(fix.vel_mps, float)])
         var_h = max(cfg.init_pos_sd_m, fix.h_acc_m) ** 2
         var_v = max(cfg.init_pos_sd_m, fix.v_acc_m) ** 2
