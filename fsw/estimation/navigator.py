@@ -26,8 +26,15 @@ Each tick, in order:
 2. Selection: the primary IMU, the selected GPS and the fused baro are each the lowest
    healthy enabled instance.
 3. Prediction of every lane with every fresh sample of the primary IMU (100 Hz). With no
-   healthy IMU the lanes coast to the tick time on zero acceleration and the solution is
-   unhealthy. The last ``EKF_HORIZON`` of inputs and of fused baro samples is kept, so a lane
+   healthy IMU the lanes coast to the tick time on zero acceleration, with the process noise
+   of the unknown acceleration (``EKF_CST_ACC_NSD``, 3 m/s²/√Hz: a GPS fix 0.1 s later then
+   allows ≈ 1 m/s of unmodelled velocity change, what a braking multirotor does), still fused
+   with GPS and baro; the solution is unhealthy (``no_imu``). IMU range check: an instance
+   whose specific force exceeds ``EKF_IMU_ACC_MAX`` (8 g) in ``IMU_RANGE_MIN_OUT`` (5) of its
+   last ``IMU_RANGE_WINDOW`` (10) samples is reported once as an ``imu<i>:acc`` innovation of
+   infinite NIS (FDIR latches NIS_IMU_ACC at once; its FAILOVER/ISOLATE disable the IMU), is
+   no longer selected, and its inputs since its first out-of-range sample are replaced in
+   every lane by the coast and replayed (:meth:`DelayedKalman.rewrite_inputs`). The last ``EKF_HORIZON`` of inputs and of fused baro samples is kept, so a lane
    created later starts with the same history as the others.
 4. Lane creation: a GPS instance without a lane gets one from its first usable fix
    (position and velocity, at its time of validity); the buffered IMU inputs and baro
