@@ -202,6 +202,9 @@ def test_one_broken_vehicle_leaves_the_swarm_flying(kind, flights):
             assert v["waypoints_reached"] == MISSION_WAYPOINTS, (kind, v["id"], v["waypoints_reached"])
     v1 = vehicles[BROKEN]
     expected = implied_state(flight)
+    mode_hung = kind.startswith(f"v{BROKEN}/task:hang:{MODE_GROUP_HZ}@")
+    if mode_hung and expected == "SAFE_MODE":
+        expected = "EMERGENCY"        # SAFE_MODE needs `mode`, which is hung (see MODE_GROUP_HZ)
     if expected is None:
         assert "SAFE_MODE" not in v1["states"], (kind, v1["states"], v1["faults"])
         assert v1["waypoints_reached"] == MISSION_WAYPOINTS, (kind, v1["waypoints_reached"], v1["faults"])
@@ -215,8 +218,8 @@ def test_one_broken_vehicle_leaves_the_swarm_flying(kind, flights):
         detect_by_s = max(1.0, misses / rate_hz + WATCHDOG_CHECK_S)
         wdg = [f for f in v1["faults"] if f["fault_id"] == "WDG_MISSED"]
         assert wdg and wdg[0]["t_s"] - FAULT_AT_S <= detect_by_s, (kind, v1["faults"])
-        assert expected == "SAFE_MODE", (kind, expected)
-        if rate_hz == MODE_GROUP_HZ:
+        assert expected == ("EMERGENCY" if mode_hung else "SAFE_MODE"), (kind, expected)
+        if mode_hung:
             # EMERGENCY latched at once; SAFE_MODE needs `mode`, which is hung: the ESCs stop the motors
             # ESC_TIMEOUT_S after the last fresh command and v1 falls where it hung.
             from simhost.dynamics.esc import ESC_TIMEOUT_S
