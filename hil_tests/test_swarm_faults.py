@@ -84,13 +84,10 @@ KINDS = fault_kinds()
 # Fixed in issue 8: the others colliding while a SAFE_MODE v1 stayed in their consensus graph (GPS lost,
 # 10 Hz and 1 Hz hangs: a vehicle out of formation now says so on the radio, fsw.guidance.mission_flight),
 # and a hung 100 Hz group flying its last thrust away (the ESC failsafe, simhost.dynamics.esc).
-_DEBRIS = "v1's SAFE_MODE descent has no obstacle avoidance: it carries its speed into obstacle 3 (33.6, 2.6, 11.2)"
 KNOWN_DEFECTS = {
-    "v1/gps:garbage:0@20": f"{_DEBRIS} at 23.9 s",
-    "v1/gps:wrong:0@20": f"{_DEBRIS} at 24.4 s",
-    "v1/accel:wrong:0@20": f"{_DEBRIS} at 23.9 s",
-    "v1/accel:garbage:0@20": ("v1 reaches SAFE_MODE at 20.15 s but its descent is flown on a navigation solution "
-                              "the garbage IMU corrupts: it flies off (1.7 km up within 45 s)"),
+    "v1/accel:wrong:0@20": ("a bias on both IMUs' accelerometers is blamed on GPS: both receivers fail their "
+                            "velocity NIS at 22.05 s, GPS is isolated and v1 dead-reckons on the biased IMU; "
+                            "2.5 m off in its estimate, its SAFE_MODE descent touches obstacle 3 at 24.35 s"),
 }
 
 
