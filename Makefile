@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test corridor bench golden clean
+.PHONY: run test corridor bench golden campaign clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,7 @@ corridor: $(STAMP)
 # Two workers, one test file each at a time (a file's tests share its fixed ports); then the
 # wall-clock tests alone, so that no other test's load stalls their real-time loops.
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime"
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign"
 	$(PY) -m pytest -q -m realtime
 
 clean:
@@ -29,6 +29,11 @@ clean:
 
 bench: $(STAMP)
 	$(PY) tools/bench.py
+
+# The whole fault matrices (every fault kind on one vehicle of the debris3d swarm): minutes, so not in make test,
+# which flies their smoke tier
+campaign: $(STAMP)
+	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
 
 # Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
 golden: $(STAMP)

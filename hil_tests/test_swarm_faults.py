@@ -91,9 +91,23 @@ KNOWN_DEFECTS = {
 }
 
 
+# `make test` flies these (one kind per defect the matrix found, ~1 minute); `make campaign` flies every kind
+# (39 flights, ~8 minutes on 2 cores: a campaign's own target, as the ground rules ask).
+SMOKE = ("v1/task:hang:50@20",       # defect 1: a silent vehicle on a 50 Hz tick
+         "v1/gps:off:0@20",          # a SAFE_MODE vehicle still on the radio (formation membership)
+         "v1/task:hang:100@20",      # the hung mode group (the ESC failsafe)
+         "v1/accel:garbage:0@20",    # no healthy IMU (coast on GPS and baro)
+         "v1/gps:garbage:0@20")      # SAFE_MODE's descent off the debris
+
+
 def _cases() -> list:
-    return [pytest.param(kind, marks=pytest.mark.xfail(strict=True, reason=KNOWN_DEFECTS[kind]))
-            if kind in KNOWN_DEFECTS else kind for kind in KINDS]
+    cases = []
+    for kind in KINDS:
+        marks = [] if kind in SMOKE else [pytest.mark.campaign]
+        if kind in KNOWN_DEFECTS:
+            marks.append(pytest.mark.xfail(strict=True, reason=KNOWN_DEFECTS[kind]))
+        cases.append(pytest.param(kind, marks=marks))
+    return cases
 
 
 def shortened_scenario():
@@ -142,10 +156,14 @@ def _motors_cut(runner) -> bool:
 
 
 @pytest.fixture(scope="module")
-def flights() -> dict[str, dict]:
+def flights(request) -> dict[str, dict]:
+    """The flights of the kinds selected in this session (all of them under `make campaign`), two at a time."""
+    selected = {item.callspec.params["kind"] for item in request.session.items
+                if item.module is request.module and hasattr(item, "callspec") and "kind" in item.callspec.params}
+    kinds = [kind for kind in KINDS if kind in selected]
     started, cpu_before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
-        results = {r["kind"]: r for r in pool.map(fly, KINDS)}
+        results = {r["kind"]: r for r in pool.map(fly, kinds)}
     cpu_s = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - cpu_before
     print(f"\n{len(results)} swarm flights in {time.perf_counter() - started:.1f} s wall, {cpu_s:.1f} s CPU")
     for r in results.values():
