@@ -324,13 +324,14 @@ def test_standby_loss_isolates_only_that_instance():
 
 
 def test_losing_every_imu_declares_emergency():
-    """imu1 silent → FAILOVER imu2; imu2 silent → EMERGENCY (no dead reckoning without an IMU)."""
+    """imu1 silent → FAILOVER imu2; imu2 silent → ISOLATE every IMU (the navigator coasts on GPS and baro)
+    and EMERGENCY: SAFE_MODE descends on that coast."""
     fm = manager()
     for imu in ("imu1", "imu2"):
         fm.register_sensor(imu, 0.004, 0.0)
     fm.beat("imu2", 2.08, 1)
     assert kinds(fm.check(2.1, {})) == [(FAILOVER, "imu2")]
-    assert kinds(fm.check(2.2, {})) == [(EMERGENCY, None)]
+    assert kinds(fm.check(2.2, {})) == [(ISOLATE, "imu"), (EMERGENCY, None)]
 
 
 def test_battery_low_returns_and_critical_lands():
