@@ -287,8 +287,6 @@ class World:
 
     def _deliver_radio(self, sent: dict[int, NeighborMsg]) -> list[tuple[NeighborMsg, ...]]:
         """What each vehicle receives on the next tick of the frames ``sent`` (by vehicle index) this tick."""
-        if not sent:
-            return [() for _ in self.vehicle_ids]
         return self.radio.deliver([sent[i] for i in sorted(sent)], self.plant.pos)
 
     def record_row(self, t: float, sensed: Sensed) -> None:
