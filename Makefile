@@ -19,10 +19,13 @@ corridor: $(STAMP)
 	$(VENV)/bin/fsil run scenarios/corridor2d.toml --json runs/corridor2d/summary.json --plot runs/corridor2d/trajectories.png
 
 # Two workers, one test file each at a time (a file's tests share its fixed ports); then the
-# wall-clock tests alone, so that no other test's load stalls their real-time loops.
+# wall-clock tests, after the rest, so that no CPU-bound test's load stalls their real-time loops. They
+# are mostly waiting (two real-time flights of a minute each, under half a core each), so two run at once:
+# one test per work unit, handed out in collection order (hil_tests first), so the two flights start
+# together, one on each worker.
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign"
-	$(PY) -m pytest -q -m realtime
+	$(PY) -m pytest -q -n 2 --dist loadgroup -m realtime hil_tests tests
 
 clean:
 	rm -rf runs .pytest_cache
@@ -30,10 +33,11 @@ clean:
 bench: $(STAMP)
 	$(PY) tools/bench.py
 
-# The whole fault matrices (every fault kind on one vehicle of the debris3d swarm): minutes, so not in make test,
-# which flies their smoke tier
+# The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every fault kind on one
+# vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the winds of more seeds
 campaign: $(STAMP)
 	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
+	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py
 
 # Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
 golden: $(STAMP)

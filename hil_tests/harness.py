@@ -29,6 +29,16 @@ def summary_without_wall_clock(path) -> dict:
     return without_wall_clock(json.loads(Path(path).read_text()))
 
 
+GOLDEN_DIR = Path(__file__).resolve().parent.parent / "tests" / "golden"
+
+
+def golden_summary(case: str) -> dict:
+    """The stored golden summary ``tests/golden/<case>.json`` (already without its wall-clock fields).
+    ``tests/test_golden_memory.py`` and ``hil_tests/test_golden_bus.py`` prove that the code flies it, so
+    a test that needs that flight compares with the file instead of flying it again."""
+    return json.loads((GOLDEN_DIR / f"{case}.json").read_text())
+
+
 class Flight:
     def __init__(self, scenario: str = "scenarios/mission_single.toml", *,
                  faults: Iterable[str | FaultSpec] = (), seed: int | None = None,

@@ -3,22 +3,20 @@ import json
 
 import pytest
 
-from harness import summary_without_wall_clock as _summary
+from harness import golden_summary, summary_without_wall_clock as _summary
 from simhost.cli import main
 
 
 def test_mission_over_the_bus_flies_like_the_direct_one(tmp_path):
     """mission_single over virtual CAN buses passes its checks through the same flight phases, at the same ticks,
-    as in memory (the values differ only by the ICD's resolution), and two bus runs agree bit for bit."""
-    direct, bus_a, bus_b = tmp_path / "direct.json", tmp_path / "a.json", tmp_path / "b.json"
+    as in memory (the values differ only by the ICD's resolution). The bus flight is the golden one
+    (mission_single_seed1_bus, flown bit for bit by test_golden_bus)."""
+    direct = tmp_path / "direct.json"
     assert main(["run", "scenarios/mission_single.toml", "--quiet", "--json", str(direct)]) == 0
-    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(bus_a)]) == 0
-    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(bus_b)]) == 0
-    d, a, b = _summary(direct), _summary(bus_a), _summary(bus_b)
-    assert a == b
+    d, bus = _summary(direct), golden_summary("mission_single_seed1_bus")
     transitions = lambda s: [(e["t_s"], e["data"]["dst"]) for e in s["events"] if e["kind"] == "transition"]
-    assert transitions(a) == transitions(d)
-    assert a["vehicles"][0]["states"][-1] == "IDLE" and a["vehicles"][0]["faults"] == []
+    assert transitions(bus) == transitions(d)
+    assert bus["passed"] and bus["vehicles"][0]["states"][-1] == "IDLE" and bus["vehicles"][0]["faults"] == []
 
 
 def test_kinematic_plant_is_refused_on_the_bus(capsys):
@@ -31,31 +29,6 @@ def test_kinematic_plant_is_refused_across_processes(capsys):
     """corridor2d with --fsw-process is refused the same way (exit 2, naming --fsw-process), not a traceback."""
     assert main(["run", "scenarios/corridor2d.toml", "--quiet", "--fsw-process"]) == 2
     assert "--fsw-process" in capsys.readouterr().err
-
-
-def test_debris3d_across_processes_equals_the_one_process_run(tmp_path):
-    """debris3d (7 vehicles, seed 1) with one `python -m fsw` per vehicle over a socketcand hub gives the same
-    summary, bit for bit, as the same lockstep over virtual buses in one process: every frame, SYNC and ACK,
-    the radio and the operator's commands cross in the same order."""
-    one, many = tmp_path / "one.json", tmp_path / "many.json"
-    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--bus", "virtual", "--json", str(one)]) == 0
-    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--fsw-process", "--json", str(many)]) == 0
-    a, b = _summary(one), _summary(many)
-    assert a == b
-    assert all(v["waypoints_reached"] == v["waypoints_total"] for v in a["vehicles"])
-
-
-def test_a_software_hang_crosses_the_rig_link(tmp_path):
-    """task:hang:50@30 reaches the flight software in its own process through the rig link: the watchdog
-    sends it to SAFE_MODE exactly as in one process (the same summary)."""
-    one, many = tmp_path / "one.json", tmp_path / "many.json"
-    fault = ["--fault", "task:hang:50@30"]
-    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(one)] + fault) == 1
-    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--fsw-process", "--json", str(many)] + fault) == 1
-    a, b = _summary(one), _summary(many)
-    assert a == b
-    assert "SAFE_MODE" in a["vehicles"][0]["states"]
-    assert a["vehicles"][0]["first_fault"]["fault_id"].startswith("WDG")
 
 
 def test_candump_of_a_run_has_every_sync_and_ack(tmp_path):
@@ -84,22 +57,21 @@ def test_a_rigs_own_socketcand_server_by_configuration_alone(tmp_path):
     """`--fsw-process --can socketcand:127.0.0.1:PORT:rig{N}` flies over a socketcand server the rig
     already runs (a SocketcandHub standing in for the daemon, serving channel rig0) instead of a
     private hub: every frame of the flight crosses that server (its counters: more than one SYNC, one
-    ACK and one IMU frame per tick), and the summary equals the in-process --bus virtual one."""
+    ACK and one IMU frame per tick), and the summary equals the in-process --bus virtual one (the golden mission_single_seed1_bus)."""
     from simhost.can.socketcand_hub import SocketcandHub
 
     daemon = SocketcandHub("127.0.0.1", 0, ["rig0"])
     port = daemon.start()
-    one, rig = tmp_path / "one.json", tmp_path / "rig.json"
+    rig = tmp_path / "rig.json"
     try:
         assert main(["run", "scenarios/mission_single.toml", "--quiet", "--fsw-process", "--json", str(rig),
                      "--can", f"socketcand:127.0.0.1:{port}:rig{{N}}"]) == 0
         frames = daemon.stats().frames_received
     finally:
         daemon.stop()
-    assert main(["run", "scenarios/mission_single.toml", "--quiet", "--bus", "virtual", "--json", str(one)]) == 0
     ticks = round(json.loads(rig.read_text())["sim_time_s"] / 0.01)
     assert frames > 3 * ticks
-    assert _summary(one) == _summary(rig)
+    assert _summary(rig) == golden_summary("mission_single_seed1_bus")
 
 
 @pytest.mark.parametrize("args, reason", [

@@ -2,16 +2,19 @@
 
 50 nominal flights of mission_single, the wind (and every sensor's noise) varied by seed,
 must raise zero faults. The test prints the largest windowed-NIS/threshold ratio any of
-them reached, the margin the Kalman-innovation detector keeps.
+them reached, the margin the Kalman-innovation detector keeps. ``make test`` flies the first
+ten seeds (about 15 CPU-seconds); ``make campaign`` all fifty.
 """
 import os
 from concurrent.futures import ProcessPoolExecutor
+
+import pytest
 
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
 from simhost.sinks.summary import build_summary
 
-SEEDS = range(1, 51)
+SEEDS = {"smoke": range(1, 11), "campaign": range(1, 51)}
 
 
 def fly(seed: int) -> dict:
@@ -21,10 +24,12 @@ def fly(seed: int) -> dict:
             "passed": s["passed"]}
 
 
-def test_fifty_nominal_flights_raise_no_fault():
-    """Seeds 1–50: no fault of any detector, every flight back on the ground in IDLE."""
+@pytest.mark.parametrize("tier", ["smoke", pytest.param("campaign", marks=pytest.mark.campaign)])
+def test_nominal_flights_raise_no_fault(tier):
+    """Seeds 1–10 (1–50 in the campaign): no fault of any detector, every flight back on the ground in IDLE,
+    every windowed NIS under its threshold."""
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
-        runs = list(pool.map(fly, SEEDS))
+        runs = list(pool.map(fly, SEEDS[tier]))
     worst = max(runs, key=lambda r: r["nis"])
     print(f"\nlargest windowed NIS / threshold over {len(runs)} flights: {worst['nis']:.3f} (seed {worst['seed']})")
     faulty = [(r["seed"], [f["fault_id"] + " " + f["source"] for f in r["faults"]]) for r in runs if r["faults"]]

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from harness import summary_without_wall_clock
 from simhost.cli import main
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
@@ -34,7 +33,8 @@ def test_debris3d_obstacles_are_close_enough_to_matter(debris3d):
     assert min(v["min_obstacle_clearance_m"] for v in s["vehicles"]) < 1.0
 
 
-@pytest.mark.parametrize("seed", [2, 3, 4, 5])
+# make test flies seed 2 here (and seeds 1 and 7 in the golden summaries, which pass); make campaign the others.
+@pytest.mark.parametrize("seed", [2] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in (3, 4, 5)])
 def test_debris3d_passes_in_other_winds(seed):
     """The flagship is not tuned to one seed: it passes in the winds of other seeds too."""
     s = build_summary(LockstepRunner(load_scenario("scenarios/debris3d.toml"), seed=seed).run())
@@ -50,20 +50,16 @@ def test_corridor2d_reaches_its_goal_without_contact():
     assert v["min_wall_clearance_m"] > 0 and v["min_obstacle_clearance_m"] > 0
 
 
-
-
-def test_same_seed_same_summary_bit_for_bit(tmp_path):
-    """Two runs with one seed give the same JSON apart from the wall-clock fields."""
-    a, b = tmp_path / "a.json", tmp_path / "b.json"
-    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--json", str(a)]) == 0
-    assert main(["run", "scenarios/debris3d.toml", "--quiet", "--json", str(b)]) == 0
-    assert summary_without_wall_clock(a) == summary_without_wall_clock(b)
-
-
+# Same seed, same summary, bit for bit: the golden summaries (tests/test_golden_memory.py) fly each seed in a
+# fresh process against the stored file, a stronger check than two runs in one process.
 def test_another_seed_gives_other_wind(debris3d):
-    """A different seed draws a different wind history (and so a different flight)."""
+    """A different seed draws a different wind history (and so a different flight): its first 5 s suffice."""
     rec1, _ = debris3d
-    rec2 = LockstepRunner(load_scenario("scenarios/debris3d.toml"), seed=99).run()
+    other = LockstepRunner(load_scenario("scenarios/debris3d.toml"), seed=99)
+    other.start()
+    while other.step() and other.t_s < 5.0:
+        pass
+    rec2 = other.finish()
     n = min(rec1.n, rec2.n)
     assert not np.allclose(rec1["wind_mps"][:n], rec2["wind_mps"][:n])
     assert not np.allclose(rec1["pos_m"][:n], rec2["pos_m"][:n])

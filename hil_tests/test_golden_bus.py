@@ -8,7 +8,10 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "golden"))
 import golden  # noqa: E402
 
-BUS = [name for name, case in golden.CASES.items() if case.transport == "bus"]
+# Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) is flown only across
+# processes, at seed 7 only in one process; the short mission_single cases both ways.
+ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name != "debris3d_seed1_bus"]
 
 
 @pytest.mark.parametrize("name", BUS)
@@ -18,9 +21,10 @@ def test_virtual_bus_flight_equals_its_golden_summary(name):
     assert golden.fly(case) == golden.stored(case)
 
 
-@pytest.mark.parametrize("name", ["mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"])
+@pytest.mark.parametrize("name", ACROSS_PROCESSES)
 def test_fsw_process_flight_equals_the_bus_golden_summary(name):
-    """--fsw-process (python -m fsw per vehicle over a socketcand hub) gives the --bus virtual summary; the
-    rate-group hang crosses the rig link and lands on the same tick."""
+    """--fsw-process (python -m fsw per vehicle over a socketcand hub) gives the --bus virtual summary: for
+    debris3d's seven processes every frame, SYNC and ACK, the radio and the operator's commands cross in the
+    same order as in one process; the rate-group hang crosses the rig link and lands on the same tick."""
     case = golden.CASES[name]
     assert golden.fly(case, fsw_process=True) == golden.stored(case)
