@@ -25,7 +25,10 @@ DEFAULT_ORIGIN_LLA: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
 
 GuidanceLaw = Literal["apf3d", "apf2d"]
 ControlLaw = Literal["lqr", "velocity"]
-ActuatorMode = Literal["thrust", "velocity"]
+ActuatorMode = Literal["thrust", "velocity", "motors"]
+# What the flight software flies (the launch configuration says which): the point mass takes a thrust
+# vector (or a velocity set-point); the X quad takes four motor commands from the 6-DOF control chain.
+Airframe = Literal["point_mass", "quad_x"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +78,7 @@ class VehicleConfig:
     obstacles: tuple[SphereObstacle, ...] = ()
     corridor: Corridor | None = None
     recovery: tuple[RecoveryRuleSpec, ...] | None = None   # None: the flight software's default policy
+    airframe: Airframe = "point_mass"
 
     @property
     def is_leader(self) -> bool:
@@ -115,7 +119,10 @@ class ActuatorCmd:
     ``mode == "thrust"``: ``value`` is the total thrust vector in newtons (ENU),
     hover trim included (m·g up at hover), for the point-mass plant. ``mode ==
     "velocity"``: ``value`` is a velocity set-point in m/s (ENU), for an ideal inner
-    loop (the 2-D corridor). Zero in either mode means motors stopped.
+    loop (the 2-D corridor). ``mode == "motors"``: ``value`` is the four motor commands
+    of an X quad, each in [0, 1] (the fraction of full rotor speed), in PX4's quad-X order
+    (1 front right, 2 rear left, 3 front left, 4 rear right; fsw.control.mixer). Zero in
+    any mode means motors stopped.
 
     ``seq`` is the freshness sequence: the actuate member advances it by one each time it runs
     and computes a command, so a stale command re-sent by a hung flight software keeps its
@@ -186,6 +193,17 @@ class BatterySample:
 
 
 @dataclass(frozen=True, slots=True)
+class MagSample:
+    """One magnetometer frame: the magnetic field in the body frame (FLU), gauss. The 6-DOF vehicle
+    carries one; the point mass none."""
+
+    instance: int
+    t_s: float
+    counter: int
+    field_gauss: Vec3
+
+
+@dataclass(frozen=True, slots=True)
 class SensorFrames:
     """The sensor frames that arrived since the previous tick, each tuple in arrival order."""
 
@@ -193,6 +211,7 @@ class SensorFrames:
     gps: tuple[GpsFix, ...] = ()
     baro: tuple[BaroSample, ...] = ()
     battery: tuple[BatterySample, ...] = ()
+    mag: tuple[MagSample, ...] = ()
 
 
 # -- Per-tick traffic ------------------------------------------------------------------------

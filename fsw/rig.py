@@ -197,5 +197,5 @@ def config_from_json(text: str) -> tuple[VehicleConfig, dict[str, float]]:
         vehicle_id=c["vehicle_id"], leader_id=c["leader_id"],
         waypoints_m=tuple(tuple(w) for w in c["waypoints_m"]), guidance=c["guidance"], control=c["control"],
         formation_offsets_m=tuple((vid, tuple(off)) for vid, off in c["formation_offsets_m"]),
-        obstacles=obstacles, corridor=corridor, recovery=recovery)
+        obstacles=obstacles, corridor=corridor, recovery=recovery, airframe=c["airframe"])
     return config, {k: float(v) for k, v in doc["params"].items()}

@@ -51,7 +51,12 @@ class Served:
 
     def stop(self) -> tuple[int, str]:
         self.proc.send_signal(signal.SIGTERM)
-        out, _ = self.proc.communicate(timeout=60)
+        try:
+            out, _ = self.proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()          # or its ports stay taken and every later test fails on them
+            out, _ = self.proc.communicate()
+            raise AssertionError("fsil serve did not stop within 60 s of SIGTERM:\n" + "".join(self.lines) + out)
         return self.proc.returncode, "".join(self.lines) + out
 
     def summary(self) -> dict:

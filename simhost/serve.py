@@ -20,6 +20,7 @@ script runs only if ``[serve] autostart = true``.
 from __future__ import annotations
 
 import signal
+import socket
 import threading
 from dataclasses import dataclass
 from typing import Callable
@@ -57,23 +58,67 @@ class ServeResult:
     max_lateness_s: float             # wall seconds
 
 
-class _StopFlag:
-    """Set by SIGINT/SIGTERM (restored afterwards) or by a caller in another thread."""
+class StopOnSignal:
+    """Set ``event`` on SIGINT or SIGTERM while installed (the handlers restored afterwards); a caller in
+    another thread may set it too.
 
-    def __init__(self) -> None:
-        self.event = threading.Event()
+    The handler itself never touches ``event``: a Python signal handler runs in the main thread between
+    two bytecodes, possibly while that thread is inside ``event.wait()`` holding the event's lock, and
+    ``Event.set()`` there waits for that lock for ever (seen: a paced serve deaf to SIGTERM). Instead the
+    interpreter's C-level handler writes the signal's number to a wakeup socket
+    (:func:`signal.set_wakeup_fd`, async-signal-safe) and a watcher thread sets the event.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, event: threading.Event | None = None) -> None:
+        self.event = event if event is not None else threading.Event()
         self._saved: dict[int, object] = {}
+        self._saved_wakeup_fd = -1
+        self._sockets: tuple[socket.socket, socket.socket] | None = None
+        self._watcher: threading.Thread | None = None
 
     def install(self) -> None:
         if threading.current_thread() is not threading.main_thread():
             return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._saved[sig] = signal.signal(sig, lambda *_: self.event.set())
+        reader, writer = socket.socketpair()
+        writer.setblocking(False)
+        self._sockets = (reader, writer)
+        self._saved_wakeup_fd = signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
+        for sig in self.SIGNALS:
+            self._saved[sig] = signal.signal(sig, _noted)
+        self._watcher = threading.Thread(target=self._watch, args=(reader,), name="serve-stop-signal", daemon=True)
+        self._watcher.start()
+
+    def _watch(self, reader: socket.socket) -> None:
+        wanted = {int(sig) for sig in self.SIGNALS}
+        while True:
+            try:
+                numbers = reader.recv(64)
+            except OSError:
+                return
+            if not numbers:          # restore() closed the writer
+                return
+            if wanted & set(numbers):
+                self.event.set()
 
     def restore(self) -> None:
+        if self._sockets is None:
+            return
         for sig, handler in self._saved.items():
             signal.signal(sig, handler)
         self._saved.clear()
+        signal.set_wakeup_fd(self._saved_wakeup_fd)
+        reader, writer = self._sockets
+        writer.close()
+        if self._watcher is not None:
+            self._watcher.join(timeout=1.0)
+        reader.close()
+        self._sockets, self._watcher = None, None
+
+
+def _noted(signum: int, frame: object) -> None:
+    """The Python-level handler of a signal that StopOnSignal's wakeup socket carries: nothing to do here."""
 
 
 def serve(case: Case | Scenario, options: ServeOptions, announce: Callable[[str], None] = print,
@@ -85,9 +130,8 @@ def serve(case: Case | Scenario, options: ServeOptions, announce: Callable[[str]
     served = (case if isinstance(case, Case) else Case.of(case)).for_serve(options.duration_s)
     scenario = served.scenario
     mavlink = MavlinkOptions(scenario.origin_lla, options.gcs_port_base, options.bind_port_base)
-    flag = _StopFlag()
-    stop_event = stop if stop is not None else flag.event
-    flag.event = stop_event
+    flag = StopOnSignal(stop)
+    stop_event = flag.event
     if options.clock == "wall":
         return _free_running(served, options, mavlink, flag, announce, sinks)
     pacing = Paced(options.speed, stop_event)
@@ -118,7 +162,7 @@ def _announce_links(scenario: Scenario, options: ServeOptions, announce: Callabl
                  f"-> 127.0.0.1:{options.gcs_port_base + vid}")
 
 
-def _free_running(served: Case, options: ServeOptions, mavlink: MavlinkOptions, flag: _StopFlag,
+def _free_running(served: Case, options: ServeOptions, mavlink: MavlinkOptions, flag: StopOnSignal,
                   announce: Callable[[str], None], sinks: SinkSet | None) -> ServeResult:
     """Free-running flight computers (``--clock wall``): the simulator on the wall clock at x1."""
     from simhost.freerun import FreeRunner, FreeRunOptions      # the free-running loop, only when asked for
