@@ -325,6 +325,10 @@ class Telemetry:
     gps_fix_type: int = 0                   # the aiding GPS's fix (0 none, 3 3-D, 6 RTK fixed)
     gps_satellites: int = 0
     sensors_healthy: tuple[tuple[str, bool], ...] = ()   # ("imu", ok), ("baro", ok), ("gps", ok)
+    # The 6-DOF vehicle (airframe quad_x) only; None or empty for the point mass, which has no attitude:
+    attitude_q: tuple[float, float, float, float] | None = None   # estimate, (w, x, y, z) body FLU → world ENU
+    body_rates_rps: Vec3 | None = None                             # estimated body rates (FLU, rad/s, bias removed)
+    motor_outputs: tuple[float, ...] = ()                          # the mixer's four commands in [0, 1] (quad-X order)
 
 
 @dataclass(frozen=True, slots=True)
