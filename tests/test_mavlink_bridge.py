@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import socket
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -126,3 +127,30 @@ def test_failure_requests_are_checked_against_mavlinks_enums(rig):
     (request,) = bridge.take_failure_requests()
     assert (request.unit, request.type, request.instance) == (4, 1, 0)
     assert bridge.take_failure_requests() == ()
+
+
+def test_the_6dof_telemetry_reaches_the_wire_and_the_point_mass_sends_none_of_it(rig):
+    """A tick of the 6-DOF vehicle (level, nose east, motors at 0.5) sends ATTITUDE yaw +90° in NED,
+    ATTITUDE_QUATERNION and SERVO_OUTPUT_RAW at 1500 µs; a point-mass tick (no attitude, no motors) sends
+    ATTITUDE only."""
+    station, bridge = rig
+    quad = replace(_telemetry("CRUISE"), attitude_q=(1.0, 0.0, 0.0, 0.0), body_rates_rps=(0.0, 0.0, 0.0),
+                   motor_outputs=(0.5, 0.5, 0.5, 0.5))
+    bridge.after_tick(0.0, FswOutputs(ActuatorCmd("motors", np.full(4, 0.5)), None, quad, (), ()))
+    msgs = station.read(0.2)
+    (att,) = [m for m in msgs if m.get_type() == "ATTITUDE"]
+    assert att.yaw == pytest.approx(np.pi / 2) and (att.roll, att.pitch) == pytest.approx((0.0, 0.0), abs=1e-7)
+    assert [m.get_type() for m in msgs].count("ATTITUDE_QUATERNION") == 1
+    (raw,) = [m for m in msgs if m.get_type() == "SERVO_OUTPUT_RAW"]
+    assert (raw.servo1_raw, raw.servo4_raw) == (1500, 1500)
+
+    station2 = Station()
+    bridge2 = MavlinkBridge(1, ParamStore(), ORIGIN, gcs_port=station2.port, bind_port=0)
+    try:
+        bridge2.after_tick(0.0, _outputs(_telemetry("CRUISE")))
+        kinds = [m.get_type() for m in station2.read(0.2)]
+        assert "ATTITUDE" in kinds
+        assert not {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ACTUATOR_OUTPUT_STATUS"} & set(kinds)
+    finally:
+        bridge2.close()
+        station2.sock.close()

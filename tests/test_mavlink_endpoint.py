@@ -8,6 +8,7 @@ client reads with a timeout.
 from __future__ import annotations
 
 import math
+import random
 import socket
 import struct
 import time
@@ -17,7 +18,8 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.mavlink import modes
+from fsw import quaternion as quat
+from fsw.mavlink import frames, modes
 from fsw.mavlink.endpoint import KEEPALIVE_S, MavlinkEndpoint, VehicleSnapshot, thrust_attitude
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
 from fsw.params import ParamStore
@@ -802,3 +804,232 @@ def test_param_set_of_a_launch_only_parameter_says_it_applies_at_the_next_launch
     assert of_type(msgs, "STATUSTEXT")[0].text == "EKF2_BARO_NOISE: applies at the next launch"
     msgs = exchange(client, endpoint, client.mav.param_set_encode(1, 1, b"FD_LIM_TTRI", 2.0, 9))
     assert of_type(msgs, "STATUSTEXT") == [] and len(of_type(msgs, "PARAM_VALUE")) == 2
+
+
+# ---- the 6-DOF vehicle: attitude, body rates, motor outputs -----------------------------------
+DEG = math.pi / 180.0
+EAST, NORTH, UP = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+
+
+def _ned_of_enu(v):
+    return (v[1], v[0], -v[2])
+
+
+def test_level_facing_east_in_enu_is_yaw_plus_90_in_ned():
+    """The identity attitude in ENU/FLU has its nose east: in NED that is yaw +90° (from north, clockwise),
+    level, and q_NED_FRD is 90° about down."""
+    q = frames.quat_ned_frd(quat.IDENTITY)
+    assert q == pytest.approx((math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)), abs=1e-15)
+    assert frames.euler_zyx(q) == pytest.approx((0.0, 0.0, 90.0 * DEG), abs=1e-12)
+
+
+def test_level_facing_north_is_yaw_0_and_west_is_yaw_minus_90():
+    """Turned 90° left of east (ENU yaw +90°) the nose points north: NED yaw 0; turned 180° it points west:
+    NED yaw −90°; turned 90° right (ENU −90°) it points south: NED yaw ±180°."""
+    facing = lambda yaw_enu: frames.euler_zyx(frames.quat_ned_frd(quat.from_axis_angle(UP, yaw_enu)))[2]
+    assert facing(90.0 * DEG) == pytest.approx(0.0, abs=1e-12)
+    assert facing(180.0 * DEG) == pytest.approx(-90.0 * DEG)
+    assert abs(facing(-90.0 * DEG)) == pytest.approx(180.0 * DEG)
+
+
+def test_nose_up_in_flu_is_positive_pitch_in_frd():
+    """Facing east with the nose raised 10° (body x has an upward component), MAVLink reads pitch +10°,
+    roll 0, yaw +90°."""
+    q = quat.from_axis_angle(NORTH, -10.0 * DEG)        # about ENU north, negative: x (east) tilts up
+    assert quat.rotate(q, (1.0, 0.0, 0.0))[2] == pytest.approx(math.sin(10.0 * DEG))
+    roll, pitch, yaw = frames.euler_zyx(frames.quat_ned_frd(q))
+    assert (roll, pitch, yaw) == pytest.approx((0.0, 10.0 * DEG, 90.0 * DEG), abs=1e-12)
+
+
+def test_right_wing_down_is_positive_roll():
+    """Facing east with the right wing (body −y) 20° down, MAVLink reads roll +20°, pitch 0, yaw +90°."""
+    q = quat.from_axis_angle(EAST, 20.0 * DEG)
+    assert quat.rotate(q, (0.0, -1.0, 0.0))[2] == pytest.approx(-math.sin(20.0 * DEG))
+    assert frames.euler_zyx(frames.quat_ned_frd(q)) == pytest.approx((20.0 * DEG, 0.0, 90.0 * DEG), abs=1e-12)
+
+
+def test_yaw_rate_to_the_left_is_negative_yawspeed_and_nose_up_rate_positive_pitchspeed():
+    """A yaw to the left (FLU +z, 0.5 rad/s) is −0.5 rad/s about FRD's down axis; a nose-up pitch rate
+    (FLU −y, 0.3 rad/s) is +0.3 about FRD's right axis; the roll rate keeps its sign (right wing down both)."""
+    assert frames.rates_frd((0.0, 0.0, 0.5)) == (0.0, -0.0, -0.5)
+    assert frames.rates_frd((0.0, -0.3, 0.0))[1] == pytest.approx(0.3)
+    assert frames.rates_frd((0.2, 0.0, 0.0))[0] == 0.2
+
+
+def test_ned_frd_quaternion_rotates_frd_vectors_as_the_enu_flu_one_does():
+    """For arbitrary attitudes, an FRD body vector rotated by q_NED_FRD equals the same physical vector taken
+    FRD -> FLU, rotated by q_ENU_FLU and written in NED; and the Euler angles agree with
+    fsw.quaternion.to_euler_ned (its independent derivation from the ENU/FLU angles)."""
+    rng = random.Random(5)
+    for _ in range(50):
+        q_enu = quat.normalize(tuple(rng.gauss(0.0, 1.0) for _ in range(4)))
+        q_ned = frames.quat_ned_frd(q_enu)
+        assert q_ned[0] >= 0.0 and math.fsum(c * c for c in q_ned) == pytest.approx(1.0)
+        v_frd = tuple(rng.uniform(-1.0, 1.0) for _ in range(3))
+        v_flu = (v_frd[0], -v_frd[1], -v_frd[2])
+        assert quat.rotate(q_ned, v_frd) == pytest.approx(_ned_of_enu(quat.rotate(q_enu, v_flu)), abs=1e-12)
+        roll, pitch, yaw = frames.euler_zyx(q_ned)
+        ref = quat.to_euler_ned(q_enu)
+        assert (roll, pitch) == pytest.approx(ref[:2], abs=1e-9)
+        assert math.cos(yaw - ref[2]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_bad_quaternion_is_refused_by_name():
+    """A NaN or zero quaternion cannot be converted: ValueError naming the quaternion."""
+    for bad in ((math.nan, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)):
+        with pytest.raises(ValueError, match="attitude quaternion"):
+            frames.quat_ned_frd(bad)
+
+
+QUAD_Q = quat.from_euler_enu(5.0 * DEG, -8.0 * DEG, 30.0 * DEG)     # right wing 5° down, nose 8° up, 60° NED
+
+
+def _quad(snap: VehicleSnapshot, **kw) -> VehicleSnapshot:
+    fields = dict(attitude_q=QUAD_Q, body_rates_rps=(0.1, -0.2, 0.3), motor_outputs=(0.0, 0.25, 0.5, 1.0))
+    fields.update(kw)
+    return replace(snap, **fields)
+
+
+def test_attitude_of_the_6dof_vehicle_in_ned_frd(rig):
+    """ATTITUDE carries the quaternion's angles and rates in NED/FRD: roll +5°, pitch +8° (nose up),
+    yaw 60° (ENU 30° from east is 60° from north), rollspeed 0.1, pitchspeed +0.2, yawspeed −0.3 rad/s."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap, thrust_enu_n=None)
+    endpoint.update(0.0)
+    (att,) = of_type(client.drain(), "ATTITUDE")
+    assert (att.roll, att.pitch, att.yaw) == pytest.approx((5.0 * DEG, 8.0 * DEG, 60.0 * DEG), abs=1e-6)
+    assert (att.rollspeed, att.pitchspeed, att.yawspeed) == pytest.approx((0.1, 0.2, -0.3), abs=1e-7)
+
+
+def test_attitude_quaternion_is_the_ned_frd_quaternion_with_frd_rates(rig):
+    """ATTITUDE_QUATERNION carries q_NED_FRD (w first, w >= 0), whose angles are ATTITUDE's, the FRD rates,
+    and the identity repr_offset_q."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap)
+    endpoint.update(0.0)
+    msgs = client.drain()
+    (aq,) = of_type(msgs, "ATTITUDE_QUATERNION")
+    (att,) = of_type(msgs, "ATTITUDE")
+    q = (aq.q1, aq.q2, aq.q3, aq.q4)
+    assert q == pytest.approx(frames.quat_ned_frd(QUAD_Q), abs=1e-7) and aq.q1 >= 0.0
+    assert frames.euler_zyx(quat.normalize(q)) == pytest.approx((att.roll, att.pitch, att.yaw), abs=1e-6)
+    assert (aq.rollspeed, aq.pitchspeed, aq.yawspeed) == pytest.approx((0.1, 0.2, -0.3), abs=1e-7)
+    assert list(aq.repr_offset_q) == [1.0, 0.0, 0.0, 0.0]
+
+
+def test_motor_outputs_as_pwm_and_actuator_output_status(rig):
+    """Motor commands (0, 0.25, 0.5, 1) go out as SERVO_OUTPUT_RAW port 0 at 1000 + 1000·u µs (1000, 1250,
+    1500, 2000; channels 5-16 unused, 0) and ACTUATOR_OUTPUT_STATUS with those four values, 4 active."""
+    client, port, endpoint = rig
+    port.snap = replace(_quad(port.snap), t_s=12.5)
+    endpoint.update(12.5)
+    msgs = client.drain()
+    (raw,) = of_type(msgs, "SERVO_OUTPUT_RAW")
+    assert raw.port == 0 and raw.time_usec == 12_500_000
+    assert [getattr(raw, f"servo{i}_raw") for i in range(1, 17)] == [1000, 1250, 1500, 2000] + [0] * 12
+    (status,) = of_type(msgs, "ACTUATOR_OUTPUT_STATUS")
+    assert status.active == 4 and status.time_usec == 12_500_000
+    assert list(status.actuator[:4]) == [0.0, 0.25, 0.5, 1.0] and not any(status.actuator[4:])
+
+
+def test_out_of_range_motor_commands_are_clamped_to_the_pwm_range(rig):
+    """A command below 0 or above 1 (or NaN) cannot leave the 1000-2000 µs range."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap, motor_outputs=(-0.5, 1.5, math.nan, 0.999))
+    endpoint.update(0.0)
+    (raw,) = of_type(client.drain(), "SERVO_OUTPUT_RAW")
+    assert [raw.servo1_raw, raw.servo2_raw, raw.servo3_raw, raw.servo4_raw] == [1000, 2000, 1000, 1999]
+
+
+def test_6dof_stream_rates_are_px4s(rig):
+    """Over 2 s of 100 Hz updates of the 6-DOF vehicle: ATTITUDE 50 Hz, ATTITUDE_QUATERNION 50 Hz (PX4's
+    onboard default), SERVO_OUTPUT_RAW 10 Hz (PX4's), ACTUATOR_OUTPUT_STATUS 10 Hz."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap)
+    counts: dict[str, int] = {}
+    for k in range(200):
+        endpoint.update(k * 0.01)
+        if k % 20 == 19:
+            for m in client.drain():
+                counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
+    assert counts["ATTITUDE"] == 100 and counts["ATTITUDE_QUATERNION"] == 100
+    assert counts["SERVO_OUTPUT_RAW"] == 20 and counts["ACTUATOR_OUTPUT_STATUS"] == 20
+
+
+def test_the_point_mass_sends_no_quaternion_and_no_motor_outputs(rig):
+    """The point mass (no attitude_q, no motors): over 2 s no ATTITUDE_QUATERNION, SERVO_OUTPUT_RAW or
+    ACTUATOR_OUTPUT_STATUS, while ATTITUDE still goes out at 50 Hz with zero rates."""
+    client, port, endpoint = rig
+    port.snap = replace(port.snap, thrust_enu_n=(0.0, 0.0, 11.8))
+    kinds: list[str] = []
+    rates: set[tuple[float, float, float]] = set()
+    for k in range(200):
+        endpoint.update(k * 0.01)
+        if k % 20 == 19:
+            msgs = client.drain()
+            kinds += [m.get_type() for m in msgs]
+            rates |= {(m.rollspeed, m.pitchspeed, m.yawspeed) for m in of_type(msgs, "ATTITUDE")}
+    assert not {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ACTUATOR_OUTPUT_STATUS"} & set(kinds)
+    assert kinds.count("ATTITUDE") == 100 and rates == {(0.0, 0.0, 0.0)}
+
+
+def test_an_unusable_attitude_estimate_sends_no_attitude(rig):
+    """A NaN quaternion from the estimator is not put on the wire: no ATTITUDE, no ATTITUDE_QUATERNION
+    (the motor outputs still go out)."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap, attitude_q=(math.nan, 0.0, 0.0, 0.0))
+    endpoint.update(0.0)
+    kinds = [m.get_type() for m in client.drain()]
+    assert "ATTITUDE" not in kinds and "ATTITUDE_QUATERNION" not in kinds and "SERVO_OUTPUT_RAW" in kinds
+
+
+def test_set_message_interval_on_attitude_quaternion(rig):
+    """SET_MESSAGE_INTERVAL 31 (ATTITUDE_QUATERNION) at 100 000 µs is ACCEPTED and makes it 10 Hz; −1 stops
+    it; 0 restores PX4's 50 Hz. Each phase is 1 s of 100 Hz updates."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap)
+
+    def count(start_s: float) -> int:
+        n = 0
+        for k in range(100):
+            endpoint.update(start_s + k * 0.01)
+            if k % 20 == 19:
+                n += len(of_type(client.drain(), "ATTITUDE_QUATERNION"))
+        return n
+
+    assert acks(exchange(client, endpoint, command(client, 511, 31, 100_000)))[0].result == 0
+    assert count(0.0) == 10
+    assert acks(exchange(client, endpoint, command(client, 511, 31, -1), t_s=1.0))[0].result == 0
+    assert count(1.0) == 0
+    assert acks(exchange(client, endpoint, command(client, 511, 31, 0), t_s=2.0))[0].result == 0
+    assert count(2.0) == 50
+
+
+def test_the_point_mass_faces_its_velocity_and_tilts_relative_to_it(rig):
+    """Flying east at 3 m/s and accelerating east (thrust tilted 10° east): yaw +90°, pitch −10° (nose down
+    into the acceleration), roll 0, GLOBAL_POSITION_INT heading 9000 cdeg. Slowed below 0.5 m/s the heading
+    stays; at rest from the start it is 0 (north), as before."""
+    client, port, endpoint = rig
+    endpoint.update(0.0)
+    (att,) = of_type(client.drain(), "ATTITUDE")
+    assert att.yaw == 0.0
+    tilt = (math.sin(10.0 * DEG), 0.0, math.cos(10.0 * DEG))
+    port.snap = replace(port.snap, vel_enu_mps=(3.0, 0.0, 0.0), thrust_enu_n=tilt)
+    endpoint.update(1.0)
+    msgs = client.drain()
+    (att,) = of_type(msgs, "ATTITUDE")
+    assert (att.roll, att.pitch, att.yaw) == pytest.approx((0.0, -10.0 * DEG, 90.0 * DEG), abs=1e-6)
+    assert of_type(msgs, "GLOBAL_POSITION_INT")[0].hdg == 9000
+    port.snap = replace(port.snap, vel_enu_mps=(0.1, -0.2, 0.0), thrust_enu_n=(0.0, 0.0, 11.8))
+    endpoint.update(2.0)
+    (att,) = of_type(client.drain(), "ATTITUDE")
+    assert att.yaw == pytest.approx(90.0 * DEG) and (att.roll, att.pitch) == (0.0, 0.0)
+
+
+def test_the_6dof_heading_comes_from_its_attitude(rig):
+    """GLOBAL_POSITION_INT's heading of the 6-DOF vehicle is its attitude's yaw (60° -> 6000 cdeg), whatever
+    its velocity."""
+    client, port, endpoint = rig
+    port.snap = _quad(port.snap, vel_enu_mps=(-3.0, 0.0, 0.0))
+    endpoint.update(0.0)
+    assert of_type(client.drain(), "GLOBAL_POSITION_INT")[0].hdg == 6000

@@ -9,7 +9,8 @@ Interface:
   heartbeats heard (``FswInputs.gcs_heartbeats``).
 - ``after_tick(t_s, outputs)``: the tick's acks answer the deferred commands (COMMAND_ACK
   ACCEPTED or DENIED with the reason), its events become STATUSTEXTs (every transition and
-  fault), and the streams due at ``t_s`` go out from its telemetry.
+  fault), and the streams due at ``t_s`` go out from its telemetry (the 6-DOF vehicle's attitude,
+  body rates and motor outputs included).
 - ``take_failure_requests() -> tuple[FailureRequest, ...]``: INJECT_FAILURE requests accepted
   since the last call, for the simulator host (the flight software owns no sensors to break).
 - ``start_keepalive()`` / ``close()``: a daemon thread that sends a HEARTBEAT whenever none went
@@ -123,7 +124,9 @@ class MavlinkBridge:
             gps_fix_type=tm.gps_fix_type, gps_sats=tm.gps_satellites,
             mission_seq=min(tm.wp_index, max(tm.mission_count - 1, 0)), mission_count=tm.mission_count,
             mission_items_reached=tm.waypoints_reached, sensors_healthy=dict(tm.sensors_healthy),
-            statustexts=texts, holding=tm.holding, thrust_enu_n=self._thrust)
+            statustexts=texts, holding=tm.holding, thrust_enu_n=self._thrust,
+            attitude_q=_quat(tm.attitude_q), body_rates_rps=_vec(tm.body_rates_rps),
+            motor_outputs=tuple(float(u) for u in tm.motor_outputs))
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -166,6 +169,10 @@ class MavlinkBridge:
 
 def _vec(value) -> Vec3 | None:
     return None if value is None else (float(value[0]), float(value[1]), float(value[2]))
+
+
+def _quat(value) -> tuple[float, float, float, float] | None:
+    return None if value is None else (float(value[0]), float(value[1]), float(value[2]), float(value[3]))
 
 
 def _event_texts(outputs: FswOutputs) -> list[tuple[int, str]]:

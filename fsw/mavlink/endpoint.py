@@ -20,6 +20,10 @@ given to ``tap(direction, t_s, data)`` with direction "in" or "out".
 Times are simulated seconds (``t_s``); a paced runner should call ``update`` on
 wall-clock time as well so MAVSDK keeps seeing heartbeats (3 s link-lost timeout).
 Positions go out as WGS-84 about the origin (:mod:`fsw.mavlink.geo`); velocities NED.
+Attitude and body rates go out in NED/FRD (:mod:`fsw.mavlink.frames`): ATTITUDE from the 6-DOF
+vehicle's quaternion, or for the point mass (no attitude) from its thrust and velocity heading;
+ATTITUDE_QUATERNION, SERVO_OUTPUT_RAW and ACTUATOR_OUTPUT_STATUS only for a vehicle that has an
+attitude / motors (the snapshot's ``attitude_q`` / ``motor_outputs``).
 Parameters are sent as MAV_PARAM_TYPE_REAL32, or INT32 (bits in the float field, as PX4) for the
 table's integer parameters; a PARAM_SET of either type is accepted for either. An accepted PARAM_SET
 is answered with the PARAM_VALUE (twice: the answer, then PX4's change broadcast); for a launch-only
@@ -40,7 +44,7 @@ from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.mavlink import modes
+from fsw.mavlink import frames, modes
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, enu_to_ned, lla_to_enu
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.params import LAUNCH_ONLY, PARAM_TABLE
@@ -98,7 +102,19 @@ STREAM_RATES_HZ: Mapping[int, float] = MappingProxyType({
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
     M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    # The 6-DOF vehicle only (nothing goes out for the point mass). PX4's onboard-mode defaults
+    # (mavlink_main.cpp, the mode of SITL's MAVSDK link): ATTITUDE_QUATERNION 50 Hz,
+    # SERVO_OUTPUT_RAW_0 10 Hz. PX4 streams ACTUATOR_OUTPUT_STATUS in no mode by default; MAVSDK's
+    # telemetry.actuator_output_status() reads it and would wait forever, so it goes at
+    # SERVO_OUTPUT_RAW's 10 Hz.
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 50.0,
+    M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 10.0,
+    M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 10.0,
 })
+# PX4's PWM convention for SERVO_OUTPUT_RAW: motor command u in [0, 1] -> 1000 + 1000·u µs.
+PWM_MIN_US, PWM_SPAN_US = 1000, 1000
+# Below this horizontal speed the point mass keeps its last heading (the velocity's is noise).
+HEADING_MIN_SPEED_MPS = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,6 +144,10 @@ class VehicleSnapshot:
     statustexts: tuple[tuple[int, str], ...] = ()
     holding: bool = False
     thrust_enu_n: Vec3 | None = None      # the commanded total thrust (the point-mass plant's attitude)
+    # The 6-DOF vehicle only (None / empty for the point mass), as fsw.interface.Telemetry has them:
+    attitude_q: tuple[float, float, float, float] | None = None   # (w, x, y, z) body FLU -> world ENU
+    body_rates_rps: Vec3 | None = None                             # body FLU, rad/s
+    motor_outputs: tuple[float, ...] = ()                          # [0, 1], PX4 quad-X order
 
 
 class VehiclePort(Protocol):
@@ -231,6 +251,7 @@ class MavlinkEndpoint:
         self._pending_acks: dict[int, tuple[int, int, int, str]] = {}   # ticket -> (command, sys, comp, name)
         self._last_heartbeat_wall_s = -math.inf
         self._text_chunk_id = 0
+        self._point_mass_heading_rad = 0.0   # NED, from north clockwise: the last velocity heading
         self._param_names = tuple(sorted(port.params.as_dict()))   # index = position in name order
         self._commands = self._command_table()
         self._handlers: dict[str, Callable[[Any], None]] = {
@@ -401,6 +422,9 @@ class MavlinkEndpoint:
             M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._send_extended_sys_state,
             M.MAVLINK_MSG_ID_BATTERY_STATUS: self._send_battery,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._send_mission_current,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self._send_attitude_quaternion,
+            M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self._send_servo_output_raw,
+            M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: self._send_actuator_output_status,
         }
         senders[msg_id](snap)
 
@@ -435,9 +459,65 @@ class MavlinkEndpoint:
         self._mav.sys_status_send(present, present, healthy, 0, _clamp_int(snap.battery_v * 1000.0, 0, 65535),
                                   -1, _remaining_pct(snap), 0, 0, 0, 0, 0, 0)
 
+    def _attitude_ned_frd(self, snap: VehicleSnapshot) -> tuple[tuple[float, float, float, float], Vec3] | None:
+        """(q_NED_FRD, body rates FRD) of a vehicle with an attitude; None for the point mass or
+        for an estimate that is not a finite, non-zero quaternion (then no attitude goes out)."""
+        if snap.attitude_q is None:
+            return None
+        try:
+            q_ned_frd = frames.quat_ned_frd(snap.attitude_q)
+        except ValueError:
+            return None
+        rates = snap.body_rates_rps
+        if rates is None or not all(map(math.isfinite, rates)):
+            rates = (0.0, 0.0, 0.0)
+        return q_ned_frd, frames.rates_frd(rates)
+
+    def _heading_ned(self, snap: VehicleSnapshot) -> float:
+        """Yaw (NED, rad, from north clockwise): the attitude's for the 6-DOF vehicle; the point
+        mass's velocity heading while it moves at HEADING_MIN_SPEED_MPS or more, else its last one."""
+        attitude = self._attitude_ned_frd(snap)
+        if attitude is not None:
+            return frames.euler_zyx(attitude[0])[2]
+        v = snap.vel_enu_mps
+        if v is not None and all(map(math.isfinite, v)) and math.hypot(v[0], v[1]) >= HEADING_MIN_SPEED_MPS:
+            self._point_mass_heading_rad = math.atan2(v[0], v[1])
+        return self._point_mass_heading_rad
+
     def _send_attitude(self, snap: VehicleSnapshot) -> None:
-        roll_rad, pitch_rad = thrust_attitude(snap.thrust_enu_n)
-        self._mav.attitude_send(self._time_boot_ms(snap), roll_rad, pitch_rad, 0.0, 0.0, 0.0, 0.0)
+        if snap.attitude_q is None:
+            yaw_rad = self._heading_ned(snap)
+            roll_rad, pitch_rad = frames.heading_attitude(snap.thrust_enu_n, yaw_rad)
+            self._mav.attitude_send(self._time_boot_ms(snap), roll_rad, pitch_rad, yaw_rad, 0.0, 0.0, 0.0)
+            return
+        attitude = self._attitude_ned_frd(snap)
+        if attitude is None:
+            return
+        q_ned_frd, (p, q, r) = attitude
+        roll_rad, pitch_rad, yaw_rad = frames.euler_zyx(q_ned_frd)
+        self._mav.attitude_send(self._time_boot_ms(snap), roll_rad, pitch_rad, yaw_rad, p, q, r)
+
+    def _send_attitude_quaternion(self, snap: VehicleSnapshot) -> None:
+        attitude = self._attitude_ned_frd(snap)
+        if attitude is None:
+            return
+        (w, x, y, z), (p, q, r) = attitude
+        # repr_offset_q: the identity, as PX4 sends for every vehicle but a tailsitter.
+        self._mav.attitude_quaternion_send(self._time_boot_ms(snap), w, x, y, z, p, q, r, [1.0, 0.0, 0.0, 0.0])
+
+    def _send_servo_output_raw(self, snap: VehicleSnapshot) -> None:
+        if not snap.motor_outputs:
+            return
+        pwm = [_clamp_int(PWM_MIN_US + PWM_SPAN_US * min(max(u, 0.0), 1.0), PWM_MIN_US, PWM_MIN_US + PWM_SPAN_US)
+               for u in snap.motor_outputs[:16]]
+        pwm += [0] * (16 - len(pwm))        # 0: an unused channel
+        self._mav.servo_output_raw_send(int(snap.t_s * 1e6) & 0xFFFFFFFF, 0, *pwm)
+
+    def _send_actuator_output_status(self, snap: VehicleSnapshot) -> None:
+        if not snap.motor_outputs:
+            return
+        outputs = [float(u) if math.isfinite(u) else 0.0 for u in snap.motor_outputs[:32]]
+        self._mav.actuator_output_status_send(int(snap.t_s * 1e6), len(outputs), outputs + [0.0] * (32 - len(outputs)))
 
     def _global(self, enu_m: Vec3) -> tuple[int, int, int]:
         """ENU -> (lat degE7, lon degE7, alt mm AMSL)."""
@@ -451,9 +531,10 @@ class MavlinkEndpoint:
         home_enu_m = snap.home_enu_m if snap.home_enu_m is not None else (0.0, 0.0, 0.0)
         home_alt_mm = self._global(home_enu_m)[2]
         vn, ve, vd = enu_to_ned(snap.vel_enu_mps or (0.0, 0.0, 0.0))
+        hdg_cdeg = round(math.degrees(self._heading_ned(snap)) * 100.0) % 36000   # 0..35999, as PX4
         self._mav.global_position_int_send(self._time_boot_ms(snap), lat, lon, alt_mm, alt_mm - home_alt_mm,
                                            _clamp_int(vn * 100, -32768, 32767), _clamp_int(ve * 100, -32768, 32767),
-                                           _clamp_int(vd * 100, -32768, 32767), 0)
+                                           _clamp_int(vd * 100, -32768, 32767), hdg_cdeg)
 
     def _send_home(self, snap: VehicleSnapshot) -> None:
         if snap.home_enu_m is None:
@@ -860,13 +941,9 @@ def _remaining_pct(snap: VehicleSnapshot) -> int:
 def thrust_attitude(thrust_enu_n: Vec3 | None) -> tuple[float, float]:
     """(roll, pitch) rad, MAVLink's NED convention at yaw 0 (facing north), of a vehicle whose body
     up axis points along the thrust: the attitude the point-mass plant implies. Level when there is
-    no upward thrust. Thrust toward the east rolls right (+), toward the north pitches nose down (−)."""
-    if thrust_enu_n is None:
-        return 0.0, 0.0
-    east, north, up = thrust_enu_n
-    if not all(map(math.isfinite, (east, north, up))) or up <= 0.0:
-        return 0.0, 0.0
-    return math.atan2(east, math.hypot(north, up)), math.atan2(-north, up)
+    no upward thrust. Thrust toward the east rolls right (+), toward the north pitches nose down (−).
+    (:func:`fsw.mavlink.frames.heading_attitude` at heading 0; ATTITUDE uses the velocity heading.)"""
+    return frames.heading_attitude(thrust_enu_n, 0.0)
 
 
 def _is_integer_param(name: str) -> bool:
