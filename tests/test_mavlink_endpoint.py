@@ -1033,3 +1033,15 @@ def test_the_6dof_heading_comes_from_its_attitude(rig):
     port.snap = _quad(port.snap, vel_enu_mps=(-3.0, 0.0, 0.0))
     endpoint.update(0.0)
     assert of_type(client.drain(), "GLOBAL_POSITION_INT")[0].hdg == 6000
+
+
+def test_request_message_of_a_6dof_message_is_denied_for_the_point_mass(rig):
+    """REQUEST_MESSAGE 31 (ATTITUDE_QUATERNION) or 36 (SERVO_OUTPUT_RAW) of a point mass is DENIED and sends
+    nothing; of the 6-DOF vehicle it is ACCEPTED and the message follows."""
+    client, port, endpoint = rig
+    for msg_id in (31, 36, 375):
+        msgs = exchange(client, endpoint, command(client, 512, msg_id))
+        assert acks(msgs)[0].result == mavlink2.MAV_RESULT_DENIED and len(msgs) == 1
+    port.snap = _quad(port.snap)
+    msgs = exchange(client, endpoint, command(client, 512, 31))
+    assert acks(msgs)[0].result == mavlink2.MAV_RESULT_ACCEPTED and len(of_type(msgs, "ATTITUDE_QUATERNION")) == 1

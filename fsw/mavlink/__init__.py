@@ -5,6 +5,7 @@
   :class:`~fsw.mavlink.endpoint.VehicleSnapshot` it reads.
 - :mod:`fsw.mavlink.modes`: flight phase -> PX4 custom mode / MAV_STATE / landed state table.
 - :mod:`fsw.mavlink.geo`: ENU <-> WGS-84 about the home origin, ENU -> NED.
+- :mod:`fsw.mavlink.frames`: attitude and body rates ENU/FLU -> NED/FRD (quaternion, Euler angles).
 
 Units: SI; ENU metres about home inside fsw; degE7, mm, cm/s NED only on the wire.
 """

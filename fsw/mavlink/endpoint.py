@@ -111,6 +111,8 @@ STREAM_RATES_HZ: Mapping[int, float] = MappingProxyType({
     M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 10.0,
     M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 10.0,
 })
+SIX_DOF_ONLY = frozenset({M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,
+                          M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS})
 # PX4's PWM convention for SERVO_OUTPUT_RAW: motor command u in [0, 1] -> 1000 + 1000·u µs.
 PWM_MIN_US, PWM_SPAN_US = 1000, 1000
 # Below this horizontal speed the point mass keeps its last heading (the velocity's is noise).
@@ -497,6 +499,12 @@ class MavlinkEndpoint:
         roll_rad, pitch_rad, yaw_rad = frames.euler_zyx(q_ned_frd)
         self._mav.attitude_send(self._time_boot_ms(snap), roll_rad, pitch_rad, yaw_rad, p, q, r)
 
+    def _has(self, msg_id: int, snap: VehicleSnapshot) -> bool:
+        """Whether the vehicle has what a 6-DOF-only message reports."""
+        if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
+            return self._attitude_ned_frd(snap) is not None
+        return bool(snap.motor_outputs)
+
     def _send_attitude_quaternion(self, snap: VehicleSnapshot) -> None:
         attitude = self._attitude_ned_frd(snap)
         if attitude is None:
@@ -691,6 +699,8 @@ class MavlinkEndpoint:
         snap = self._take_snapshot()
         if msg_id == 242 and snap.home_enu_m is None:
             return RESULT_TEMP_REJECTED, None
+        if msg_id in SIX_DOF_ONLY and not self._has(msg_id, snap):
+            return RESULT_DENIED, None      # this vehicle has no attitude / no motors to report
         return RESULT_ACCEPTED, lambda: self._send_stream(msg_id, snap)
 
     def _cmd_reposition(self, p: tuple[float, ...]) -> tuple[Any, None]:
