@@ -229,16 +229,22 @@ def test_heartbeat_fields_and_custom_mode_for_each_state(rig):
         assert hb.system_status == expected_status
 
 
-def test_stream_rates_follow_the_contract(rig):
-    """Over 2 s of 100 Hz updates: HEARTBEAT 2 Hz, SYS_STATUS 5 Hz, ATTITUDE 50 Hz,
-    GLOBAL_POSITION_INT 10 Hz, HOME_POSITION 0.5 Hz, BATTERY_STATUS 1 Hz."""
-    client, _port, endpoint = rig
+def _message_counts_over_2_s(client, endpoint) -> dict[str, int]:
+    """How many of each message type 2 s of 100 Hz endpoint updates send (drained every 0.2 s)."""
     counts: dict[str, int] = {}
     for k in range(200):
         endpoint.update(k * 0.01)
         if k % 20 == 19:
             for m in client.drain():
                 counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
+    return counts
+
+
+def test_stream_rates_follow_the_contract(rig):
+    """Over 2 s of 100 Hz updates: HEARTBEAT 2 Hz, SYS_STATUS 5 Hz, ATTITUDE 50 Hz,
+    GLOBAL_POSITION_INT 10 Hz, HOME_POSITION 0.5 Hz, BATTERY_STATUS 1 Hz."""
+    client, _port, endpoint = rig
+    counts = _message_counts_over_2_s(client, endpoint)
     assert counts["HEARTBEAT"] == 4 and counts["SYS_STATUS"] == 10 and counts["ATTITUDE"] == 100
     assert counts["GLOBAL_POSITION_INT"] == 20 and counts["HOME_POSITION"] == 1
     assert counts["BATTERY_STATUS"] == 2 and counts["GPS_RAW_INT"] == 10 and counts["EXTENDED_SYS_STATE"] == 10
@@ -946,12 +952,7 @@ def test_6dof_stream_rates_are_px4s(rig):
     onboard default), SERVO_OUTPUT_RAW 10 Hz (PX4's), ACTUATOR_OUTPUT_STATUS 10 Hz."""
     client, port, endpoint = rig
     port.snap = _quad(port.snap)
-    counts: dict[str, int] = {}
-    for k in range(200):
-        endpoint.update(k * 0.01)
-        if k % 20 == 19:
-            for m in client.drain():
-                counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
+    counts = _message_counts_over_2_s(client, endpoint)
     assert counts["ATTITUDE"] == 100 and counts["ATTITUDE_QUATERNION"] == 100
     assert counts["SERVO_OUTPUT_RAW"] == 20 and counts["ACTUATOR_OUTPUT_STATUS"] == 20
 
