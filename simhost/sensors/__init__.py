@@ -8,12 +8,14 @@ Modules, one per sensor, each a small class taking a frozen config dataclass
 - ``gps``: :class:`~simhost.sensors.gps.Gps` -> ``GpsFix`` (10 Hz, latency, two instances);
 - ``baro``: :class:`~simhost.sensors.baro.Baro` -> ``BaroSample`` (50 Hz);
 - ``battery``: :class:`~simhost.sensors.battery.Battery` -> ``BatterySample`` (10 Hz), 4S LiPo;
+- ``mag``: :class:`~simhost.sensors.mag.Mag` -> ``MagSample`` (50 Hz, the WMM field at home in the
+  body frame; only on vehicles with an attitude);
 - ``suite``: :class:`~simhost.sensors.suite.SensorSuite`, one vehicle's sensors on the
   100 Hz base tick, returning ``SensorFrames``; its ``PARAMS`` gathers every sensor's.
 
 Randomness: every sensor instance draws from its own stream
 ``simhost.rng.stream(seed, "<sensor><instance>", vehicle_id)`` (``"imu1"``, ``"gps2"``,
-``"baro1"``, ``"battery1"``), so adding a sensor or a vehicle changes no other stream.
+``"baro1"``, ``"battery1"``, ``"mag1"``), so adding a sensor or a vehicle changes no other stream.
 
 Speed: errors do not depend on the true state, so each instance draws them in blocks
 of :data:`BLOCK_LEN` samples (a few numpy calls per block, the Gauss-Markov parts by

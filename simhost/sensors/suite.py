@@ -1,9 +1,10 @@
 """One vehicle's sensors on the 100 Hz base tick.
 
 Interface: ``SensorSuite(vehicle_id, seed, config=None)``;
-``sample(t_s, pos_m, vel_mps, specific_force_mps2, thrust_total_n, dt_s, body_rate_rps=None) -> SensorFrames``
-is called on every base tick, t_s = k / BASE_RATE_HZ, with the true state at t_s
-(ENU: position m, velocity m/s), what an ideal IMU reads over the tick just ended (body
+``sample(t_s, pos_m, vel_mps, specific_force_mps2, thrust_total_n, dt_s, body_rate_rps=None, attitude_q=None)
+-> SensorFrames`` is called on every base tick, t_s = k / BASE_RATE_HZ, with the true state at t_s
+(ENU: position m, velocity m/s; ``attitude_q`` the true attitude w, x, y, z, body FLU → ENU, needed
+when the vehicle carries a magnetometer), what an ideal IMU reads over the tick just ended (body
 FLU: specific force m/s², (0, 0, +9.80665) at rest; body rate rad/s, zero if omitted;
 both from :meth:`simhost.dynamics.plant.Plant.imu_truth`), the total rotor thrust (N,
 :meth:`~simhost.dynamics.plant.Plant.rotor_thrust_n`) and the tick length ``dt_s`` (s),
@@ -14,7 +15,9 @@ the frames due or delivered at this tick:
 - baro every 2nd tick (50 Hz);
 - GPS ×2 sampled every 10th tick (10 Hz) and delivered ``latency_s`` later, rounded up
   to a tick;
-- battery every 10th tick (10 Hz), after the tick's load is applied.
+- battery every 10th tick (10 Hz), after the tick's load is applied;
+- magnetometer ×``mag_count`` every 2nd tick (50 Hz): none by default (the point mass has no
+  attitude to see the field with), one on a vehicle with an attitude (the world sets it).
 
 Each instance counts its own frames (0, 1, 2, ...). ``battery`` is exposed for fault
 injection (:meth:`~simhost.sensors.battery.Battery.apply_capacity_loss`).
@@ -36,28 +39,31 @@ import numpy as np
 
 from fsw.interface import SensorFrames
 from fsw.paramdef import ParamDef
-from simhost.sensors import baro, battery, gps, imu
+from simhost.sensors import baro, battery, gps, imu, mag
 from simhost.sensors.baro import Baro, BaroConfig
 from simhost.sensors.battery import Battery, BatteryConfig
 from simhost.sensors.gps import Gps, GpsAtmosphere, GpsConfig
 from simhost.sensors.imu import Imu, ImuConfig
+from simhost.sensors.mag import Mag, MagConfig
 
 BASE_RATE_HZ = 100.0
 _GRID_TOL = 1e-6  # how far (in ticks) t_s may sit from the base grid
 
-PARAMS: tuple[ParamDef, ...] = imu.PARAMS + gps.PARAMS + baro.PARAMS + battery.PARAMS
+PARAMS: tuple[ParamDef, ...] = imu.PARAMS + gps.PARAMS + baro.PARAMS + battery.PARAMS + mag.PARAMS
 
 
 @dataclass(frozen=True, slots=True)
 class SensorSuiteConfig:
-    """Every sensor's config and how many IMUs and GPS receivers the vehicle carries."""
+    """Every sensor's config and how many IMUs, GPS receivers and magnetometers the vehicle carries."""
 
     imu: ImuConfig = field(default_factory=ImuConfig)
     gps: GpsConfig = field(default_factory=GpsConfig)
     baro: BaroConfig = field(default_factory=BaroConfig)
     battery: BatteryConfig = field(default_factory=BatteryConfig)
+    mag: MagConfig = field(default_factory=MagConfig)
     imu_count: int = 2
     gps_count: int = 2
+    mag_count: int = 0
 
     @classmethod
     def with_overrides(cls, overrides: Mapping[str, float]) -> SensorSuiteConfig:
@@ -67,7 +73,8 @@ class SensorSuiteConfig:
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> SensorSuiteConfig:
         return cls(imu=ImuConfig.from_params(params), gps=GpsConfig.from_params(params),
-                   baro=BaroConfig.from_params(params), battery=BatteryConfig.from_params(params))
+                   baro=BaroConfig.from_params(params), battery=BatteryConfig.from_params(params),
+                   mag=MagConfig.from_params(params))
 
 
 def _ticks_per_sample(rate_hz: float) -> int:
@@ -79,7 +86,7 @@ def _ticks_per_sample(rate_hz: float) -> int:
 
 
 class SensorSuite:
-    """IMU ×2, GPS ×2, baro and battery of one vehicle."""
+    """IMU ×2, GPS ×2, baro, battery and (``mag_count``) magnetometers of one vehicle."""
 
     def __init__(self, vehicle_id: int, seed: int, config: SensorSuiteConfig | None = None,
                  atmosphere: GpsAtmosphere | None = None) -> None:
@@ -96,6 +103,8 @@ class SensorSuite:
         self._gps_every = _ticks_per_sample(c.gps.rate_hz)
         self._baro_every = _ticks_per_sample(c.baro.rate_hz)
         self._battery_every = _ticks_per_sample(c.battery.rate_hz)
+        self.mags = tuple(Mag(c.mag, seed, vehicle_id, i) for i in range(1, c.mag_count + 1))
+        self._mag_every = _ticks_per_sample(c.mag.rate_hz)
 
     @staticmethod
     def _tick(t_s: float) -> int:
@@ -105,7 +114,8 @@ class SensorSuite:
         return k
 
     def sample(self, t_s: float, pos_m: np.ndarray, vel_mps: np.ndarray, specific_force_mps2: np.ndarray,
-               thrust_total_n: float, dt_s: float, body_rate_rps: np.ndarray | None = None) -> SensorFrames:
+               thrust_total_n: float, dt_s: float, body_rate_rps: np.ndarray | None = None,
+               attitude_q: np.ndarray | None = None) -> SensorFrames:
         """The frames due or delivered at base tick ``t_s`` (see the module docstring)."""
         k = self._tick(t_s)
         self.battery.step(dt_s, thrust_total_n)
@@ -117,4 +127,10 @@ class SensorSuite:
         gps_frames = tuple(fix for receiver in self.gps for fix in receiver.deliver(t_s))
         baro_frames = (self.baro.sample(t_s, pos_m[2]),) if k % self._baro_every == 0 else ()
         battery_frames = (self.battery.sample(t_s),) if k % self._battery_every == 0 else ()
-        return SensorFrames(imu=imu_frames, gps=gps_frames, baro=baro_frames, battery=battery_frames)
+        mag_frames: tuple = ()
+        if self.mags and k % self._mag_every == 0:
+            if attitude_q is None:
+                raise ValueError(f"vehicle {self.vehicle_id} carries a magnetometer: sample needs its attitude_q")
+            mag_frames = tuple(m.sample(t_s, attitude_q) for m in self.mags)
+        return SensorFrames(imu=imu_frames, gps=gps_frames, baro=baro_frames, battery=battery_frames,
+                            mag=mag_frames)
