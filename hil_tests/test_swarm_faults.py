@@ -66,11 +66,17 @@ WATCHDOG_CHECK_S = 0.1           # the 10 Hz group's second watchdog check
 DECIDED_STATES = ("SAFE_MODE", "LAND", "RETURN_TO_HOME")
 
 
+# debris3d flies point masses, which carry no magnetometer: a mag fault there would act on nothing.
+NO_FRAMES_ON_THE_POINT_MASS = ("mag",)
+
+
 def fault_kinds() -> list[str]:
     """Every fault kind the CLI accepts, on vehicle 1: each unit's types on every instance (0), a
     rate group's hang on each rate."""
     kinds = []
     for unit, types in SUPPORTED.items():
+        if unit in NO_FRAMES_ON_THE_POINT_MASS:
+            continue
         rule = CATALOG.unit(unit).instances
         instances = rule.rates_hz if isinstance(rule, RateGroupInstances) else (0,)
         kinds += [f"v{BROKEN}/{unit}:{type_}:{instance}@{FAULT_AT_S:g}" for type_ in types for instance in instances]

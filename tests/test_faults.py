@@ -87,8 +87,9 @@ def test_wrong_takes_the_units_default_magnitude(unit):
 
 
 def test_default_magnitudes_are_the_documented_values():
-    """GPS 0.3 m/s, accel 0.5 m/s², gyro 0.05 rad/s, baro 0.2 m/s, battery 0.8 of capacity."""
-    assert dict(DEFAULT_MAGNITUDE) == {"gps": 0.3, "accel": 0.5, "gyro": 0.05, "baro": 0.2, "battery": 0.8}
+    """GPS 0.3 m/s, accel 0.5 m/s², gyro 0.05 rad/s, baro 0.2 m/s, battery 0.8 of capacity, mag 0.2 gauss."""
+    assert dict(DEFAULT_MAGNITUDE) == {"gps": 0.3, "accel": 0.5, "gyro": 0.05, "baro": 0.2, "battery": 0.8,
+                                       "mag": 0.2}
 
 
 @pytest.mark.parametrize("text", ["gps:off@10", "v2/gyro:stuck:1@12.5+4", "task:hang:10@0.1+1e-05",
@@ -154,9 +155,9 @@ def test_constructing_an_invalid_spec_directly_is_refused():
 
 
 def test_supported_table_matches_the_brief():
-    """Sensors take every PX4 failure type; battery off/wrong/ok; task hang only."""
+    """Sensors (the magnetometer too) take every PX4 failure type; battery off/wrong/ok; task hang only."""
     sensor = {"off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent", "ok"}
-    for unit in ("gps", "accel", "gyro", "baro"):
+    for unit in ("gps", "accel", "gyro", "baro", "mag"):
         assert set(SUPPORTED[unit]) == sensor
     assert SUPPORTED["battery"] == ("off", "wrong", "ok")
     assert SUPPORTED["task"] == ("hang",)
@@ -229,7 +230,7 @@ def test_px4_ids_are_mavlinks():
                                                         "delayed", "intermittent"]
 
 
-@pytest.mark.parametrize("unit", ["gps", "accel", "gyro", "baro", "battery"])
+@pytest.mark.parametrize("unit", ["gps", "accel", "gyro", "baro", "battery", "mag"])
 def test_px4_mapping_round_trips(unit):
     """Every supported sensor fault maps to PX4 ids and back to the same spec."""
     for type_ in SUPPORTED[unit]:
@@ -240,7 +241,7 @@ def test_px4_mapping_round_trips(unit):
 
 
 @pytest.mark.parametrize("unit_id, type_id, fragment", [
-    (2, 1, "SENSOR_MAG (2) is not simulated"),
+    (5, 1, "SENSOR_OPTICAL_FLOW (5) is not simulated"),
     (101, 1, "SYSTEM_MOTOR (101) is not simulated"),
     (9, 1, "unknown PX4 failure unit 9"),
     (4, 8, "unknown PX4 failure type 8"),

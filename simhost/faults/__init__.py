@@ -7,7 +7,7 @@ rate group.
 Rooms:
 
 - :mod:`simhost.faults.effects`: one class per fault effect (:class:`Off`, :class:`Stuck`,
-  the garbage, bias and drift classes, :class:`Slow`, :class:`Delayed`,
+  the garbage, bias and drift classes (the magnetometer's :class:`MagGarbage`, :class:`MagBias`), :class:`Slow`, :class:`Delayed`,
   :class:`Intermittent`, :class:`Clear`, :class:`CellFailure`, :class:`RateGroupHang`),
   each stating what it does to what, in what units.
 - :mod:`simhost.faults.registry` and :mod:`simhost.faults.catalog`: the units that can fail
@@ -41,6 +41,8 @@ from simhost.faults.effects import (
     GyroBias,
     GyroGarbage,
     Intermittent,
+    MagBias,
+    MagGarbage,
     Off,
     PlantEffect,
     RateGroupHang,
@@ -73,7 +75,7 @@ __all__ = [
     "CATALOG", "DEFAULT_MAGNITUDE", "SUPPORTED", "TASK_RATES_HZ", "TYPES", "UNITS",
     "AccelBias", "AccelGarbage", "BaroDrift", "BaroGarbage", "CellFailure", "Clear", "ClearEffect", "Delayed",
     "Effect", "EffectContext", "FrameEffect", "GpsDrift", "GpsGarbage", "GyroBias", "GyroGarbage", "Intermittent",
-    "Off", "PlantEffect", "RateGroupHang", "Slow", "Stuck", "TaskEffect",
+    "MagBias", "MagGarbage", "Off", "PlantEffect", "RateGroupHang", "Slow", "Stuck", "TaskEffect",
     "FaultInjector", "FaultRegistry", "FaultSpec", "FaultSpecError", "FaultTableError", "FaultTarget",
     "FaultTransition", "InjectorConfig", "PlantFault", "Px4FailureType", "Px4FailureUnit", "Px4Unsupported",
     "RateGroupInstances", "Registration", "SensorInstances", "TaskFault", "Unit",

@@ -25,6 +25,8 @@ from simhost.faults.effects import (
     GyroBias,
     GyroGarbage,
     Intermittent,
+    MagBias,
+    MagGarbage,
     Off,
     RateGroupHang,
     Slow,
@@ -43,20 +45,25 @@ CATALOG.add_unit(Unit("accel", Px4FailureUnit.SENSOR_ACCEL, frame_kind="imu", fr
 CATALOG.add_unit(Unit("gyro", Px4FailureUnit.SENSOR_GYRO, frame_kind="imu", frame_field="gyro_rps"))
 CATALOG.add_unit(Unit("baro", Px4FailureUnit.SENSOR_BARO, frame_kind="baro"))
 CATALOG.add_unit(Unit("battery", Px4FailureUnit.SYSTEM_BATTERY, frame_kind="battery"))
+# The magnetometer: only vehicles with an attitude (the rigid body) carry one; on the point mass a mag
+# fault finds no frames and does nothing.
+CATALOG.add_unit(Unit("mag", Px4FailureUnit.SENSOR_MAG, frame_kind="mag"))
 CATALOG.add_unit(Unit("task", None, instances=RateGroupInstances(TASK_RATES_HZ)))   # PX4 has no id for it
 
 # -- effects: the sensor faults, PX4's types in PX4's order, then ok ------------------------------
-SENSORS = ("gps", "accel", "gyro", "baro")
+SENSORS = ("gps", "accel", "gyro", "baro", "mag")
 CATALOG.register(Off, *SENSORS, "battery")
 CATALOG.register(Stuck, *SENSORS)
 CATALOG.register(GpsGarbage, "gps")
 CATALOG.register(AccelGarbage, "accel")
 CATALOG.register(GyroGarbage, "gyro")
 CATALOG.register(BaroGarbage, "baro")
+CATALOG.register(MagGarbage, "mag")
 CATALOG.register(GpsDrift, "gps", magnitude=0.3)          # m/s east
 CATALOG.register(AccelBias, "accel", magnitude=0.5)       # m/s^2 per axis
 CATALOG.register(GyroBias, "gyro", magnitude=0.05)        # rad/s per axis
 CATALOG.register(BaroDrift, "baro", magnitude=0.2)        # m/s up
+CATALOG.register(MagBias, "mag", magnitude=0.2)           # gauss per axis (≈ 40 % of the field)
 CATALOG.register(CellFailure, "battery", magnitude=0.8)   # fraction of the remaining capacity
 CATALOG.register(Slow, *SENSORS)
 CATALOG.register(Delayed, *SENSORS)

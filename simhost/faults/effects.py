@@ -46,14 +46,14 @@ from typing import TYPE_CHECKING, ClassVar, Iterable, Literal, Protocol, Union
 
 import numpy as np
 
-from fsw.interface import BaroSample, BatterySample, GpsFix, ImuSample
+from fsw.interface import BaroSample, BatterySample, GpsFix, ImuSample, MagSample
 from simhost.rng import stream
 
 if TYPE_CHECKING:
     from simhost.faults.registry import Unit
     from simhost.faults.spec import FaultSpec
 
-Frame = Union[ImuSample, GpsFix, BaroSample, BatterySample]
+Frame = Union[ImuSample, GpsFix, BaroSample, BatterySample, MagSample]
 Vec3 = tuple[float, float, float]
 
 # Garbage ranges: what the devices could physically emit.
@@ -63,6 +63,7 @@ GPS_GARBAGE_POS_M = 1.0e4
 GPS_GARBAGE_VEL_MPS = 100.0
 GPS_MAX_SATELLITES = 32
 BARO_GARBAGE_ALT_M = (-1000.0, 10000.0)
+MAG_FULL_SCALE_GAUSS = 4.0      # a LIS3MDL-class magnetometer's ±4 gauss range (simhost.sensors.mag)
 
 
 @dataclass(frozen=True, slots=True)
@@ -332,6 +333,19 @@ class BaroGarbage(FrameEffect):
         return True
 
 
+class MagGarbage(FrameEffect):
+    """``garbage`` on the magnetometer: each body axis uniform over the full scale ±4 gauss; the
+    counter stays live."""
+
+    type = "garbage"
+    order = 20
+
+    def on_frame(self, flight: InFlight) -> bool:
+        rng = self.context.shared_stream(GARBAGE_STREAM)
+        flight.frame = replace(flight.frame, field_gauss=_uniform3(rng, MAG_FULL_SCALE_GAUSS))
+        return True
+
+
 class _ImuFieldBias(_ImuFieldEffect):
     type = "wrong"
     order = 30
@@ -355,6 +369,21 @@ class GyroBias(_ImuFieldBias):
 
     magnitude_unit = "rad/s"
     magnitude_meaning = "the bias on every axis"
+
+
+class MagBias(FrameEffect):
+    """``wrong`` on the magnetometer: a constant offset of ``magnitude`` (gauss) on every body axis,
+    as a magnetised part or a current-carrying wire near the sensor adds (hard-iron interference)."""
+
+    type = "wrong"
+    order = 30
+    magnitude_unit = "gauss"
+    magnitude_meaning = "the offset on every axis"
+
+    def on_frame(self, flight: InFlight) -> bool:
+        magnitude = float(self.spec.magnitude or 0.0)
+        flight.frame = replace(flight.frame, field_gauss=tuple(float(v) + magnitude for v in flight.frame.field_gauss))
+        return True
 
 
 class _Drift(FrameEffect):
