@@ -28,6 +28,7 @@ import argparse
 import sys
 from typing import Sequence
 
+from simhost.can.plants import bus_refusal
 from simhost.can.transports import rig_buses
 from simhost.case import Case, CaseError
 from simhost.faults.spec import FaultSpecError
@@ -66,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, help="override the scenario's seed (wind and every random stream)")
     run.add_argument("--fault", action="append", default=[], metavar="SPEC",
                      help="inject a fault: [vN/]UNIT:TYPE[:INSTANCE]@T[+D], e.g. gps:off:1@20 or task:hang:50@30 "
-                          "(repeatable; units gps accel gyro baro battery task)")
+                          "(repeatable; units gps accel gyro baro battery mag task)")
     _add_param_option(run)
     run.add_argument("--bus", choices=("direct", "virtual"), default="direct",
                      help="how the flight software meets the simulator: in memory (direct) or over one "
@@ -164,10 +165,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise _UsageError("fsil run: --candump records the CAN bus: add --bus virtual or --fsw-process")
     if args.plot is not None and not args.plot.lower().endswith(".png"):
         raise _UsageError(f"fsil run: --plot {args.plot}: must end in .png")
-    if (args.bus != "direct" or args.fsw_process) and scenario.plant != "point_mass":
+    refusal = bus_refusal(scenario.plant)
+    if (args.bus != "direct" or args.fsw_process) and refusal is not None:
         over = "--fsw-process" if args.fsw_process else f"--bus {args.bus}"
-        raise _UsageError(f"fsil run: {over}: {scenario.path} flies the {scenario.plant} plant, whose "
-                          "one-step velocity changes exceed the IMU range the CAN ICD carries; fly it --bus direct")
+        raise _UsageError(f"fsil run: {over}: {scenario.path} flies the {scenario.plant} plant, {refusal}; "
+                          "fly it --bus direct")
     show_progress = not args.quiet and sys.stderr.isatty()
     if args.clock == "wall":
         from simhost.freerun import FreeRunner, FreeRunOptions     # the free-running loop, only when asked for
@@ -200,9 +202,10 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise _UsageError(f"fsil serve: --gcs-port {args.gcs_port} is outside [1024, {65535 - scenario.n_vehicles}]")
     if not 1024 <= args.bind_port <= 65535 - scenario.n_vehicles:
         raise _UsageError(f"fsil serve: --bind-port {args.bind_port} is outside [1024, {65535 - scenario.n_vehicles}]")
-    if scenario.plant != "point_mass" and args.fsw_process:
-        raise _UsageError(f"fsil serve: --fsw-process: {scenario.path} flies the {scenario.plant} plant, which the "
-                          "CAN ICD cannot carry")
+    refusal = bus_refusal(scenario.plant)
+    if refusal is not None and args.fsw_process:
+        raise _UsageError(f"fsil serve: --fsw-process: {scenario.path} flies the {scenario.plant} plant, {refusal}; "
+                          "serve it in one process")
     if args.candump and not args.fsw_process:
         raise _UsageError("fsil serve: --candump records the CAN bus between processes: add --fsw-process")
     if args.clock == "wall" and not args.fsw_process:

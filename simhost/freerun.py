@@ -101,6 +101,7 @@ import numpy as np
 from fsw.params import ParamStore
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
+from simhost.can.plants import bus_refusal
 from simhost.faults.spec import FaultSpec
 from simhost.fleet import CanTap, MavlinkOptions
 from simhost.fsw_process import FswProcessError, FswProcesses, FswProcessOptions
@@ -261,10 +262,10 @@ class FreeRunner:
                  mavlink: MavlinkOptions | None = None, stop: threading.Event | None = None) -> None:
         """``mavlink``: open every flight computer's MAVLink endpoint (``fsil serve --clock wall``);
         ``stop``: an event that ends the run early when set (SIGINT/SIGTERM under serve)."""
-        if scenario.plant != "point_mass":
-            # The kinematic plant changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
-            raise ValueError(f"free-running flies over CAN and needs the point_mass plant; {scenario.plant!r} "
-                             "flies direct only")
+        refusal = bus_refusal(scenario.plant)
+        if refusal is not None:
+            raise ValueError(f"free-running flies over CAN: {scenario.path} flies the {scenario.plant} plant, "
+                             f"{refusal}; it flies direct only")
         self.options = options or FreeRunOptions()
         self.stop = stop
         self.world = World(scenario, seed, extra_faults, capture_buses)

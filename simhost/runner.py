@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 from fsw.launch import launch
+from simhost.can.plants import bus_refusal
 from simhost.faults.spec import FaultSpec
 from simhost.fleet import DirectFleet, MavlinkOptions, ProcessFleet, VirtualBusFleet
 from simhost.fsw_process import FswProcesses, FswProcessOptions
@@ -50,9 +51,10 @@ class LockstepRunner:
             raise ValueError(f"bus {bus!r} is not one of direct, virtual (or socketcand with fsw_process)")
         if bus == "socketcand" and not fsw_process:
             raise ValueError("bus 'socketcand' carries the lockstep between processes: use fsw_process=True")
-        if bus != "direct" and scenario.plant != "point_mass":
-            # The kinematic plant changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
-            raise ValueError(f"bus {bus!r} needs the point_mass plant; {scenario.plant!r} flies direct only")
+        refusal = bus_refusal(scenario.plant)
+        if bus != "direct" and refusal is not None:
+            raise ValueError(f"bus {bus!r}: {scenario.path} flies the {scenario.plant} plant, {refusal}; "
+                             "it flies direct only")
         self.bus = bus
         self.world = World(scenario, seed, extra_faults, capture_buses)
         self.vehicles = [] if fsw_process else [launch(cfg, scenario.params) for cfg in vehicle_configs(scenario)]
