@@ -64,9 +64,9 @@ def _flight_software_row(rec: FlightRecord, vid: int, i: int) -> dict[str, Any]:
     states = ["IDLE"] + [e.data["dst"] for e in transitions]
     faults = [_fault_row(e.data) for e in rec.events_of("fault", "fsw", vid)]
     safe = [e.t_s for e in transitions if e.data["dst"] == "SAFE_MODE"]
-    contacts = rec.events_of("ground_contact", "world", vid)
+    contacts = ground_contacts(rec, vid)
     final = rec.final.get(vid, {})
-    return {"final_state": final.get("state"),
+    row = {"final_state": final.get("state"),
             "states": states,
             "first_fault": faults[0] if faults else None,
             "faults": faults,
@@ -76,6 +76,19 @@ def _flight_software_row(rec: FlightRecord, vid: int, i: int) -> dict[str, Any]:
             "home_distance_m": float(np.hypot(*(rec["pos_m"][-1, i, :2] - rec["pos_m"][0, i, :2]))) if rec.n else None,
             "max_nis_ratio": final.get("nis_max_ratio"),
             "scheduler": final.get("scheduler", {})}
+    if rec.plant_layout.get("plant") == "rigid_body":
+        # The 6-DOF vehicle's landing as it ended (the point mass's rows keep their fields unchanged).
+        row["last_touchdown_speed_mps"] = contacts[-1].data["speed_mps"] if contacts else None
+        row["crashes"] = [{"t_s": e.t_s, "reason": e.detail} for e in rec.events_of("crash", "world", vid)]
+    return row
+
+
+def ground_contacts(rec: FlightRecord, vid: int) -> list:
+    """The vehicle's ground contacts from the air, in time order (ground truth, each with ``speed_mps``,
+    its downward speed at z = 0): the point mass's ``ground_contact`` events, the rigid body's
+    ``touchdown`` events (the plant's own contact model)."""
+    return [e for e in rec.events if e.vehicle_id == vid and e.source == "world"
+            and e.kind in ("ground_contact", "touchdown")]
 
 
 def swarm_row(rec: FlightRecord) -> dict[str, Any]:

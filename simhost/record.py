@@ -9,6 +9,12 @@ Arrays are T×N(×3), ENU, SI units; vehicle i of the arrays has id
 own command layout, described in ``plant_layout`` (``{"plant": name, "state": [{name,
 columns, unit, frame}], "actuator": {kind, labels, unit}}``, from
 :class:`simhost.dynamics.plant.Plant`), so a sink reads any plant's record generically.
+
+A plant with more than position and velocity adds a T×N×width channel per field
+(``plant_channels``: name -> width; :func:`simhost.dynamics.plant.recorded_fields`, units and
+frames in ``plant_layout["channels"]``). The rigid body's: ``attitude_q`` (T×N×4, the true
+attitude quaternion w, x, y, z, body FLU → world ENU), ``body_rate_rps`` (T×N×3, rad/s, body
+FLU) and ``rotor_speed_rps`` (T×N×4, rad/s, PX4 quad-X order). The point mass adds none.
 """
 from __future__ import annotations
 
@@ -89,6 +95,7 @@ class FlightRecord:
     bus_log: BusLog = field(default_factory=BusLog)
     actuator_size: int = 3                       # values per vehicle in the actuator channel
     plant_layout: dict[str, Any] = field(default_factory=dict)   # the plant's state and actuator layout
+    plant_channels: dict[str, int] = field(default_factory=dict)  # the plant's own channels: name -> width
 
     def __post_init__(self) -> None:
         n_veh = len(self.vehicle_ids)
@@ -100,6 +107,10 @@ class FlightRecord:
             self.channels[name] = np.full((self.capacity, n_veh), np.inf)
         for name in INT_CHANNELS:
             self.channels[name] = np.zeros((self.capacity, n_veh), dtype=int)
+        for name, width in self.plant_channels.items():
+            if name in self.channels:
+                raise ValueError(f"plant channel {name!r} would overwrite the record's own channel")
+            self.channels[name] = np.full((self.capacity, n_veh, width), np.nan)
 
     def __getitem__(self, channel: str) -> np.ndarray:
         """The filled part of one channel."""

@@ -24,7 +24,7 @@ def test_minimal_scenario_loads_with_defaults():
 
 def test_shipped_scenarios_load():
     """The scenarios in scenarios/ are valid."""
-    for name in ("debris3d", "corridor2d"):
+    for name in ("debris3d", "corridor2d", "mission_6dof"):
         assert load_scenario(f"scenarios/{name}.toml").name == name
 
 
@@ -41,6 +41,11 @@ def test_shipped_scenarios_load():
     (lambda s: s + "[[checks]]\nmetric = \"collisions\"\nop = \"=<\"\nlimit = 1\n", "checks[0].op", "not one of"),
     (lambda s: s + "[world]\nobstacles = [{center_m = [1, 2, 3], radius_m = 0}]\n", "world.obstacles[0].radius_m", "outside"),
     (lambda s: s + "[vehicle]\nplant = \"kinematic\"\n", "fsw.control", "does not drive"),
+    (lambda s: s + "[vehicle]\nplant = \"rigid\"\n", "vehicle.plant", "not one of point_mass, kinematic, rigid_body"),
+    (lambda s: s + "[vehicle]\nplant = \"rigid_body\"\nmass_kg = 2.0\n", "vehicle.mass_kg",
+     "flies QuadParams' 1.2"),
+    (lambda s: s + "[vehicle]\nplant = \"rigid_body\"\n[fsw]\ncontrol = \"velocity\"\n", "fsw.control",
+     "does not drive"),
     (lambda s: s.replace("[mission]", "[mision]"), "mission", "is required"),
     (lambda s: s.replace("duration_s = 10.0", "duration_s = 10.0\norigin_lla = [95.0, 8.0, 400.0]"),
      "scenario.origin_lla", "latitude"),
@@ -54,6 +59,12 @@ def test_bad_scenarios_name_file_key_and_reason(edit, key, reason):
     err = info.value
     assert err.path == "bad.toml" and err.key == key and reason in err.reason
     assert str(err).startswith(f"bad.toml: {key}: ")
+
+
+def test_rigid_body_plant_is_accepted():
+    """plant = "rigid_body" loads (the lqr control law drives it, as it does the point mass)."""
+    sc = parse_scenario(GOOD + "[vehicle]\nplant = \"rigid_body\"\n")
+    assert sc.plant == "rigid_body" and sc.control == "lqr"
 
 
 def test_unreadable_and_malformed_files():

@@ -13,6 +13,16 @@ or an actuator size:
   the base tick just ended (specific force and body rates, body FLU); called once per base tick.
 - :meth:`Plant.rotor_thrust_n` ``(command) -> N``: the total rotor thrust per vehicle (N) that
   the battery carries under ``command``.
+- ``step`` returns None, or a :class:`ContactReport` when the plant meets the ground itself (the
+  rigid body: touchdowns and crashes, which the world records as events).
+
+Optional members, read through the helpers below so a plant without them still fits:
+
+- an ``attitude_q`` field in ``state_layout`` (N×4, scalar first, body FLU → world ENU): the plant
+  has an attitude (:func:`attitude_q`), and the world gives its vehicles a magnetometer;
+- ``extra_layout`` (a :class:`StateLayout` of the N×E array ``extra``): outputs that are not state
+  (the rigid body's rotor speeds). Every state field but ``pos_m``/``vel_mps`` and every extra
+  field is recorded as a channel of its own name (:func:`recorded_fields`).
 
 A rigid-body plant (state [p, v, q, ω], four motor commands) fits the same interface: its
 ``imu_truth`` rotates the specific force into the body frame and reports ω; the loop is unchanged.
@@ -94,6 +104,18 @@ class ImuTruth:
     body_rate_rps: np.ndarray
 
 
+@dataclass(frozen=True, slots=True)
+class ContactReport:
+    """What the ground did to each vehicle during one ``step`` (arrays of N)."""
+
+    touchdown: np.ndarray          # bool: came down onto the ground this step
+    impact_speed_mps: np.ndarray   # downward speed at z = 0 for a touchdown (m/s); 0 elsewhere
+    tilt_deg: np.ndarray           # tilt of body z from world up at the touchdown (deg); 0 elsewhere
+    crashed: np.ndarray            # bool: the touchdown was a crash (too fast or too tilted)
+    crash_speed_mps: float = np.inf   # the plant's limits: a touchdown faster than this (m/s) ...
+    crash_tilt_deg: float = 180.0     # ... or tilted more than this (deg) is a crash
+
+
 class Plant(Protocol):
     """A vehicle model vectorised over N vehicles (see the module docstring)."""
 
@@ -107,7 +129,7 @@ class Plant(Protocol):
     @property
     def vel(self) -> np.ndarray: ...
 
-    def step(self, dt_s: float, command: np.ndarray, wind_mps: np.ndarray) -> None: ...
+    def step(self, dt_s: float, command: np.ndarray, wind_mps: np.ndarray) -> ContactReport | None: ...
 
     def imu_truth(self, dt_s: float) -> ImuTruth: ...
 
@@ -133,3 +155,43 @@ def translational_imu_truth(mean_accel: MeanAcceleration, vel_mps: np.ndarray, d
     acceleration over the tick just ended minus gravity; body rates zero."""
     accel = mean_accel.over(vel_mps, dt_s)
     return ImuTruth(accel + GRAVITY_UP_MPS2, np.zeros_like(accel))
+
+
+# The record channels the world writes from every plant already (simhost.record.VECTOR_CHANNELS).
+_RECORDED_ELSEWHERE = ("pos_m", "vel_mps")
+
+
+@dataclass(frozen=True, slots=True)
+class RecordedField:
+    """A plant field the world records as its own channel: ``field`` of the plant's ``state``
+    (``source == "state"``) or of its ``extra`` outputs (``source == "extra"``)."""
+
+    field: StateField
+    source: str
+
+    @property
+    def width(self) -> int:
+        return self.field.stop - self.field.start
+
+    def read(self, plant: Plant) -> np.ndarray:
+        """N×width: this field's columns now."""
+        array = plant.state if self.source == "state" else plant.extra  # type: ignore[attr-defined]
+        return array[:, self.field.start:self.field.stop]
+
+
+def recorded_fields(plant: Plant) -> tuple[RecordedField, ...]:
+    """Every state field but position and velocity, then every ``extra_layout`` field (none for
+    the point mass and the kinematic plant)."""
+    state = tuple(RecordedField(f, "state") for f in plant.state_layout.fields if f.name not in _RECORDED_ELSEWHERE)
+    extra_layout = getattr(plant, "extra_layout", None)
+    extra = tuple(RecordedField(f, "extra") for f in extra_layout.fields) if extra_layout is not None else ()
+    return state + extra
+
+
+def attitude_q(plant: Plant) -> np.ndarray | None:
+    """N×4 true attitudes (scalar first, body FLU → world ENU) of a plant whose state has an
+    ``attitude_q`` field, or None (no attitude: body = ENU)."""
+    for f in plant.state_layout.fields:
+        if f.name == "attitude_q":
+            return plant.state[:, f.start:f.stop]
+    return None

@@ -61,22 +61,25 @@ from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 
-from simhost.dynamics.quadx import GRAVITY_MPS2, QuadParams
+from simhost.dynamics.plant import (ActuatorLayout, ContactReport, ImuTruth, MeanAcceleration, StateField,
+                                    StateLayout)
+from simhost.dynamics.quadx import GRAVITY_MPS2, MOTOR_NAMES, QuadParams
+
+__all__ = ["ContactReport", "RIGID_BODY_STATE", "ROTOR_LAYOUT", "RigidBodyPlant", "VECTORISE_FROM"]
+
+# The Plant layouts (simhost.dynamics.plant): the 13 states, the four motor commands, and the rotor
+# speeds, which are outputs the record keeps but not part of the 13-state vector.
+RIGID_BODY_STATE = StateLayout((StateField("pos_m", 0, 3, "m", "ENU"), StateField("vel_mps", 3, 6, "m/s", "ENU"),
+                                StateField("attitude_q", 6, 10, "1", "w, x, y, z: body FLU -> world ENU"),
+                                StateField("body_rate_rps", 10, 13, "rad/s", "body FLU")))
+ROTOR_LAYOUT = StateLayout((StateField("rotor_speed_rps", 0, 4, "rad/s", "per rotor, PX4 quad-X order"),))
+MOTOR_ACTUATOR = ActuatorLayout("motors", MOTOR_NAMES, "1 (fraction of full rotor speed)")
 
 # From this many vehicles on, numpy columns beat plain floats (measured crossover: 30-50).
 VECTORISE_FROM = 32
 _N_STATE = 13
 _N_FULL = _N_STATE + 4  # the 13 states and the four rotor speeds
 
-
-@dataclass(frozen=True, slots=True)
-class ContactReport:
-    """What the ground did to each vehicle during one ``step`` (arrays of N)."""
-
-    touchdown: np.ndarray          # bool: came down onto the ground this step
-    impact_speed_mps: np.ndarray   # downward speed at z = 0 for a touchdown; 0 elsewhere
-    tilt_deg: np.ndarray           # tilt of body z from world up at the touchdown; 0 elsewhere
-    crashed: np.ndarray            # bool: the touchdown was a crash (too fast or too tilted)
 
 
 class _Kernel(NamedTuple):
@@ -172,7 +175,15 @@ class RigidBodyPlant:
     ``pos0``/``vel0`` N×3 (ENU, m and m/s); ``quat0`` N×4 (scalar first, body FLU → world
     ENU; default level, facing east), ``omega0`` N×3 (body FLU, rad/s; default 0),
     ``rotor_speed0`` N×4 (rad/s; default 0: motors stopped).
+
+    A :class:`~simhost.dynamics.plant.Plant`: ``state_layout`` :data:`RIGID_BODY_STATE` (N×13),
+    ``actuator_layout`` the four motor commands (``ActuatorCmd`` mode ``"motors"``), ``extra`` the
+    rotor speeds (:data:`ROTOR_LAYOUT`), :meth:`imu_truth` and :meth:`rotor_thrust_n`.
     """
+
+    state_layout = RIGID_BODY_STATE
+    actuator_layout = MOTOR_ACTUATOR
+    extra_layout = ROTOR_LAYOUT
 
     def __init__(self, pos0: np.ndarray, vel0: np.ndarray, params: QuadParams = QuadParams(), *,
                  quat0: np.ndarray | None = None, omega0: np.ndarray | None = None,
@@ -197,10 +208,11 @@ class RigidBodyPlant:
         self._wrecked = np.zeros(n, dtype=bool)
         self._n_wrecked = 0
         self._lowest_z_m = float(pos[:, 2].min())
-        self._no_contact = _no_contact_report(n)
+        self._no_contact = _no_contact_report(n, params)
         self._before = self._x[:, 0:10].copy()  # the pose and velocity the last step began with
         self._last_dt_s = 0.0
         self._cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
+        self._mean_accel = MeanAcceleration(self.vel)   # over each base tick, for imu_truth
 
     # -- the state ------------------------------------------------------------------------
     @property
@@ -228,6 +240,11 @@ class RigidBodyPlant:
     def rotor_speed_rps(self) -> np.ndarray:
         """N×4 rotor speeds (rad/s), PX4 quad X order."""
         return self._x[:, 13:17]
+
+    @property
+    def extra(self) -> np.ndarray:
+        """N×4 the plant's outputs beyond its state (``extra_layout``): the rotor speeds (rad/s)."""
+        return self.rotor_speed_rps
 
     @property
     def wrecked(self) -> np.ndarray:
@@ -284,7 +301,8 @@ class RigidBodyPlant:
         """The ground at z = 0 acts on every vehicle that ended the step at or below it."""
         x, before = self._x, self._before
         n = len(x)
-        report = ContactReport(np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool))
+        report = ContactReport(np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool),
+                               self.params.crash_speed_mps, self.params.crash_tilt_deg)
         down = np.flatnonzero((x[:, 2] <= 0.0) & ~self._wrecked)
         was_down = before[down, 2] <= 0.0
         held, touch = down[was_down], down[~was_down]
@@ -340,6 +358,25 @@ class RigidBodyPlant:
         """N×3 body rates (body FLU, rad/s) at the end of the last step."""
         return self.omega.copy()
 
+    # -- the Plant interface (simhost.dynamics.plant) ---------------------------------------
+    def imu_truth(self, dt_s: float) -> ImuTruth:
+        """What an ideal IMU reads over the base tick just ended (called once per base tick): the
+        mean acceleration over the tick (Δv/Δt from the velocities at its two ends, as the point
+        mass's) minus gravity, rotated into body FLU with the attitude at the tick's end; the body
+        rates at the tick's end. With one plant step per tick this equals
+        :meth:`specific_force_body`; with sub-steps (or a plant step every other tick) it spans the
+        whole tick, as a real IMU's delta-velocity does."""
+        accel = self._mean_accel.over(self.vel, dt_s)
+        accel[:, 2] += GRAVITY_MPS2
+        specific_force = np.einsum("nji,nj->ni", self.rotation_matrices(), accel)   # Rᵀ·a per vehicle
+        return ImuTruth(specific_force, self.omega.copy())
+
+    def rotor_thrust_n(self, motor_command: np.ndarray) -> np.ndarray:
+        """The total thrust of the four rotors at their present speeds (N): Σ k_f·Ω_i². The rotors
+        lag the command, so the battery carries what they actually turn, not what was asked."""
+        omega = self.rotor_speed_rps
+        return self.params.k_f * np.sum(omega * omega, axis=1)
+
 
 def _to_body(q: Sequence, a: Sequence) -> list:
     """Rᵀ(q)·a: a world vector in the body frame; floats or numpy columns, like the kernel."""
@@ -360,12 +397,12 @@ def _level(quat: np.ndarray) -> np.ndarray:
     return np.column_stack([twist[:, 0], zeros, zeros, twist[:, 1]])
 
 
-def _no_contact_report(n: int) -> ContactReport:
+def _no_contact_report(n: int, params: QuadParams) -> ContactReport:
     """The report of a step in which no vehicle met the ground; read-only, so it can be shared."""
     arrays = [np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)]
     for arr in arrays:
         arr.flags.writeable = False
-    return ContactReport(*arrays)
+    return ContactReport(*arrays, params.crash_speed_mps, params.crash_tilt_deg)
 
 
 def _rotation_matrices(q: np.ndarray) -> np.ndarray:

@@ -22,7 +22,14 @@ clock (:mod:`simhost.loop.clock`). Base tick k (``t_k = k · 0.01 s``, from the 
 4. :meth:`World.record_row` ``(t, sensed)``: the flight record's sample at t_k.
 5. :meth:`World.step_plant` ``(k, t)``: on plant ticks the plant integrates with the commands
    held (at physics_hz: every other tick at 50 Hz, sub-stepped above 100 Hz), wind drawn per plant
-   step, and the hard constraints apply (ground contacts recorded with their impact speed).
+   step, and the hard constraints apply (ground contacts recorded with their impact speed: the
+   point mass's ``ground_contact``; the rigid body, which meets the ground itself, reports
+   ``touchdown`` and ``crash`` through its :class:`~simhost.dynamics.plant.ContactReport`).
+
+A plant with an attitude (an ``attitude_q`` state field: the rigid body of a ``plant = "rigid_body"``
+scenario) gives each vehicle a magnetometer, sampled with the true attitude; its vehicles are told
+``airframe = "quad_x"`` (:data:`AIRFRAMES`). The plant's fields beyond position and velocity are
+recorded as channels of their own (:func:`simhost.dynamics.plant.recorded_fields`).
 6. :meth:`World.advance`: k + 1, and the end condition (:attr:`World.running`).
 
 :meth:`World.finish` ``(rate_groups)`` writes each vehicle's final state and the injectors' logs.
@@ -30,6 +37,7 @@ Nothing here reads the wall clock.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -41,8 +49,10 @@ from fsw.launch import BASE_RATE_HZ
 from fsw.params import ParamStore
 from simhost.dynamics.esc import Esc
 from simhost.dynamics.kinematic import KinematicPlant
-from simhost.dynamics.plant import Plant
+from simhost.dynamics.plant import ContactReport, Plant, attitude_q, recorded_fields
 from simhost.dynamics.point_mass import PointMassPlant
+from simhost.dynamics.quadx import QuadParams
+from simhost.dynamics.rigid_body import RigidBodyPlant
 from simhost.faults.injectors import FaultInjector
 from simhost.faults.spec import FaultSpec, Px4Unsupported, from_px4
 from simhost.loop.transport import FleetTick, Hangs, TickInputs
@@ -61,6 +71,11 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
                            v_des_mps=np.zeros(3), v_consensus_mps=np.zeros(3), v_cmd_mps=np.zeros(3),
                            wp_index=0, mission_complete=False, neighbor_count=0, battery_remaining=None,
                            primary_fault=None, nis_max_ratio=0.0)
+
+
+# What the flight software is told it flies (VehicleConfig.airframe), per scenario plant: the point
+# mass and the corridor's velocity loop take a vector command; the rigid body four motor commands.
+AIRFRAMES = {"point_mass": "point_mass", "kinematic": "point_mass", "rigid_body": "quad_x"}
 
 
 def start_positions(scenario: Scenario) -> np.ndarray:
@@ -82,10 +97,11 @@ def vehicle_configs(scenario: Scenario) -> list[VehicleConfig]:
     waypoints = tuple(tuple(w.tolist()) for w in scenario.waypoints_m)
     recovery = (tuple(RecoveryRuleSpec(r.detector, r.fault_id, r.source_kind, r.escalation)
                       for r in scenario.recovery) if scenario.recovery is not None else None)
+    airframe = AIRFRAMES[scenario.plant]
     return [VehicleConfig(vehicle_id=vid, leader_id=scenario.leader_id, waypoints_m=waypoints,
                           guidance=scenario.guidance, control=scenario.control,
                           formation_offsets_m=offsets, obstacles=obstacles, corridor=corridor,
-                          recovery=recovery)
+                          recovery=recovery, airframe=airframe)
             for vid in scenario.vehicle_ids]
 
 
@@ -99,10 +115,15 @@ def build_geometry(scenario: Scenario) -> Geometry:
 
 
 def build_plant(scenario: Scenario) -> Plant:
-    """The scenario's plant at its start positions, at rest."""
+    """The scenario's plant at its start positions, at rest. The rigid body starts level, facing
+    east (body x = ENU x), motors stopped, with QuadParams (the scenario's mass and drag are its
+    defaults, the loader checks); at a start height of 0 it rests on the ground, as the point mass
+    does. It meets the ground itself (``ground``: touchdowns, crashes, resting friction)."""
     pos0 = start_positions(scenario)
     if scenario.plant == "point_mass":
         return PointMassPlant(pos0, np.zeros_like(pos0), scenario.mass_kg, scenario.drag_nspm)
+    if scenario.plant == "rigid_body":
+        return RigidBodyPlant(pos0, np.zeros_like(pos0), QuadParams(), ground=scenario.ground)
     return KinematicPlant(pos0, np.zeros_like(pos0), scenario.mass_kg)
 
 
@@ -163,6 +184,8 @@ class World:
         self.waypoints = WaypointMonitor(scenario.waypoints_m, self._reach_radii(), ids)
         self.radio = RadioLink(len(ids), scenario.radio_range_m)
         sensor_config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
+        if attitude_q(self.plant) is not None:     # a body with an attitude carries a magnetometer
+            sensor_config = dataclasses.replace(sensor_config, mag_count=1)
         atmosphere = GpsAtmosphere(sensor_config.gps, self.seed)   # one sky for every receiver of the run
         self.sensors = [SensorSuite(vid, self.seed, sensor_config, atmosphere) for vid in ids]
         faults = tuple(scenario.faults) + tuple(extra_faults)
@@ -185,10 +208,14 @@ class World:
         sc, ids = self.scenario, self.vehicle_ids
         layout = self.plant.actuator_layout
         self.n_ticks = int(round(sc.duration_s * BASE_RATE_HZ))
+        self._plant_fields = recorded_fields(self.plant)
+        plant_layout = {"plant": sc.plant, "state": self.plant.state_layout.to_dict(), "actuator": layout.to_dict()}
+        if self._plant_fields:
+            plant_layout["channels"] = [{**f.field.to_dict(), "source": f.source} for f in self._plant_fields]
         self.record = FlightRecord(scenario=sc, seed=self.seed, dt_s=self.dt_s, vehicle_ids=ids,
                                    actuator_unit=layout.unit, capacity=self.n_ticks, actuator_size=layout.size,
-                                   plant_layout={"plant": sc.plant, "state": self.plant.state_layout.to_dict(),
-                                                 "actuator": layout.to_dict()})
+                                   plant_layout=plant_layout,
+                                   plant_channels={f.field.name: f.width for f in self._plant_fields})
         self.record.faults_injected = [d for inj in self.injectors for d in inj.injected]
         self.k = 0
         self.radio_rx: list[tuple[NeighborMsg, ...]] = [() for _ in ids]
@@ -241,12 +268,14 @@ class World:
             record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
         imu = self.plant.imu_truth(self.dt_s)
         thrust = self.plant.rotor_thrust_n(self.command)
+        attitude = attitude_q(self.plant)
         due = self.operator.due(t)
         self.t_now_s = t
         frames, hangs = [], []
         for i in range(len(ids)):
             sample = self.sensors[i].sample(t, pos[i], vel[i], imu.specific_force_mps2[i], float(thrust[i]),
-                                            self.dt_s, imu.body_rate_rps[i])
+                                            self.dt_s, imu.body_rate_rps[i],
+                                            attitude_q=None if attitude is None else attitude[i])
             filtered, hung = self._apply_faults(i, t, sample)
             frames.append(filtered)
             hangs.append(hung)
@@ -260,6 +289,8 @@ class World:
     def take(self, t: float, answer: FleetTick) -> None:
         """The flight software's answers of the tick at ``t`` (see the module docstring, step 3)."""
         record, ids = self.record, self.vehicle_ids
+        if np.shape(answer.actuators) != self.command.shape:
+            raise ValueError(self._actuator_mismatch(answer))
         self.command[:] = answer.actuators
         if answer.actuator_seqs is not None:
             self._through_escs(t, answer.actuator_seqs)
@@ -273,6 +304,15 @@ class World:
             if outputs:
                 self.telemetry[i] = outputs[-1].telemetry
         self.radio_rx = self._deliver_radio(sent)
+
+    def _actuator_mismatch(self, answer: FleetTick) -> str:
+        """Why the flight software's commands cannot drive this plant (their size is not its layout's)."""
+        layout = self.plant.actuator_layout
+        modes = sorted({out.actuator.mode for outputs in answer.outputs for out in outputs})
+        return (f"the flight software's actuator commands have shape {np.shape(answer.actuators)} "
+                f"(mode {', '.join(modes) or 'unknown'}); the {self.scenario.plant} plant takes "
+                f"{len(self.vehicle_ids)}×{layout.size} ({layout.kind}): is the flight software told "
+                f"airframe {AIRFRAMES.get(self.scenario.plant, '?')!r} and does it fly it?")
 
     def _through_escs(self, t: float, seqs: Sequence[int | None]) -> None:
         """Each vehicle's command as its ESCs drive it: cut to zero once its sequence is stale."""
@@ -292,24 +332,46 @@ class World:
     def record_row(self, t: float, sensed: Sensed) -> None:
         """The flight record's sample at ``t``: true state, commands held, wind, clearances, telemetry."""
         obstacle, wall, separation = sensed.clearances
+        plant_channels = {f.field.name: f.read(self.plant) for f in self._plant_fields}
         self.record.append(t, pos_m=self.plant.pos, vel_mps=self.plant.vel, wind_mps=self.wind_now,
                            actuator=self.command, obstacle_clearance_m=obstacle, wall_clearance_m=wall,
-                           separation_m=separation, **self._telemetry_channels())
+                           separation_m=separation, **plant_channels, **self._telemetry_channels())
 
     def step_plant(self, k: int, t: float) -> None:
         """On plant ticks, integrate with the commands held (wind drawn per plant step); the hard
-        constraints apply and ground contacts are recorded with their impact speed."""
+        constraints apply and ground contacts are recorded with their impact speed (the point mass:
+        ``ground_contact``; a plant that meets the ground itself: ``touchdown`` and ``crash``)."""
         if k % self.plant_every != 0:
             return
         ids = self.vehicle_ids
         for _ in range(self.substeps):
             self.wind_now = self.wind.step()
             airborne = self.plant.pos[:, 2] > 0.0
-            self.plant.step(self.dt_plant_s, self.command, self.wind_now)
+            contact = self.plant.step(self.dt_plant_s, self.command, self.wind_now)
+            # A plant that meets the ground itself has already stopped on it: enforce finds no
+            # impact there and keeps only the corridor's walls.
             impact = self.geometry.enforce(self.plant.pos, self.plant.vel)
             for i in np.nonzero(airborne & (impact > 0.0))[0]:
                 self.record.event(t + self.dt_s, ids[i], "world", "ground_contact", f"{impact[i]:.3f}",
                                   {"speed_mps": float(impact[i])})
+            if isinstance(contact, ContactReport) and contact.touchdown.any():
+                self._record_touchdowns(t + self.dt_s, contact)
+
+    def _record_touchdowns(self, t: float, contact: ContactReport) -> None:
+        """World events of a rigid body's ground contacts: ``touchdown`` (its downward speed at
+        z = 0, m/s, and its tilt, deg) and, if the plant wrecked it, ``crash`` with the reason
+        (PX4's failure detector names the same two: too hard an impact, or a tip-over)."""
+        for i in np.flatnonzero(contact.touchdown):
+            speed, tilt = float(contact.impact_speed_mps[i]), float(contact.tilt_deg[i])
+            data = {"speed_mps": speed, "tilt_deg": tilt}
+            self.record.event(t, self.vehicle_ids[i], "world", "touchdown", f"{speed:.3f} m/s, tilt {tilt:.1f} deg",
+                              data)
+            if contact.crashed[i]:
+                if speed > contact.crash_speed_mps:
+                    reason = f"impact {speed:.2f} m/s above {contact.crash_speed_mps:g} m/s"
+                else:
+                    reason = f"tip-over: tilt {tilt:.1f} deg above {contact.crash_tilt_deg:g} deg"
+                self.record.event(t, self.vehicle_ids[i], "world", "crash", reason, {**data, "reason": reason})
 
     def tap_can(self, index: int, direction: str, msg) -> None:
         """A CAN frame of vehicle ``index`` crossed ("tx" to it, "rx" from it): to the bus log, at this tick's time."""

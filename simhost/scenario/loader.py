@@ -17,6 +17,10 @@ OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
+# The plants a scenario may fly (simhost.loop.world.build_plant): the seed's point mass, the 2-D
+# corridor's ideal velocity loop, and the 6-DOF quad X (simhost.dynamics.rigid_body, QuadParams).
+PLANTS = ("point_mass", "kinematic", "rigid_body")
+
 RECOVERY_STEPS = ("failover", "isolate", "rtl", "land", "emergency", "none")
 
 _REQUIRED = object()
@@ -168,10 +172,12 @@ def _build(path: str, root: _Table) -> Scenario:
     sv.done()
 
     v = root.table("vehicle") or _Table(path, "vehicle", {})
-    plant = v.string("plant", "point_mass", choices=("point_mass", "kinematic"))
+    plant = v.string("plant", "point_mass", choices=PLANTS)
     mass_kg = v.number("mass_kg", 1.2, lo=0.0, hi=1000.0, lo_open=True)
     drag_nspm = v.number("drag_nspm", 0.15, lo=0.0, hi=100.0)
     radius_m = v.number("radius_m", 0.25, lo=0.0, hi=10.0, lo_open=True)
+    if plant == "rigid_body":
+        _quad_defaults_only(v, mass_kg=mass_kg, drag_nspm=drag_nspm)
     v.done()
 
     f = root.table("fsw") or _Table(path, "fsw", {})
@@ -181,7 +187,7 @@ def _build(path: str, root: _Table) -> Scenario:
     f.done()
     if (plant == "kinematic") != (control == "velocity"):
         raise ScenarioError(path, "fsw.control", f"{control!r} does not drive a {plant!r} plant "
-                            "(lqr drives point_mass, velocity drives kinematic)")
+                            "(lqr drives point_mass and rigid_body, velocity drives kinematic)")
 
     sw = root.table("swarm", required=True)
     start_m = sw.vec3("start_m")
@@ -226,6 +232,18 @@ def _build(path: str, root: _Table) -> Scenario:
                     sensor_params=sensor_params, recovery=recovery,
                     origin_lla=(float(origin[0]), float(origin[1]), float(origin[2])),
                     serve_autostart=serve_autostart)
+
+
+def _quad_defaults_only(v: _Table, **given: float) -> None:
+    """The rigid body flies QuadParams (simhost.dynamics.quadx), whose mass and drag are the
+    point mass's defaults; a scenario cannot set its own yet (its inertia and rotors would not
+    follow), so any other value is refused rather than ignored."""
+    from simhost.dynamics.quadx import QuadParams
+    quad = QuadParams()
+    for name, value in given.items():
+        if value != getattr(quad, name):
+            raise v.fail(name, f"the rigid_body plant flies QuadParams' {getattr(quad, name)} "
+                               f"(scenario quad parameters are not supported yet), got {value}")
 
 
 def _params(t: _Table | None) -> dict[str, float]:

@@ -68,7 +68,7 @@ class Scenario:
     end_when_complete: bool
     settle_s: float
     end_when_landed: bool
-    plant: str                            # "point_mass" | "kinematic"
+    plant: str                            # "point_mass" | "kinematic" | "rigid_body"
     mass_kg: float
     drag_nspm: float
     vehicle_radius_m: float

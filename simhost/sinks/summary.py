@@ -5,7 +5,8 @@ Fields (a contract that later issues extend, never break):
 checks[{name, metric, op, passed, value, limit}],
 vehicles[{id, waypoints_reached, waypoints_total, collisions, min_obstacle_clearance_m, min_wall_clearance_m,
 final_state, states, first_fault, faults, safe_mode_t_s, touchdown_speed_mps, airborne_at_end,
-home_distance_m, max_nis_ratio, scheduler}], swarm{min_separation_m, formation_rms_error_m},
+home_distance_m, max_nis_ratio, scheduler, and for a rigid-body vehicle last_touchdown_speed_mps and
+crashes[{t_s, reason}]}], swarm{min_separation_m, formation_rms_error_m},
 metrics{...}, faults_injected[...], events[...]``. ``params``: the values the flight software was launched with
 in place of the table's defaults (the scenario's ``[fsw.params]`` with ``--param`` laid over them).
 ``serve{stopped_by, ticks, late_ticks, max_lateness_s, speed}`` is added by ``fsil serve`` only.
