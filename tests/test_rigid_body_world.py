@@ -274,6 +274,20 @@ def test_mag_wrong_adds_its_offset_on_every_axis():
         np.testing.assert_allclose(f.field_gauss, np.array(_mag_frames(k).mag[0].field_gauss) + 0.2, atol=1e-15)
 
 
+def test_a_mag_fault_acts_on_the_rigid_body_in_the_world():
+    """mission_6dof with mag:off@0.5 (the CLI's text): the world's injector drops the vehicle's mag frames from
+    0.5 s on and passes the 25 before it; the IMU frames are untouched (two every tick)."""
+    transport = HeldCommand(np.zeros(4))
+    world = World(_six_dof(1.0), seed=1, extra_faults=(parse_fault("mag:off@0.5"),))
+    loop = Loop(world, transport, Lockstep())
+    loop.start()
+    while loop.step():
+        pass
+    mags = [f for inputs in transport.inputs for f in inputs.frames[0].mag]
+    assert [f.counter for f in mags] == list(range(25)) and all(f.t_s < 0.5 for f in mags)
+    assert all(len(inputs.frames[0].imu) == 2 for inputs in transport.inputs)
+
+
 def test_px4_sensor_mag_maps_to_the_mag_unit():
     """INJECT_FAILURE with FAILURE_UNIT SENSOR_MAG (2) and types off, stuck, garbage is simulated: the mag
     unit's spec, instance kept."""
@@ -300,7 +314,7 @@ def test_a_drop_from_one_metre_is_a_touchdown_at_free_fall_speed_in_the_summary(
 
 
 def test_too_fast_or_tipped_over_touchdowns_are_crash_events_with_their_reason():
-    """Dropped from 3 m (7.7 m/s > 5 m/s) the quad crashes on impact; dropped from 0.3 m rolled 70° (> 60°) it
+    """Dropped from 3 m (7.4 m/s with drag, > 5 m/s) the quad crashes on impact; dropped from 0.3 m rolled 70° (> 60°) it
     tips over: each a world `crash` event after its `touchdown`, naming the cause, and in the summary."""
     _, hard = _fly(_six_dof(1.5), HeldCommand(np.zeros(4)), plant=_in_air(3.0))
     crash = hard.events_of("crash", "world")
