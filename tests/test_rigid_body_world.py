@@ -314,8 +314,8 @@ def test_a_drop_from_one_metre_is_a_touchdown_at_free_fall_speed_in_the_summary(
 
 
 def test_too_fast_or_tipped_over_touchdowns_are_crash_events_with_their_reason():
-    """Dropped from 3 m (7.4 m/s with drag, > 5 m/s) the quad crashes on impact; dropped from 0.3 m rolled 70° (> 60°) it
-    tips over: each a world `crash` event after its `touchdown`, naming the cause, and in the summary."""
+    """Dropped from 3 m (7.4 m/s with drag, > 5 m/s) the quad crashes on impact; dropped from 0.3 m rolled
+    70° (> 60°) it tips over: each a world `crash` event after its `touchdown`, naming the cause, and in the summary."""
     _, hard = _fly(_six_dof(1.5), HeldCommand(np.zeros(4)), plant=_in_air(3.0))
     crash = hard.events_of("crash", "world")
     assert len(crash) == 1 and crash[0].detail.startswith("impact") and "above 5 m/s" in crash[0].detail

@@ -7,8 +7,9 @@ rate group.
 Rooms:
 
 - :mod:`simhost.faults.effects`: one class per fault effect (:class:`Off`, :class:`Stuck`,
-  the garbage, bias and drift classes (the magnetometer's :class:`MagGarbage`, :class:`MagBias`), :class:`Slow`, :class:`Delayed`,
-  :class:`Intermittent`, :class:`Clear`, :class:`CellFailure`, :class:`RateGroupHang`),
+  the garbage, bias and drift classes (the magnetometer's :class:`MagGarbage`, :class:`MagBias`),
+  :class:`Slow`, :class:`Delayed`, :class:`Intermittent`, :class:`Clear`, :class:`CellFailure`,
+  :class:`RateGroupHang`),
   each stating what it does to what, in what units.
 - :mod:`simhost.faults.registry` and :mod:`simhost.faults.catalog`: the units that can fail
   and :data:`CATALOG`, which registers each effect class against the units it serves.
