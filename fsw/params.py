@@ -4,12 +4,13 @@ Each :class:`ParamDef` carries its name (at most 16 characters, the MAVLink
 ``param_id`` limit), default, unit, range and description, and whether it is
 ``launch_only``; the same table feeds the MAVLink parameter protocol. A parameter
 that is not launch-only takes effect on the flight software's next tick after a
-set (see :mod:`fsw.param_watch`); the launch-only ones (the estimator's EKF*_) are
+set (see :mod:`fsw.param_watch`); the launch-only ones (the estimators' EKF*_ and ATT_*) are
 listed in :data:`LAUNCH_ONLY`. PX4's names are used where PX4 has the
 concept (``MPC_XY_CRUISE``, ``NAV_ACC_RAD``); the rest use a prefix per
 component (APF_, FORM_, LQR_, VEH_).
 
-Each component declares its own ``PARAMS`` (fsw.estimation, fsw.fdir, fsw.fsm,
+Each component declares its own ``PARAMS`` (fsw.estimation, fsw.estimation.attitude,
+fsw.control.params — the 6-DOF quad's MC_*, CA_*, MPC_THR_MIN and vehicle model —, fsw.fdir, fsw.fsm,
 fsw.power); this module gathers them, with the guidance, formation and control gains
 of the seed design (§8), into one table and refuses a name declared twice. A :class:`ParamStore` holds one vehicle's
 current values and refuses unknown names, out-of-range values and, for an enumeration
@@ -22,6 +23,8 @@ import math
 from types import MappingProxyType
 from typing import Mapping
 
+from fsw.control.params import PARAMS as _CONTROL
+from fsw.estimation.attitude import PARAMS as _ATTITUDE
 from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.params import PARAMS as _FDIR
 from fsw.fsm.params import PARAMS as _FSM
@@ -74,7 +77,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _FDIR + _FSM + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _CONTROL + _FDIR + _FSM + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

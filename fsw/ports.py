@@ -17,6 +17,10 @@ port                   producer                       consumers
                                                       telemetry
 :class:`GuidancePort`  guidance (50 Hz)               actuate (100 Hz), telemetry
 :class:`ActuatorPort`  actuate                        limit values (tilt), the tick's outputs
+                                                      (quad_x: the force set-point, read by
+                                                      quad_actuate, which writes the final one)
+:class:`AttitudePort`  estimate_attitude (quad_x)     navigate (the IMU's rotation into ENU),
+                                                      quad_actuate, limit values, telemetry
 :class:`RadioPort`     radio_out                      the tick's outputs
 :class:`GpsFixPort`    ingest                         telemetry
 :class:`MachineEvents` guidance, mission, actuate,    commander (its next step)
@@ -25,7 +29,8 @@ port                   producer                       consumers
 :class:`AckPort`       commander                      the tick's outputs
 =====================  =============================  ======================================
 
-Units: positions ENU m, velocities ENU m/s, thrust ENU N, times simulated seconds.
+Units: positions ENU m, velocities ENU m/s, thrust ENU N, times simulated seconds; attitude a
+quaternion (w, x, y, z) body FLU → world ENU, body rates FLU rad/s.
 The ports emptied at every tick start (``begin_tick``) hold what one tick emits.
 """
 from __future__ import annotations
@@ -34,6 +39,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fsw import quaternion as quat
+from fsw.estimation.attitude import AttitudeEstimate
 from fsw.estimation.navigator import NavSolution
 from fsw.fsm import Event, State
 from fsw.interface import ActuatorCmd, Command, CommandAck, FswEvent, FswInputs, GpsFix, NeighborMsg
@@ -97,9 +104,27 @@ class GuidancePort:
 
 @dataclass
 class ActuatorPort:
-    """The latest actuator command (thrust ENU N, or a velocity ENU m/s)."""
+    """The latest actuator command (thrust ENU N, a velocity ENU m/s, or four motor commands in
+    [0, 1]); ``flying``: the command is a flight command (False: the motors-off zero command of a
+    vehicle on the ground, disarmed, or in a phase that does not fly)."""
 
     cmd: ActuatorCmd = field(default_factory=lambda: ActuatorCmd("thrust", np.zeros(3)))
+    flying: bool = False
+
+
+@dataclass
+class AttitudePort:
+    """The latest attitude estimate of the 6-DOF vehicle (None before the first IMU frame):
+    attitude, bias-corrected body rates, gyro bias, innovations (:class:`AttitudeEstimate`)."""
+
+    estimate: AttitudeEstimate | None = None
+
+    def specific_force_enu(self, accel_flu: tuple[float, float, float]) -> tuple[float, float, float]:
+        """A body specific force (FLU, m/s²) rotated into ENU with the latest attitude estimate
+        (level before there is one)."""
+        if self.estimate is None:
+            return accel_flu
+        return quat.rotate(self.estimate.q, accel_flu)
 
 
 @dataclass

@@ -6,13 +6,17 @@ driver runs the groups due, fastest first, each member in this order:
 
 rg_100hz  ingest     sensor frames -> heartbeats, battery monitor; radio frames -> neighbour table;
                      GCS heartbeats -> the link monitor (watched while armed); operator commands queued
-          navigate   Navigator.step(frames) -> nav solution; home at the first fix; each NIS -> FDIR
+          estimate_attitude  (quad_x only) primary IMU gyro + accel, mag -> attitude estimate
+          navigate   Navigator.step(frames) -> nav solution (quad_x: the specific force rotated into
+                     ENU with the attitude estimate); home at the first fix; each NIS -> FDIR
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
           mode       commands (hold, mission upload and set-current here, the rest as machine
                      events), queued machine events (guidance, touchdown, recovery RTL/LAND)
                      and a TICK -> the flight-phase machine
           actuate    LQR on the latest velocity set-point (SAFE_MODE's descent computed here, so a
                      hung 50 Hz group cannot stop it); land detector
+          quad_actuate  (quad_x only) the LQR's force -> thrust mapping, attitude loop, rate loop,
+                     mixer -> four motor commands
 rg_50hz   guidance   the phase's set-point: takeoff climb, mission (APF + formation + consensus),
                      return, landing -> v_cmd, and the events guidance raises
           radio_out  own estimated position, velocity and progress
@@ -29,6 +33,8 @@ another vehicle. After the groups ran, the tick's telemetry is assembled from th
 from __future__ import annotations
 
 from fsw.control.component import Actuate
+from fsw.control.quad_actuate import QuadActuate
+from fsw.estimation.attitude_component import EstimateAttitude
 from fsw.estimation.component import Navigate
 from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
@@ -48,7 +54,7 @@ from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.param_watch import ParamWatch
 from fsw.params import ParamStore
-from fsw.ports import (AckPort, ActuatorPort, CommandQueue, EventLog, GpsFixPort, GuidancePort, InputPort,
+from fsw.ports import (AckPort, ActuatorPort, AttitudePort, CommandQueue, EventLog, GpsFixPort, GuidancePort, InputPort,
                        LandPort, MachineEvents, NavPort, PhasePort, RadioPort)
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
 from fsw.scheduler import RateGroupDriver, standard_rate_groups
@@ -75,12 +81,18 @@ class FlightSoftware:
         self.commands, self.machine_events, self.events = CommandQueue(), MachineEvents(), EventLog()
         self.hold = HoldLatch()
         self.home = Home(self.nav_port, self.events)
+        # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
+        # motor commands to self.actuator; the attitude estimate has a port of its own.
+        self.quad = config.airframe == "quad_x"
+        self.attitude = AttitudePort() if self.quad else None
+        self.force_sp = ActuatorPort() if self.quad else self.actuator
         # -- services the components share -------------------------------------------------------
         self.fdir = FdirManager.from_params(p, check_rate_hz=BASE_RATE_HZ,
                                             policy=policy_from_specs(config.recovery))
         self.battery = BatteryMonitor(BatteryMonitorConfig.from_params(p))
         self.neighbors = NeighborTable(self.vid, p["FORM_NBR_TOUT"])
-        self.navigator = Navigator(NavigatorConfig.from_params(p))
+        self.navigator = Navigator(NavigatorConfig.from_params(p),
+                                   self.attitude.specific_force_enu if self.quad else None)
         # -- the components other components call: the mission (guidance's and the commands'),
         #    the commander (the machine's one entry) and the recovery dispatch (FDIR's reports) --
         self.mission_flight = MissionFlight(config, p, self.phase, self.hold, self.neighbors,
@@ -95,10 +107,13 @@ class FlightSoftware:
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
                                  self.recovery)
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
-                                        self.actuator)
+                                        self.actuator, self.attitude)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
-        self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.actuator,
+        self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
                                self.events, self.machine_events)
+        if self.quad:
+            self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude)
+            self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
                                  self.machine_events, self.guide)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
@@ -107,18 +122,21 @@ class FlightSoftware:
         # -- after the groups: the tick's telemetry -------------------------------------------------
         self.telemetry = TelemetryAssembly(SENSORS_BY_KIND, self.nav_port, self.phase, self.land, self.guide,
                                            self.gps_fixes, self.battery, self.fdir, self.hold, self.home,
-                                           self.mission_flight)
+                                           self.mission_flight, self.attitude, self.actuator if self.quad else None)
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
                                          self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
-                                          self.fdir.reconfigure))
+                                          self.fdir.reconfigure)
+                                      + ((self.quad_actuate.reconfigure,) if self.quad else ()))
         # -- rate groups --------------------------------------------------------------------------
+        quad_first = [("estimate_attitude", self.estimate_attitude.run)] if self.quad else []
+        quad_last = [("quad_actuate", self.quad_actuate.run)] if self.quad else []
         groups = standard_rate_groups(
-            members_100hz=[("ingest", self.ingest.run), ("navigate", self.navigate.run),
+            members_100hz=[("ingest", self.ingest.run), *quad_first, ("navigate", self.navigate.run),
                            ("fdir", self.fdir_check.run), ("mode", self.commander.run),
-                           ("actuate", self.actuate.run)],
+                           ("actuate", self.actuate.run), *quad_last],
             members_50hz=[("guidance", self.guidance.run), ("radio_out", self.radio_out.run)],
             members_10hz=[("watchdog", self.watchdog.run)],
             members_1hz=[],

@@ -2,7 +2,7 @@
 closed-loop behaviour on a rigid-body model of the default 250-class quad written here.
 
 The model (independent of the flight software's mixer): diagonal inertia
-I = diag(4.7e-3, 4.7e-3, 9.1e-3) kg·m² (fsw.control.params says where it comes from), four
+I = diag(5.86e-3, 5.86e-3, 7.03e-3) kg·m² (the simulated plant's, fsw.control.params), four
 rotors at the PX4 quad X positions with first-order lag τ_m = 0.03 s on their speed, thrust
 k_f·ω² and reaction torque k_m·ω² with speeds in [0, ω_max] (the torque limit), Euler's equation
 with the gyroscopic term ω × Iω, integrated with 0.25 ms steps. The controller samples the true
@@ -24,7 +24,7 @@ from fsw.control.params import PARAMS as CONTROL_PARAMS
 from fsw.params import PARAM_TABLE
 
 TICK_S = 0.01
-INERTIA = (4.7e-3, 4.7e-3, 9.1e-3)
+INERTIA = (5.86e-3, 5.86e-3, 7.03e-3)
 TAU_MOTOR_S = 0.03
 MASS_KG = 1.2
 HOVER_N = MASS_KG * 9.80665
@@ -312,10 +312,10 @@ def test_control_chain_hovers_from_params():
 
 
 def test_parameters_are_declared_once_with_valid_defaults():
-    """The control PARAMS are new names (fsw.params can gather them without a clash), fit
-    MAVLink's 16-character param_id, and each default lies within its range."""
+    """The control PARAMS are gathered into fsw.params as declared, fit MAVLink's 16-character
+    param_id, and each default lies within its range."""
     for p in CONTROL_PARAMS:
-        assert p.name not in PARAM_TABLE
+        assert PARAM_TABLE[p.name] == p
         assert len(p.name) <= 16
         assert p.min <= p.default <= p.max
     assert len({p.name for p in CONTROL_PARAMS}) == len(CONTROL_PARAMS)

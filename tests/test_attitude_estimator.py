@@ -35,12 +35,14 @@ def _error_deg(q_est, q_true) -> float:
     return math.degrees(quat.angle_between(q_est, q_true))
 
 
-def test_params_match_the_config_defaults_and_are_new_names():
-    """The ATT_* defaults are the config's defaults, and none of them clashes with fsw.params."""
+def test_params_match_the_config_defaults_and_are_gathered():
+    """The ATT_* defaults are the config's defaults, and fsw.params gathers them as declared
+    (launch-only: the estimator takes them when it is built)."""
     params = {p.name: p.default for p in PARAMS}
     assert AttitudeEstimatorConfig.from_params(params) == CONFIG
     for p in PARAMS:
-        assert p.name not in PARAM_TABLE and len(p.name) <= 16 and p.min <= p.default <= p.max
+        assert PARAM_TABLE[p.name] == p and p.launch_only
+        assert len(p.name) <= 16 and p.min <= p.default <= p.max
 
 
 @pytest.mark.parametrize("axis", [(1.0, 0.0, 0.0), (0.6, 0.8, 0.0), (0.0, 0.0, 1.0), (0.48, 0.6, 0.64)])

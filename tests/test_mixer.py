@@ -25,10 +25,10 @@ def _norm_to_nm(torque_norm) -> tuple[float, float, float]:
 
 def test_defaults_match_the_parameter_table():
     """QuadGeometry's defaults are the CA_*/MOT_* parameters' defaults (one vehicle, one set of
-    numbers), and the default vehicle has a thrust-to-weight of 2.5 at 1.2 kg."""
+    numbers), and the default vehicle has the simulated plant's thrust-to-weight of 2.0 at 1.2 kg."""
     params = {p.name: p.default for p in PARAMS}
     assert QuadGeometry.from_params(params) == GEOMETRY
-    assert 4 * GEOMETRY.thrust_max_n / HOVER_N == pytest.approx(2.5, abs=0.01)
+    assert 4 * GEOMETRY.thrust_max_n / HOVER_N == pytest.approx(2.0, abs=0.01)
 
 
 def test_hover_gives_equal_commands_and_no_torque():

@@ -18,6 +18,9 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.control.lqr import GRAVITY_MPS2, design_lqr
+from fsw.control.params import PARAMS as CONTROL_PARAMS
+from fsw.control.quad_actuate import RateLoopDesign
+from fsw.estimation.attitude import AttitudeEstimatorConfig
 from fsw.estimation.navigator import NavigatorConfig
 from fsw.fdir.fault import Fault
 from fsw.fdir.limits import persistence_samples
@@ -104,6 +107,46 @@ LIVE = {
 }
 
 
+# The 6-DOF quad's control parameters, checked on a launched quad_x (the point mass has no chain).
+def _chain(part):
+    return lambda sw: part(sw.quad_actuate.chain)
+
+
+_AXES = ("ROLL", "PITCH", "YAW")
+QUAD_LIVE = {
+    "MPC_THR_MIN": (_chain(lambda c: c.mapper.config.collective_min_n),
+                    lambda sw, v: v * 4 * sw.params["CA_ROTOR_CT"]),
+    **{f"MC_{a}_P": (_chain(lambda c, i=i: c.attitude.gains.p[i]), lambda sw, v: v) for i, a in enumerate(_AXES)},
+    "MC_YAW_WEIGHT": (_chain(lambda c: c.attitude.gains.yaw_weight), lambda sw, v: v),
+    **{f"MC_{a}RATE_MAX": (_chain(lambda c, i=i: math.degrees(c.attitude.gains.rate_max_rps[i])), lambda sw, v: v)
+       for i, a in enumerate(_AXES)},
+    **{f"MC_{a}RATE_P": (lambda sw, i=i: (sw.quad_actuate.chain.rate.gains.p[i],
+                                           sw.quad_actuate.design.bandwidth_rps[i]),
+                         lambda sw, v, i=i: (v, RateLoopDesign.from_params(sw.params).bandwidth_rps[i]))
+       for i, a in enumerate(_AXES)},
+    **{f"MC_{a}RATE_{g}": (_chain(lambda c, i=i, g=g: getattr(c.rate.gains, g.lower())[i]), lambda sw, v: v)
+       for i, a in enumerate(_AXES) for g in ("I", "D")},
+    **{f"MC_{a}_INT_LIM": (_chain(lambda c, i=i: c.rate.gains.int_lim[i]), lambda sw, v: v)
+       for i, a in enumerate(("RR", "PR", "YR"))},
+    "MC_AIRMODE": (_chain(lambda c: c.mixer.geometry.airmode), lambda sw, v: int(v)),
+    "THR_MDL_FAC": (_chain(lambda c: c.mixer.geometry.thrust_model_factor), lambda sw, v: v),
+    "CA_ROTOR_PX": (_chain(lambda c: c.mixer.geometry.arm_x_m), lambda sw, v: v),
+    "CA_ROTOR_PY": (_chain(lambda c: c.mixer.geometry.arm_y_m), lambda sw, v: v),
+    "CA_ROTOR_CT": (_chain(lambda c: (c.mixer.geometry.thrust_max_n, c.mapper.config.collective_max_n)),
+                    lambda sw, v: (v, 4 * v)),
+    "CA_ROTOR_KM": (_chain(lambda c: c.mixer.geometry.km_m), lambda sw, v: v),
+    "MOT_W_MAX": (_chain(lambda c: c.mixer.geometry.omega_max_rps), lambda sw, v: v),
+    **{name: (lambda sw, i=i: sw.quad_actuate.design.bandwidth_rps[i],
+              lambda sw, v, i=i: RateLoopDesign.from_params(sw.params).bandwidth_rps[i])
+       for i, name in enumerate(("VEH_IXX", "VEH_IYY", "VEH_IZZ"))},
+    "VEH_TAU_MOT": (lambda sw: sw.quad_actuate.design.d_motor_cancel,
+                    lambda sw, v: tuple(k * v for k in sw.quad_actuate.chain.rate.gains.p)),
+    "VEH_ANG_DAMP": (lambda sw: sw.quad_actuate.design.bandwidth_rps,
+                     lambda sw, v: RateLoopDesign.from_params(sw.params).bandwidth_rps),
+}
+LIVE.update(QUAD_LIVE)
+
+
 def other_value(name: str) -> float:
     """A valid value of ``name`` different from its default (an enumeration: another value it lists)."""
     spec = PARAM_TABLE[name]
@@ -115,10 +158,11 @@ def other_value(name: str) -> float:
     return (spec.default + high) / 2 if high > spec.default else (spec.default + spec.min) / 2
 
 
-def launched():
+def launched(airframe: str = "point_mass"):
     """A leader on the ground that has heard a neighbour and a ground station (so their links exist)."""
     sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((10.0, 0.0, 5.0),),
-                              formation_offsets_m=((0, (0.0, 0.0, 0.0)), (1, (-3.0, 0.0, 0.0)))))
+                              formation_offsets_m=((0, (0.0, 0.0, 0.0)), (1, (-3.0, 0.0, 0.0))),
+                              airframe=airframe))
     sw.tick(FswInputs(0.0, radio_rx=(NeighborMsg(1, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0),),
                       gcs_heartbeats=1))
     return sw
@@ -131,14 +175,20 @@ def test_the_walk_covers_the_whole_table():
 
 
 def test_the_estimator_parameters_are_the_launch_only_ones():
-    """The EKF*_ noise, gates, horizon and timeouts are launch-only (the navigator takes them when built)."""
-    assert LAUNCH_ONLY == {name for name in PARAM_TABLE if name.startswith("EKF")}
+    """The EKF*_ noise, gates, horizon and timeouts and the attitude filter's ATT_* are launch-only (the
+    navigator and the attitude estimator take them when built)."""
+    assert LAUNCH_ONLY == {name for name in PARAM_TABLE if name.startswith(("EKF", "ATT_"))}
+
+
+def test_every_control_parameter_is_checked_on_the_quad():
+    """Each of the 6-DOF chain's parameters (fsw.control.params) is in the quad's part of the walk."""
+    assert {p.name for p in CONTROL_PARAMS} == set(QUAD_LIVE)
 
 
 @pytest.mark.parametrize("name", sorted(LIVE))
 def test_a_live_parameter_takes_effect_on_the_next_tick(name):
     """Set to another valid value on a launched vehicle, the parameter's setting follows after one tick."""
-    sw = launched()
+    sw = launched("quad_x" if name in QUAD_LIVE else "point_mass")
     read, expected = LIVE[name]
     value = other_value(name)
     before = read(sw)
@@ -151,15 +201,20 @@ def test_a_live_parameter_takes_effect_on_the_next_tick(name):
 
 @pytest.mark.parametrize("name", sorted(LAUNCH_ONLY))
 def test_a_launch_only_parameter_is_stored_but_not_applied(name):
-    """A launch-only parameter's set is stored (the next launch reads it); the running navigator keeps its
-    launch-time settings."""
-    sw = launched()
-    config = sw.navigator.config
+    """A launch-only parameter's set is stored (the next launch reads it); the running navigator (or attitude
+    estimator) keeps its launch-time settings."""
+    if name.startswith("ATT_"):     # the attitude estimator's, on the quad that has one
+        sw = launched("quad_x")
+        config, rebuild = sw.estimate_attitude.estimator.config, AttitudeEstimatorConfig.from_params
+        current = lambda: sw.estimate_attitude.estimator.config
+    else:
+        sw = launched()
+        config, rebuild, current = sw.navigator.config, NavigatorConfig.from_params, lambda: sw.navigator.config
     sw.params.set(name, other_value(name))
     sw.tick(FswInputs(0.01))
     assert sw.params[name] == other_value(name)
-    assert sw.navigator.config is config
-    assert NavigatorConfig.from_params(sw.params) != config
+    assert current() is config
+    assert rebuild(sw.params) != config
 
 
 class _Port:

@@ -66,8 +66,8 @@ class ThrustMapConfig:
     range (N): MPC_THR_MIN·4·CT and 4·CT."""
 
     tilt_max_rad: float = math.radians(45.0)
-    collective_min_n: float = 0.12 * 4 * 7.36
-    collective_max_n: float = 4 * 7.36
+    collective_min_n: float = 0.12 * 4 * 5.8784
+    collective_max_n: float = 4 * 5.8784
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> ThrustMapConfig:
@@ -222,9 +222,9 @@ class RateGains:
     """Per axis (roll, pitch, yaw): ``p`` (1/(rad/s)), ``i`` (1/rad), ``d`` (s/rad) and the integrator
     limit ``int_lim`` (normalised torque); MC_*RATE_P/I/D and MC_RR/PR/YR_INT_LIM."""
 
-    p: Vec3 = (0.08, 0.08, 0.2)
-    i: Vec3 = (0.2, 0.2, 0.1)
-    d: Vec3 = (0.0024, 0.0024, 0.0)
+    p: Vec3 = (0.125, 0.125, 0.35)
+    i: Vec3 = (0.31, 0.31, 0.17)
+    d: Vec3 = (0.00375, 0.00375, 0.0)
     int_lim: Vec3 = (0.3, 0.3, 0.3)
 
     @classmethod

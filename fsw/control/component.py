@@ -14,7 +14,10 @@ Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, 
   land detector runs; its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
   Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`. Every run
   stamps its command with the next freshness sequence (``ActuatorCmd.seq``, 1 on the first run):
-  the ESCs take a command whose sequence has stopped advancing for a hung flight software.
+  the ESCs take a command whose sequence has stopped advancing for a hung flight software. The
+  port's ``flying`` says whether the command is a flight command (False for the motors-off zero).
+  For the 6-DOF quad (``airframe == "quad_x"``) this thrust is the force set-point that
+  :class:`fsw.control.quad_actuate.QuadActuate` turns into motor commands.
 - ``reconfigure(params)``: the LQR is designed again (VEH_MASS, VEH_DRAG, LQR_*, MPC_TILTMAX_AIR),
   hover thrust and FS_DESC_SPEED follow; the land detector reads LNDMC_* at every use.
 - ``lqr``, ``hover_thrust_n`` (N), ``safe_descent_speed_mps``, ``detector``: the effective settings.
@@ -90,7 +93,9 @@ class Actuate:
         idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
         if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
             self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
+            self.out.flying = False
             return
+        self.out.flying = True
         if directive is GuidanceDirective.SAFE_DESCENT:
             v_cmd = self.safe_descent_velocity(sol.pos_m)
         else:

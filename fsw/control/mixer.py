@@ -71,11 +71,11 @@ class QuadGeometry:
     of thrust (m, = k_m/k_f); ``omega_max_rps``: rotor speed at full command (rad/s);
     ``thrust_model_factor``: THR_MDL_FAC; ``airmode``: MC_AIRMODE (0 or 1)."""
 
-    arm_x_m: float = 0.0884
-    arm_y_m: float = 0.0884
-    thrust_max_n: float = 7.36
-    km_m: float = 0.02
-    omega_max_rps: float = 2800.0
+    arm_x_m: float = 0.08839
+    arm_y_m: float = 0.08839
+    thrust_max_n: float = 5.8784
+    km_m: float = 0.01101
+    omega_max_rps: float = 2570.0
     thrust_model_factor: float = 1.0
     airmode: int = 0
 

@@ -57,14 +57,14 @@ first accelerometer and magnetometer frames (TRIAD: up from f, east from m × up
 
 Interface: ``AttitudeEstimator(config, q0=None)``; ``step(gyro_rps, accel_mps2, mag=None,
 accel_enu_mps2=None) -> AttitudeEstimate``; ``AttitudeEstimate.rotation_body_to_enu`` and
-``specific_force_enu(f)`` for the navigation filter. ``PARAMS``: the ATT_* declarations (to be
-gathered into fsw.params with the other packages'). The per-tick outputs are slotted, not frozen,
+``specific_force_enu(f)`` for the navigation filter. ``PARAMS``: the ATT_* declarations (launch-only,
+gathered into fsw.params). The per-tick outputs are slotted, not frozen,
 dataclasses (read-only by convention: frozen ones cost about 2 µs more each at 100 Hz).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 from fsw import quaternion as quat
@@ -73,7 +73,7 @@ from fsw.quaternion import Quat, Vec3
 
 GRAVITY_MPS2 = 9.80665
 
-PARAMS: tuple[ParamDef, ...] = (
+_PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_W_ACC", 0.4, "1/s", 0.0, 1.0, "Complementary filter accelerometer weight (PX4)"),
     ParamDef("ATT_W_MAG", 0.4, "1/s", 0.0, 1.0, "Complementary filter magnetometer heading weight (PX4)"),
     ParamDef("ATT_W_GYRO_BIAS", 0.05, "1/s", 0.0, 1.0, "Complementary filter gyro bias weight (PX4)"),
@@ -91,6 +91,9 @@ PARAMS: tuple[ParamDef, ...] = (
              "Tilt or heading innovation beyond which the gyro bias is not learnt"),
     ParamDef("ATT_BIAS_SD0", 0.003, "rad/s", 0.0, 1.0, "Initial 1-sigma of the gyro bias, per axis"),
 )
+# The estimator takes its settings when it is built (its error covariances and the gate check are
+# derived from them then), as the navigator does: each is launch-only (PX4's reboot_required).
+PARAMS: tuple[ParamDef, ...] = tuple(replace(p, launch_only=True) for p in _PARAMS)
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,6 +1,6 @@
 """The navigator: sensor frames in, one navigation solution out, every control tick.
 
-Interface: ``Navigator(config)``; ``step(t_s, frames) -> NavSolution`` once per control
+Interface: ``Navigator(config, body_to_enu=None)``; ``step(t_s, frames) -> NavSolution`` once per control
 tick with the :class:`~fsw.interface.SensorFrames` that arrived since the last one;
 ``enable("gps1", False)`` (kinds ``imu``, ``gps``, ``baro``; instances 1-based) for FDIR's
 isolation and failover. Units: ENU metres and m/s, variances m² and m²/s², times in
@@ -25,7 +25,9 @@ Each tick, in order:
    ``EKF_BARO_TOUT``).
 2. Selection: the primary IMU, the selected GPS and the fused baro are each the lowest
    healthy enabled instance.
-3. Prediction of every lane with every fresh sample of the primary IMU (100 Hz). With no
+3. Prediction of every lane with every fresh sample of the primary IMU (100 Hz), its specific
+   force rotated from body FLU into ENU by ``body_to_enu`` (the 6-DOF vehicle's attitude estimate;
+   the point mass has none: its body frame is ENU and its samples are taken as they are). With no
    healthy IMU the lanes coast to the tick time on zero acceleration, with the process noise
    of the unknown acceleration (``EKF_CST_ACC_NSD``, 3 m/s²/√Hz: a GPS fix 0.1 s later then
    allows ≈ 1 m/s of unmodelled velocity change, what a braking multirotor does), still fused
@@ -292,8 +294,13 @@ def _valid_baro(sample: BaroSample) -> bool:
 class Navigator:
     """The vehicle's navigation estimator, one lane per GPS instance; :meth:`step` once per control tick."""
 
-    def __init__(self, config: NavigatorConfig) -> None:
+    def __init__(self, config: NavigatorConfig,
+                 body_to_enu: Callable[[tuple[float, float, float]], tuple[float, float, float]] | None = None
+                 ) -> None:
+        """``body_to_enu``: rotates the IMU's body specific force (FLU) into ENU with the vehicle's
+        attitude estimate (the 6-DOF vehicle); None for the point mass, whose body frame is ENU."""
         self.config = config
+        self._body_to_enu = body_to_enu
         self._books: dict[SourceKind, dict[int, _InstanceBook]] = {kind: {} for kind in SOURCE_KINDS}
         self._disabled: dict[SourceKind, set[int]] = {kind: set() for kind in SOURCE_KINDS}
         self._timeout_s: dict[SourceKind, float] = {kind: config.timeout_s(kind) for kind in SOURCE_KINDS}
@@ -432,7 +439,8 @@ class Navigator:
     def _predict(self, t_s: float, imu: list[ImuSample], primary: int | None) -> None:
         for sample in imu:
             if sample.instance == primary:
-                self._push_input(sample.t_s, sample.accel_mps2)
+                rotate = self._body_to_enu
+                self._push_input(sample.t_s, sample.accel_mps2 if rotate is None else rotate(sample.accel_mps2))
         if primary is None and self._clock_s < t_s - TIME_TOL_S:
             # coast: no IMU, assume zero acceleration, with the process noise of the unknown one
             self._push_input(t_s, _COAST_FORCE, self.config.coast_accel_psd)

@@ -1,6 +1,6 @@
 """The limit values: what FDIR's limit checker watches, assembled in one place.
 
-Interface: :class:`LimitValues` ``(nav, battery, land, phase, home, actuator)``; ``values()`` is
+Interface: :class:`LimitValues` ``(nav, battery, land, phase, home, actuator, attitude=None)``; ``values()`` is
 the mapping :meth:`fsw.fdir.manager.FdirManager.check` takes, by the names of
 :mod:`fsw.fdir.limits`, None (STALE) where a limit does not apply:
 
@@ -8,7 +8,9 @@ the mapping :meth:`fsw.fdir.manager.FdirManager.check` takes, by the names of
 ``battery_remaining``  the battery monitor's remaining charge (0..1), always
 ``alt_m``              altitude above home (m; home at the origin before one is set), in flight
 ``flight_alt_m``       the same altitude, but only in CRUISE and WAYPOINT_TRACK (the floor's phases)
-``tilt_deg``           tilt of the commanded total thrust from vertical (deg), in flight, thrust control
+``tilt_deg``           tilt of the commanded total thrust from vertical (deg), in flight, thrust control;
+                       for the 6-DOF quad (an :class:`~fsw.ports.AttitudePort` given) the tilt of
+                       the estimated body z axis from world up
 ``ground_speed_mps``   horizontal speed of the solution (m/s), in flight
 ``home_dist_m``        horizontal distance from home (m), in flight
 =====================  ==========================================================================
@@ -27,20 +29,21 @@ import numpy as np
 from fsw.fsm import State, behavior_for
 from fsw.mode.home import Home
 from fsw.power.battery import BatteryMonitor
-from fsw.ports import ActuatorPort, LandPort, NavPort, PhasePort
+from fsw.ports import ActuatorPort, AttitudePort, LandPort, NavPort, PhasePort
 
 
 class LimitValues:
     """The values the limit checker watches; see the module docstring."""
 
     def __init__(self, nav: NavPort, battery: BatteryMonitor, land: LandPort, phase: PhasePort, home: Home,
-                 actuator: ActuatorPort) -> None:
+                 actuator: ActuatorPort, attitude: AttitudePort | None = None) -> None:
         self.nav = nav
         self.battery = battery
         self.land = land
         self.phase = phase
         self.home = home
         self.actuator = actuator
+        self.attitude = attitude
 
     def values(self) -> dict[str, float | None]:
         sol = self.nav.solution
@@ -51,10 +54,7 @@ class LimitValues:
         home = self.home.position_m if self.home.position_m is not None else np.zeros(3)
         alt = float(sol.pos_m[2] - home[2])
         cruising = self.phase.state in (State.CRUISE, State.WAYPOINT_TRACK)
-        cmd = self.actuator.cmd
-        thrust = cmd.value if cmd.mode == "thrust" else None
-        tilt = (math.degrees(math.atan2(math.hypot(thrust[0], thrust[1]), thrust[2]))
-                if thrust is not None and thrust[2] > 0 else None)
+        tilt = self._tilt_deg()
         values.update({
             "alt_m": alt,
             "flight_alt_m": alt if cruising else None,
@@ -63,3 +63,15 @@ class LimitValues:
             "home_dist_m": float(np.hypot(*(sol.pos_m[:2] - home[:2]))),
         })
         return values
+
+    def _tilt_deg(self) -> float | None:
+        if self.attitude is not None:
+            est = self.attitude.estimate
+            if est is None:
+                return None
+            _, x, y, _ = est.q      # body z in ENU has z component 1 - 2(x² + y²)
+            return math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))))
+        cmd = self.actuator.cmd
+        thrust = cmd.value if cmd.mode == "thrust" else None
+        return (math.degrees(math.atan2(math.hypot(thrust[0], thrust[1]), thrust[2]))
+                if thrust is not None and thrust[2] > 0 else None)

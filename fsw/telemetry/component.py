@@ -1,15 +1,18 @@
 """Telemetry assembly: the :class:`~fsw.interface.Telemetry` of each tick, from the ports.
 
 Interface: :class:`TelemetryAssembly` ``(nav, phase, land, guidance, gps_fixes, battery, fdir, hold,
-home, mission)``; ``assemble()`` is called once per tick after the rate groups ran. It reads:
+home, mission, attitude=None, motors=None)``; ``assemble()`` is called once per tick after the rate groups ran. It reads:
 the phase and the land detector (state, armed, landed), the solution (position ENU m, velocity
 ENU m/s; None before the estimate is initialised), the guidance port (v_des, v_cons, v_cmd ENU
 m/s, waypoint index, neighbours), the battery monitor (remaining 0..1, voltage V), FDIR (the
 primary fault, the largest windowed NIS ratio, the sensor heartbeats), the hold latch, home
-(ENU m) and the mission (waypoint count and those reached), and the aiding GPS's latest fix.
-It writes nothing.
+(ENU m) and the mission (waypoint count and those reached), and the aiding GPS's latest fix;
+for the 6-DOF quad, the attitude estimate (``attitude_q``, ``body_rates_rps``) and the motor commands
+(``motor_outputs``, the final :class:`~fsw.ports.ActuatorPort`). It writes nothing.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 from fsw.fdir.manager import FdirManager
 from fsw.fsm import motors_armed
@@ -18,7 +21,7 @@ from fsw.interface import Telemetry
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.power.battery import BatteryMonitor
-from fsw.ports import GpsFixPort, GuidancePort, LandPort, NavPort, PhasePort
+from fsw.ports import ActuatorPort, AttitudePort, GpsFixPort, GuidancePort, LandPort, NavPort, PhasePort
 
 
 class TelemetryAssembly:
@@ -26,7 +29,8 @@ class TelemetryAssembly:
 
     def __init__(self, sensors_by_kind: dict[str, tuple[str, ...]], nav: NavPort, phase: PhasePort,
                  land: LandPort, guidance: GuidancePort, gps_fixes: GpsFixPort, battery: BatteryMonitor,
-                 fdir: FdirManager, hold: HoldLatch, home: Home, mission: MissionFlight) -> None:
+                 fdir: FdirManager, hold: HoldLatch, home: Home, mission: MissionFlight,
+                 attitude: AttitudePort | None = None, motors: ActuatorPort | None = None) -> None:
         self.sensors_by_kind = sensors_by_kind
         self.nav = nav
         self.phase = phase
@@ -38,8 +42,19 @@ class TelemetryAssembly:
         self.hold = hold
         self.home = home
         self.mission = mission
+        self.attitude = attitude
+        self.motors = motors
 
     def assemble(self) -> Telemetry:
+        telemetry = self._assemble()
+        if self.attitude is None:
+            return telemetry
+        est = self.attitude.estimate
+        return replace(telemetry, attitude_q=est.q if est is not None else None,
+                       body_rates_rps=est.rate_rps if est is not None else None,
+                       motor_outputs=tuple(float(u) for u in self.motors.cmd.value) if self.motors else ())
+
+    def _assemble(self) -> Telemetry:
         sol = self.nav.solution
         ready = sol is not None and sol.initialised
         g = self.guidance
