@@ -74,7 +74,7 @@ class QuadGeometry:
     arm_x_m: float = 0.08839
     arm_y_m: float = 0.08839
     thrust_max_n: float = 5.8784
-    km_m: float = 0.01101
+    km_m: float = 0.011011
     omega_max_rps: float = 2570.0
     thrust_model_factor: float = 1.0
     airmode: int = 0

@@ -34,7 +34,7 @@ ratio). The angle gain 6.0 rad/s per rad (PX4's current yaml: 4.0; older release
 the attitude loop a second-order one of ω_n = √(6·25) = 12.2 rad/s and ζ ≈ 1, which gives a 10°
 roll step a 10–90 % rise near 0.18 s and a few percent of overshoot (the rate integrator's). The
 rotors' angular damping VEH_ANG_DAMP (k_ω/I = 1.0 1/s) is 4 % of ω_c and is left to the
-integrator. Yaw: b_yaw = 2·CA_ROTOR_KM·CA_ROTOR_CT/I_zz = 2·0.01101·5.8784/7.03e-3 = 18.4 rad/s²;
+integrator. Yaw: b_yaw = 2·CA_ROTOR_KM·CA_ROTOR_CT/I_zz = 2·0.011011·5.8784/7.03e-3 = 18.4 rad/s²;
 MC_YAWRATE_P = rate_p_for_bandwidth(6.6 rad/s, 18.4) = 0.347 → 0.35 keeps the 6.6 rad/s yaw rate
 loop of PX4's default gains on a stiffer-yaw quad (z = 0.936), MC_YAWRATE_I 0.17 its PI zero at
 0.5 rad/s, and the net small-error yaw angle gain MC_YAW_P = 2.8 gives ζ ≈ 0.8.
@@ -45,7 +45,7 @@ imports): VEH_MASS 1.2 kg and VEH_DRAG 0.15 N·s/m (fsw.params, shared with the 
 mm motor-to-motor diagonal (each motor 0.125 m from the centre, CA_ROTOR_PX = CA_ROTOR_PY = 0.08839
 m from each axis), k_f = 8.9e-7 N/(rad/s)² at MOT_W_MAX = 2570 rad/s, so CA_ROTOR_CT = k_f·ω_max²
 = 5.8784 N per rotor (thrust-to-weight 4·5.8784/11.77 = 2.0, PX4 SIH's), CA_ROTOR_KM = k_m/k_f =
-9.8e-9/8.9e-7 = 0.01101 m, inertia VEH_IXX = VEH_IYY = 5.86e-3 and VEH_IZZ = 7.03e-3 kg·m², motor
+9.8e-9/8.9e-7 = 0.011011 m, inertia VEH_IXX = VEH_IYY = 5.86e-3 and VEH_IZZ = 7.03e-3 kg·m², motor
 time constant VEH_TAU_MOT 0.03 s and angular damping VEH_ANG_DAMP 5.9e-3 N·m·s/rad. The last five
 enter no control law directly (the gains above are designed from them); the quad's actuation
 component reports, from them and the current gains, the rate loops' sampled bandwidth
@@ -91,7 +91,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("CA_ROTOR_PX", 0.08839, "m", 0.01, 2.0, "Each rotor's distance from the body y axis (|x|)"),
     ParamDef("CA_ROTOR_PY", 0.08839, "m", 0.01, 2.0, "Each rotor's distance from the body x axis (|y|)"),
     ParamDef("CA_ROTOR_CT", 5.8784, "N", 0.1, 100.0, "Each rotor's thrust at full command"),
-    ParamDef("CA_ROTOR_KM", 0.01101, "m", 0.0, 1.0, "Rotor reaction torque per newton of thrust (k_m/k_f)"),
+    ParamDef("CA_ROTOR_KM", 0.011011, "m", 0.0, 1.0, "Rotor reaction torque per newton of thrust (k_m/k_f)"),
     ParamDef("MOT_W_MAX", 2570.0, "rad/s", 10.0, 10000.0, "Rotor speed at full command (k_f = CT/w_max^2)"),
     # The rest of the vehicle model the gains are designed from (see the module docstring).
     ParamDef("VEH_IXX", 5.86e-3, "kg m^2", 1e-5, 10.0, "Roll moment of inertia (rate-loop design model)"),
