@@ -1,4 +1,5 @@
-"""Estimation: the navigation filter that turns sensor frames into position and velocity.
+"""Estimation: the navigation filter that turns sensor frames into position and velocity, and the
+6-DOF quad's attitude filter.
 
 Interface:
 
@@ -15,6 +16,10 @@ Interface:
   filters, with exact fusion of delayed measurements by rewind and replay, and the
   :class:`~fsw.estimation.kalman.Innovation` record.
 - :mod:`fsw.estimation.params`: ``PARAMS``, the estimator's parameter declarations.
+- :mod:`fsw.estimation.attitude`: the 6-DOF quad's attitude filter (complementary, gyro bias,
+  accel and mag corrections; attitude body FLU → ENU, bias-corrected rates, innovations) and its
+  ATT_* ``PARAMS``; :mod:`fsw.estimation.attitude_component`: the ``estimate_attitude`` member, whose
+  estimate the navigator uses to rotate the IMU's specific force into ENU (``body_to_enu``).
 
 Times are simulated seconds; the filter runs on the IMU samples' clock.
 """
