@@ -25,6 +25,7 @@ from typing import Mapping
 
 from fsw.control.params import PARAMS as _CONTROL
 from fsw.estimation.attitude import PARAMS as _ATTITUDE
+from fsw.estimation.attitude_component import PARAMS as _ATTITUDE_COMP
 from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.params import PARAMS as _FDIR
 from fsw.fsm.params import PARAMS as _FSM
@@ -77,7 +78,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _CONTROL + _FDIR + _FSM + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _CONTROL + _FDIR + _FSM + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

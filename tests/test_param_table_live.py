@@ -21,6 +21,7 @@ from fsw.control.lqr import GRAVITY_MPS2, design_lqr
 from fsw.control.params import PARAMS as CONTROL_PARAMS
 from fsw.control.quad_actuate import RateLoopDesign
 from fsw.estimation.attitude import AttitudeEstimatorConfig
+from fsw.estimation.attitude_component import AccelCompensation
 from fsw.estimation.navigator import NavigatorConfig
 from fsw.fdir.fault import Fault
 from fsw.fdir.limits import persistence_samples
@@ -203,7 +204,11 @@ def test_a_live_parameter_takes_effect_on_the_next_tick(name):
 def test_a_launch_only_parameter_is_stored_but_not_applied(name):
     """A launch-only parameter's set is stored (the next launch reads it); the running navigator (or attitude
     estimator) keeps its launch-time settings."""
-    if name.startswith("ATT_"):     # the attitude estimator's, on the quad that has one
+    if name in {"ATT_ACC_COMP", "ATT_ACC_TAU"}:   # the attitude component's compensation, on the quad
+        sw = launched("quad_x")
+        config, rebuild = sw.estimate_attitude.compensation, AccelCompensation.from_params
+        current = lambda: sw.estimate_attitude.compensation
+    elif name.startswith("ATT_"):     # the attitude estimator's, on the quad that has one
         sw = launched("quad_x")
         config, rebuild = sw.estimate_attitude.estimator.config, AttitudeEstimatorConfig.from_params
         current = lambda: sw.estimate_attitude.estimator.config

@@ -193,11 +193,11 @@ def test_ten_degree_roll_step_on_the_plant_meets_rise_time_and_overshoot():
 
 
 def test_roll_step_with_the_estimator_rises_alike_and_then_drifts_with_the_acceleration():
-    """The same step with the complementary filter's estimate on the port rises as fast (0.12–0.25 s),
-    but while the vehicle accelerates sideways the accelerometer reads the thrust axis as up, so the
-    estimate lags the true tilt and the true roll creeps past the set-point: after 1 s it is 10–30 %
-    over. (PX4 removes this with ATT_ACC_COMP, the kinematic acceleration from GPS velocity; not built
-    yet: in steady flight a = 0 and there is no drift.)"""
+    """The same step with the complementary filter's estimate on the port and no navigation solution
+    (so no acceleration compensation, ATT_ACC_COMP's GPS-aided acceleration) rises as fast
+    (0.12–0.25 s), but while the vehicle accelerates sideways the accelerometer reads the thrust axis
+    as up, so the estimate lags the true tilt and the true roll creeps past the set-point: after 1 s
+    it is 10–30 % over. This is what the compensation is for (the mission test flies with it)."""
     target, times, rolls = _roll_step(true_attitude=False)
     t10 = next(t for t, r in zip(times, rolls) if r >= 0.1 * target)
     t90 = next(t for t, r in zip(times, rolls) if r >= 0.9 * target)
@@ -274,3 +274,51 @@ def test_launched_quad_takes_off_to_three_metres_and_lands():
     assert max(vz, default=0.0) < 1.0
     after = _fly(sw, plant, sensors, sensors.k * DT_S + 0.5)
     assert list(after[-1][4].actuator.value) == [0.0] * 4
+
+
+def test_navigator_rotates_the_specific_force_with_the_attitude_estimate():
+    """A quad at rest tilted 20° (roll) reads (0, g·sin 20°, g·cos 20°) in its body frame. The
+    launched quad's navigator rotates it into ENU with the attitude estimate, so its velocity stays
+    at rest (under 1 cm/s after 2 s of IMU and baro alone); taken as ENU (the point mass's rule) the
+    same samples would integrate g·sin 20° = 3.4 m/s² sideways, 6.7 m/s in 2 s."""
+    tilt = math.radians(20.0)
+    q = quat.from_euler_enu(tilt, 0.0, 0.0)
+    f_body = quat.rotate_inverse(q, (0.0, 0.0, GRAVITY_MPS2))
+    sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((0.0, 0.0, 3.0),), airframe="quad_x"))
+    fix = GpsFix(1, 0.0, 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 3, 12, 0.5, 0.8, 0.1)
+    for k in range(201):
+        t = k * DT_S
+        frames = SensorFrames(imu=(ImuSample(1, t, k, f_body, (0.0, 0.0, 0.0)),),
+                              gps=(fix,) if k == 0 else (), baro=(BaroSample(1, t, k, 0.0),),
+                              mag=(MagSample(1, t, k, _mag_body(q)),))
+        out = sw.tick(FswInputs(t, sensors=frames))
+    assert quat.angle_between(out.telemetry.attitude_q, q) < math.radians(0.1)
+    assert np.linalg.norm(out.telemetry.nav_vel_mps) < 0.01
+    assert GRAVITY_MPS2 * math.sin(tilt) * 2.0 > 6.5      # what the unrotated samples would give
+
+
+def test_launched_quad_flies_a_mission_leg_home_and_lands():
+    """Mission start to (8, 4, 3) m: takeoff to 3 m, the leg (tilting up to the 45° MPC_TILTMAX_AIR
+    on the return), RTL at RTL_RETURN_ALT 4 m and a landing at home. The waypoint is reached within
+    NAV_ACC_RAD; throughout, the navigation solution is within 0.1 m of the truth and the estimated
+    tilt within 3° of it (measured 1.3° at the 45° manoeuvres, with ATT_ACC_COMP; without it 3.7°, and
+    the GPS velocity innovations then fail in the return: NIS_GPS_VEL, SAFE_MODE); no fault; the
+    vehicle touches down within 0.5 m of home, under 1 m/s."""
+    sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((8.0, 4.0, 3.0),), airframe="quad_x"),
+                {"MIS_TAKEOFF_ALT": 3.0, "RTL_RETURN_ALT": 4.0})
+    plant = RigidBodyPlant(np.zeros((1, 3)), np.zeros((1, 3)), PLANT, ground=True)
+    sensors = _Sensors(plant)
+    _fly(sw, plant, sensors, 2.0)
+    trace = _fly(sw, plant, sensors, 40.0, {sensors.k: [Command("arm", 1)], sensors.k + 5: [Command("mission_start", 2)]},
+                 until=lambda o: any(e.kind == "touchdown" for e in o.events))
+    assert any(e.kind == "touchdown" for e in trace[-1][4].events), "no touchdown within 38 s"
+    waypoint = np.array([8.0, 4.0, 3.0])
+    assert min(np.linalg.norm(pos - waypoint) for _, _, pos, _, _ in trace) < sw.params["NAV_ACC_RAD"]
+    assert max(np.linalg.norm(o.telemetry.nav_pos_m - pos) for _, _, pos, _, o in trace) < 0.1
+    assert max(abs(_tilt_deg(o.telemetry.attitude_q) - tilt) for _, _, _, tilt, o in trace) < 3.0
+    assert all(o.telemetry.primary_fault is None for *_, o in trace)
+    assert {"CRUISE", "RETURN_TO_HOME", "LAND"} <= {state for _, state, *_ in trace}
+    assert math.hypot(*plant.pos[0][:2]) < 0.5 and not plant.wrecked[0]
+    landing = trace[next(i for i, (_, state, *_) in enumerate(trace) if state == "LAND"):]
+    vz = [abs(b[2][2] - a[2][2]) / DT_S for a, b in zip(landing, landing[1:]) if b[2][2] < 0.2]
+    assert max(vz, default=0.0) < 1.0

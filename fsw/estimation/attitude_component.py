@@ -1,6 +1,7 @@
 """Estimate attitude: the ``estimate_attitude`` member of rg_100hz (the 6-DOF quad only).
 
-Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out)``.
+Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out)``; ``PARAMS``: ATT_ACC_COMP and
+ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
 
 - ``run(t_s)``: one step of the complementary filter (:class:`~fsw.estimation.attitude.AttitudeEstimator`)
   with the tick's fresh frame of the primary IMU — the navigator's primary instance of the last
@@ -10,20 +11,51 @@ Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out)``.
   bias-corrected body rates, innovations) goes to the :class:`~fsw.ports.AttitudePort`. A tick
   without a fresh IMU frame leaves the estimate as it was. It runs before ``navigate``, so the
   navigator rotates this tick's specific force with this tick's attitude.
+- Acceleration compensation (PX4's ATT_ACC_COMP): a multicopter's accelerometer reads the thrust
+  axis as up, so in a sideways acceleration the accelerometer correction would pull the estimate
+  toward the thrust axis (measured: a 3.5° tilt error after a 45° manoeuvre, enough for the
+  navigator's GPS velocity innovations to fail and FDIR to isolate the GPS). With ATT_ACC_COMP 1,
+  while the navigation solution is GPS-aided, the kinematic acceleration handed to the filter
+  (``accel_enu_mps2``) is the navigation velocity's difference over the last tick, low-passed
+  with time constant ATT_ACC_TAU (it smooths the steps of the 10 Hz GPS fusion). Its IMU part is
+  the estimate's own rotation of the specific force, so what corrects the tilt is the GPS
+  velocity's pull on the navigation solution (a GPS-aided tilt correction). Without GPS aiding
+  the acceleration is taken as zero (the accelerometer then levels the estimate, as before): the
+  compensation may not close on the estimate's own prediction alone.
 - The ATT_* settings are taken at launch (the parameter table declares them launch-only).
 
-Not done here: the kinematic-acceleration compensation (PX4's ATT_ACC_COMP) — the filter's
-accelerometer gate (ATT_ACC_GATE) refuses a manoeuvre's frames instead — and feeding the
-innovations' NIS to FDIR.
+Not done here: feeding the innovations' NIS to FDIR.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Mapping
 
 from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig
 from fsw.interface import ImuSample, MagSample
-from fsw.params import ParamStore
+from fsw.paramdef import ParamDef
 from fsw.ports import AttitudePort, InputPort, NavPort
+
+PARAMS: tuple[ParamDef, ...] = (
+    ParamDef("ATT_ACC_COMP", 1, "-", 0, 1,
+             "Compensate the accelerometer for the GPS-aided navigation acceleration (PX4)", integer=True,
+             launch_only=True),
+    ParamDef("ATT_ACC_TAU", 0.05, "s", 0.0, 1.0,
+             "Low-pass time constant of the compensating acceleration", launch_only=True),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class AccelCompensation:
+    """``enabled``: ATT_ACC_COMP; ``tau_s``: ATT_ACC_TAU."""
+
+    enabled: bool = True
+    tau_s: float = 0.05
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, float]) -> AccelCompensation:
+        return cls(bool(params["ATT_ACC_COMP"]), float(params["ATT_ACC_TAU"]))
 
 
 def _finite(values) -> bool:
@@ -33,22 +65,43 @@ def _finite(values) -> bool:
 class EstimateAttitude:
     """The attitude estimate of one 6-DOF vehicle; see the module docstring."""
 
-    def __init__(self, params: ParamStore, inputs: InputPort, nav: NavPort, out: AttitudePort,
+    def __init__(self, params: Mapping[str, float], inputs: InputPort, nav: NavPort, out: AttitudePort,
                  dt_s: float = 0.01) -> None:
         self.estimator = AttitudeEstimator(AttitudeEstimatorConfig.from_params(params, dt_s))
+        self.compensation = AccelCompensation.from_params(params)
+        self._last_vel: tuple[float, tuple[float, float, float]] | None = None   # (t, ENU m/s)
+        self.accel_enu_mps2: tuple[float, float, float] | None = None            # the compensation
         self.inputs = inputs
         self.nav = nav
         self.out = out
         self._last_counter: dict[tuple[str, int], int] = {}
 
     def run(self, t_s: float) -> None:
+        self._update_acceleration(t_s)
         frames = self.inputs.latest.sensors
         imu = self._primary_imu(frames.imu)
         if imu is None:
             return
         mag = self._fresh_mag(frames.mag)
         self.out.estimate = self.estimator.step(imu.gyro_rps, imu.accel_mps2,
-                                                None if mag is None else mag.field_gauss)
+                                                None if mag is None else mag.field_gauss, self.accel_enu_mps2)
+
+    def _update_acceleration(self, t_s: float) -> None:
+        """The low-passed difference of the (last tick's) navigation velocity, while GPS-aided."""
+        sol = self.nav.solution
+        if not self.compensation.enabled or sol is None or not sol.initialised or \
+                not any(source.startswith("gps") for source in sol.aiding):
+            self._last_vel, self.accel_enu_mps2 = None, None
+            return
+        vel = (float(sol.vel_mps[0]), float(sol.vel_mps[1]), float(sol.vel_mps[2]))
+        last, self._last_vel = self._last_vel, (t_s, vel)
+        if last is None or t_s <= last[0]:
+            self.accel_enu_mps2 = self.accel_enu_mps2 or (0.0, 0.0, 0.0)
+            return
+        dt = t_s - last[0]
+        alpha = dt / (self.compensation.tau_s + dt)
+        prev = self.accel_enu_mps2 or (0.0, 0.0, 0.0)
+        self.accel_enu_mps2 = tuple(a + alpha * ((v - w) / dt - a) for a, v, w in zip(prev, vel, last[1]))
 
     def _fresh(self, kind: str, sample: ImuSample | MagSample) -> bool:
         key = (kind, sample.instance)
