@@ -322,3 +322,30 @@ def test_launched_quad_flies_a_mission_leg_home_and_lands():
     landing = trace[next(i for i, (_, state, *_) in enumerate(trace) if state == "LAND"):]
     vz = [abs(b[2][2] - a[2][2]) / DT_S for a, b in zip(landing, landing[1:]) if b[2][2] < 0.2]
     assert max(vz, default=0.0) < 1.0
+
+
+def test_motor_commands_carry_actuate_freshness_and_stop_advancing_when_the_100hz_group_hangs():
+    """The launched quad's motor command has actuate's sequence: one more every tick, and the same
+    one while rg_100hz is hung (so the ESC failsafe sees a hung flight software as for the point mass)."""
+    sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((0.0, 0.0, 3.0),), airframe="quad_x"))
+    plant = RigidBodyPlant(np.zeros((1, 3)), np.zeros((1, 3)), PLANT, ground=True)
+    sensors = _Sensors(plant)
+    seqs = [sw.tick(FswInputs(k * DT_S, sensors=sensors.frames(k * DT_S))).actuator.seq for k in range(5)]
+    assert seqs == [1, 2, 3, 4, 5]
+    sw.hang_rate_group(100, True)
+    hung = [sw.tick(FswInputs(k * DT_S, sensors=sensors.frames(k * DT_S))).actuator for k in range(5, 8)]
+    assert [cmd.seq for cmd in hung] == [5, 5, 5] and all(cmd.mode == "motors" for cmd in hung)
+
+
+def test_tilt_limit_watches_the_estimated_attitude_on_the_quad():
+    """On the quad, FDIR's tilt_deg is the estimated body z axis's angle from world up (30° for a 30°
+    roll estimate), not the commanded thrust's (the quad's command is four motor speeds)."""
+    from fsw.fsm import State
+    sw = launch(VehicleConfig(vehicle_id=0, leader_id=0, waypoints_m=((0.0, 0.0, 3.0),), airframe="quad_x"))
+    plant = RigidBodyPlant(np.array([[0.0, 0.0, 5.0]]), np.zeros((1, 3)), PLANT, ground=False)
+    sensors = _Sensors(plant)
+    sw.tick(FswInputs(0.0, sensors=sensors.frames(0.0)))
+    sw.phase.state, sw.land.landed = State.CRUISE, False
+    sw.attitude.estimate = AttitudeEstimate(quat.from_euler_enu(math.radians(30.0), 0.0, 1.0), (0.0, 0.0, 0.0),
+                                            (0.0, 0.0, 0.0), 0.0, 0.0, None, None)
+    assert sw.limit_values.values()["tilt_deg"] == pytest.approx(30.0, abs=1e-9)
