@@ -90,12 +90,10 @@ def assert_gone(pids: list[int]) -> None:
             time.sleep(0.05)
 
 
-@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
-def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
-    """tools/missions/mission.py: connect, health OK, arm, take off to MIS_TAKEOFF_ALT, upload 4 waypoints,
-    start, progress to 4/4 and finished, RTL, landed, disarmed; fsil serve then stops cleanly on SIGTERM
-    (exit 0, no flight-software process left) and its summary has the vehicle back on the ground, IDLE."""
-    served = Served(tmp_path, *(["--fsw-process"] if where == "fsw_process" else []))
+def _fly_the_mission_script(tmp_path, where: str, scenario: str = "scenarios/mission_single.toml") -> dict:
+    """tools/missions/mission.py against ``fsil serve scenario``: its steps in order, a clean stop on SIGTERM
+    (exit 0, no flight-software process left); the served vehicle's summary row."""
+    served = Served(tmp_path, *(["--fsw-process"] if where == "fsw_process" else []), scenario=scenario)
     try:
         code, lines = run_script("mission.py", "--timeout", "200")
     finally:
@@ -108,6 +106,23 @@ def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
     vehicle = served.summary()["vehicles"][0]
     assert vehicle["final_state"] == "IDLE" and not vehicle["airborne_at_end"]
     assert "TAKEOFF" in vehicle["states"] and "RETURN_TO_HOME" in vehicle["states"]
+    return vehicle
+
+
+@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
+def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
+    """tools/missions/mission.py: connect, health OK, arm, take off to MIS_TAKEOFF_ALT, upload 4 waypoints,
+    start, progress to 4/4 and finished, RTL, landed, disarmed; fsil serve then stops cleanly on SIGTERM
+    (exit 0, no flight-software process left) and its summary has the vehicle back on the ground, IDLE."""
+    _fly_the_mission_script(tmp_path, where)
+
+
+def test_the_mavsdk_mission_script_flies_the_6dof_quad(tmp_path):
+    """The same unchanged script against ``fsil serve scenarios/mission_6dof.toml``: the rigid-body quad X with
+    its attitude chain and mixer flies every step and touches down under 1 m/s without a crash (in process:
+    the 6-DOF vehicle is not yet on the CAN bus)."""
+    vehicle = _fly_the_mission_script(tmp_path, "in_process", "scenarios/mission_6dof.toml")
+    assert vehicle["crashes"] == [] and vehicle["last_touchdown_speed_mps"] < 1.0
 
 
 @pytest.mark.parametrize("where", ["in_process", "fsw_process"])

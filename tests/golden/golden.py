@@ -11,7 +11,8 @@ refactor moves none. Regenerate every file, or the named cases only, with
 Two transports: ``memory`` (the default ``--bus direct``) and ``bus`` (``--bus virtual``: every frame through
 the CAN ICD, so its figures differ from memory's by the ICD's quantisation, by design). ``--fsw-process``
 carries the same bytes in the same order as ``--bus virtual``, so it is checked against the ``bus`` files.
-corridor2d flies the kinematic plant, which the bus refuses, so it has memory cases only.
+corridor2d flies the kinematic plant, which the bus refuses, so it has memory cases only; mission_6dof (the
+rigid-body quad) has memory cases until its motor and magnetometer frames are on the bus.
 """
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ class Case:
 def _cases() -> list[Case]:
     cases = []
     for transport in ("memory", "bus"):
-        scenarios = ("debris3d", "corridor2d", "mission_single") if transport == "memory" else (
+        scenarios = ("debris3d", "corridor2d", "mission_single", "mission_6dof") if transport == "memory" else (
             "debris3d", "mission_single")
         for scenario in scenarios:
             for seed in (1, 7):
