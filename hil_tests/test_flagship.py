@@ -1,18 +1,29 @@
 """The seed's scenarios flown in the loop: debris3d (the flagship) and corridor2d."""
 
+import json
+
 import numpy as np
 import pytest
 
+from harness import golden_summary
 from simhost.cli import main
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
-from simhost.sinks.summary import build_summary
+from simhost.sinks.summary import build_summary, without_wall_clock
 
 
 @pytest.fixture(scope="module")
 def debris3d():
     rec = LockstepRunner(load_scenario("scenarios/debris3d.toml")).run()
     return rec, build_summary(rec)
+
+
+def test_debris3d_flies_its_golden_summary(debris3d):
+    """The flagship at seed 1 in memory flies tests/golden/debris3d_seed1_memory.json bit for bit (less the
+    wall-clock fields). Checked here, on the flight the other tests read, rather than by flying it again in
+    tests/test_golden_memory.py."""
+    _, s = debris3d
+    assert without_wall_clock(json.loads(json.dumps(s))) == golden_summary("debris3d_seed1_memory")
 
 
 def test_debris3d_wedge_threads_the_field(debris3d):

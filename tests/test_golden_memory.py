@@ -8,7 +8,10 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent / "golden"))
 import golden  # noqa: E402
 
-MEMORY = [name for name, case in golden.CASES.items() if case.transport == "memory"]
+# debris3d at seed 1 is the flagship flight that hil_tests/test_flagship.py flies for its other tests: it is
+# compared with its golden file there, not flown twice.
+CHECKED_ELSEWHERE = {"debris3d_seed1_memory": "hil_tests/test_flagship.py::test_debris3d_flies_its_golden_summary"}
+MEMORY = [name for name, case in golden.CASES.items() if case.transport == "memory" and name not in CHECKED_ELSEWHERE]
 
 
 @pytest.mark.parametrize("name", MEMORY)
