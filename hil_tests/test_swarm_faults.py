@@ -75,7 +75,8 @@ def fault_kinds() -> list[str]:
     rate group's hang on each rate."""
     kinds = []
     for unit, types in SUPPORTED.items():
-        if unit in NO_FRAMES_ON_THE_POINT_MASS:
+        # Nor do they have motors: a unit the point mass lacks is refused before anything flies.
+        if unit in NO_FRAMES_ON_THE_POINT_MASS or CATALOG.unit(unit).plant_refusal("point_mass") is not None:
             continue
         rule = CATALOG.unit(unit).instances
         instances = rule.rates_hz if isinstance(rule, RateGroupInstances) else (0,)

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from fsw.params import ParamError, ParamStore
-from simhost.faults.spec import FaultSpec, check_vehicle, parse_fault
+from simhost.faults.spec import FaultSpec, check_plant, check_vehicle, parse_fault
 from simhost.scenario import Scenario, load_scenario
 from simhost.scenario.model import RecoveryRowSpec
 
@@ -67,6 +67,7 @@ class Case:
             raise CaseError(f"duration {self.duration_s!r} s is not positive")
         for spec in self.extra_faults:
             check_vehicle(spec, self.base.n_vehicles)
+            check_plant(spec, self.base.plant, str(self.base.path))    # e.g. motors on the point mass
         object.__setattr__(self, "params", dict(self.params))      # a copy: the caller's dict may change
         object.__setattr__(self, "extra_faults", tuple(self.extra_faults))
 
@@ -86,7 +87,7 @@ class Case:
                  fault_texts: Sequence[str] = (), param_texts: Sequence[str] = ()) -> "Case":
         """The case from ``fsil COMMAND``'s texts, checked in this order: every ``--param NAME=VALUE``
         against the parameter table (name, number, whole number for INT32, range), ``--seed`` in
-        [0, 2^32), every ``--fault`` spec parsed, then each against the scenario's vehicles."""
+        [0, 2^32), every ``--fault`` spec parsed, then each against the scenario's vehicles and plant."""
         base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         params = parse_param_texts(command, param_texts)
         if seed is not None and not 0 <= seed < SEED_LIMIT:

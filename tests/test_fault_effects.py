@@ -25,6 +25,7 @@ from simhost.faults import (
     FaultInjector,
     FaultSpec,
     FrameEffect,
+    MotorEffect,
     PlantEffect,
     Px4FailureUnit,
     Px4Unsupported,
@@ -72,11 +73,15 @@ def fly_both(specs: list[FaultSpec], n_ticks: int, seed: int, added: list[FaultS
 
 
 PAIRS = [(unit, type_) for unit, types in SUPPORTED.items() for type_ in types]
+# The reference injector predates the motor faults (they act on the plant's motors, which it has no
+# output for: tests/test_motor_faults.py checks them); every other pair is compared with it.
+REFERENCE_UNITS = tuple(u for u in SUPPORTED if CATALOG.unit(u).part != "motors")
+REFERENCE_PAIRS = [(unit, type_) for unit, type_ in PAIRS if unit in REFERENCE_UNITS]
 
 
 @st.composite
-def specs(draw, units: tuple[str, ...] = tuple(SUPPORTED)) -> FaultSpec:
-    unit, type_ = draw(st.sampled_from([(u, t) for u, t in PAIRS if u in units]))
+def specs(draw, units: tuple[str, ...] = REFERENCE_UNITS) -> FaultSpec:
+    unit, type_ = draw(st.sampled_from([(u, t) for u, t in REFERENCE_PAIRS if u in units]))
     instance = draw(st.sampled_from(TASK_RATES_HZ)) if unit == "task" else draw(st.sampled_from((0, 0, 1, 2)))
     start = draw(st.integers(0, 120)) * 0.05
     takes_duration = CATALOG.lookup(unit, type_).effect.instant is None
@@ -88,7 +93,7 @@ def specs(draw, units: tuple[str, ...] = tuple(SUPPORTED)) -> FaultSpec:
 
 
 # Specs on one or two units at a time, so that effects stack on one stream (and accel with gyro on the IMU's).
-SPEC_SETS = st.lists(st.sampled_from(tuple(SUPPORTED)), min_size=1, max_size=2).flatmap(
+SPEC_SETS = st.lists(st.sampled_from(REFERENCE_UNITS), min_size=1, max_size=2).flatmap(
     lambda units: st.tuples(st.lists(specs(tuple(units)), min_size=1, max_size=6),
                             st.lists(specs(tuple(units)), max_size=2)))
 
@@ -115,7 +120,7 @@ def test_every_effect_stacked_on_one_stream_acts_as_before(units):
     fly_both([parse_fault(t) for t in reversed(texts)], 800, 6)
 
 
-@pytest.mark.parametrize("unit, type_", PAIRS)
+@pytest.mark.parametrize("unit, type_", REFERENCE_PAIRS)
 def test_every_kind_alone_acts_as_before(unit, type_):
     """Each (unit, type) the CLI accepts, on every instance and on instance 1, with and without an end."""
     rate = 50 if unit == "task" else None
@@ -128,7 +133,7 @@ def test_every_kind_alone_acts_as_before(unit, type_):
 
 def test_registry_serves_every_supported_pair_with_a_documented_class():
     """Each supported (unit, type) has one effect class of a known kind, with a docstring naming its effect."""
-    kinds = (FrameEffect, PlantEffect, TaskEffect, ClearEffect)
+    kinds = (FrameEffect, PlantEffect, MotorEffect, TaskEffect, ClearEffect)
     for unit, type_ in PAIRS:
         effect = CATALOG.lookup(unit, type_).effect
         assert effect.type == type_ and issubclass(effect, kinds)

@@ -87,9 +87,10 @@ def test_wrong_takes_the_units_default_magnitude(unit):
 
 
 def test_default_magnitudes_are_the_documented_values():
-    """GPS 0.3 m/s, accel 0.5 m/s², gyro 0.05 rad/s, baro 0.2 m/s, battery 0.8 of capacity, mag 0.2 gauss."""
+    """GPS 0.3 m/s, accel 0.5 m/s², gyro 0.05 rad/s, baro 0.2 m/s, battery 0.8 of capacity, mag 0.2 gauss,
+    a motor's thrust left 0.5."""
     assert dict(DEFAULT_MAGNITUDE) == {"gps": 0.3, "accel": 0.5, "gyro": 0.05, "baro": 0.2, "battery": 0.8,
-                                       "mag": 0.2}
+                                       "mag": 0.2, "motor": 0.5}
 
 
 @pytest.mark.parametrize("text", ["gps:off@10", "v2/gyro:stuck:1@12.5+4", "task:hang:10@0.1+1e-05",
@@ -242,7 +243,7 @@ def test_px4_mapping_round_trips(unit):
 
 @pytest.mark.parametrize("unit_id, type_id, fragment", [
     (5, 1, "SENSOR_OPTICAL_FLOW (5) is not simulated"),
-    (101, 1, "SYSTEM_MOTOR (101) is not simulated"),
+    (102, 1, "SYSTEM_SERVO (102) is not simulated"),
     (9, 1, "unknown PX4 failure unit 9"),
     (4, 8, "unknown PX4 failure type 8"),
     (100, 2, "battery:stuck is unsupported"),

@@ -22,6 +22,12 @@ isotropic and acts at the centre of mass: no torque). k_ω·ω is the rotors' an
 (set it to 0 for a torque-free body). Not modelled: the rotors' own angular momentum
 (gyroscopic precession of the props), blade flapping, ground effect.
 
+Motor faults (:meth:`RigidBodyPlant.set_motor_health`, the hook of ``simhost.faults``' ``motor``
+unit): a motor that is not running has Ω_set = 0 whatever its command (its rotor spins down with
+τ_m); a rotor's thrust fraction f ∈ [0, 1] makes its thrust f·k_f·Ω² and its reaction torque
+f·k_m·Ω² (a damaged prop; its speed is still the ESC's). A vehicle with every motor running at
+f = 1 is stepped by exactly the healthy code, so a fault-free run does not move by one bit.
+
 Integration: classical RK4 on the 17 numbers (the rotor speeds inside the step, so thrust
 varies smoothly across it), the command and the wind held over the step, the quaternion
 renormalised after each (sub)step. ``substeps`` splits a ``step`` into equal RK4 steps.
@@ -108,13 +114,14 @@ class _Kernel(NamedTuple):
 
 
 def _derivative(x: Sequence, slope: Sequence, c: float, rotor_set: Sequence, wind: Sequence,
-                k: _Kernel) -> list:
+                k: _Kernel, fraction: Sequence | None = None) -> list:
     """ẋ of the 17 numbers at the RK4 stage x + c·slope (x[0:3], the position, is not needed).
 
     Each entry is a float (one vehicle) or an array of N (numpy columns): the same operations
     in the same order either way. The torques expand the allocation matrix of
     ``simhost.dynamics.quadx`` for PX4's quad X order (motor 1 front right CCW, 2 rear left CCW,
-    3 front left CW, 4 rear right CW).
+    3 front left CW, 4 rear right CW). ``fraction``: a degraded rotor's share of its healthy
+    k_f and k_m, per rotor (None, the healthy vehicle: not even multiplied by 1).
     """
     _, _, _, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, r1, r2, r3, r4 = x
     _, _, _, dvx, dvy, dvz, dqw, dqx, dqy, dqz, dwx, dwy, dwz, dr1, dr2, dr3, dr4 = slope
@@ -125,6 +132,8 @@ def _derivative(x: Sequence, slope: Sequence, c: float, rotor_set: Sequence, win
     (_, drag_m, k_f_m, k_f_d, k_m, inv_ixx, inv_iyy, inv_izz, izz_iyy, ixx_izz, iyy_ixx, damping,
      inv_tau) = k
     s1, s2, s3, s4 = r1 * r1, r2 * r2, r3 * r3, r4 * r4
+    if fraction is not None:    # a motor fault: this rotor's thrust and drag torque at its speed, scaled
+        s1, s2, s3, s4 = s1 * fraction[0], s2 * fraction[1], s3 * fraction[2], s4 * fraction[3]
     thrust_per_mass = k_f_m * (s1 + s2 + s3 + s4)
     # R(q)·(0, 0, T)/m: the third column of the rotation matrix, times T/m.
     ax = thrust_per_mass * (2.0 * (qx * qz + qw * qy)) - drag_m * (vx - wind[0])
@@ -146,16 +155,16 @@ def _derivative(x: Sequence, slope: Sequence, c: float, rotor_set: Sequence, win
 
 
 def _rk4_renormalised(x: list, dt_s: float, rotor_set: Sequence, wind: Sequence, k: _Kernel,
-                      sqrt: Callable) -> list:
+                      sqrt: Callable, fraction: Sequence | None = None) -> list:
     """One RK4 step (the formula of ``simhost.dynamics.integrators.rk4_step``), then |q| = 1.
 
     The first stage's slope is x itself with c = 0 (x + 0·x is x, bit for bit, for finite x).
     """
     half, sixth = 0.5 * dt_s, dt_s / 6.0
-    k1 = _derivative(x, x, 0.0, rotor_set, wind, k)
-    k2 = _derivative(x, k1, half, rotor_set, wind, k)
-    k3 = _derivative(x, k2, half, rotor_set, wind, k)
-    k4 = _derivative(x, k3, dt_s, rotor_set, wind, k)
+    k1 = _derivative(x, x, 0.0, rotor_set, wind, k, fraction)
+    k2 = _derivative(x, k1, half, rotor_set, wind, k, fraction)
+    k3 = _derivative(x, k2, half, rotor_set, wind, k, fraction)
+    k4 = _derivative(x, k3, dt_s, rotor_set, wind, k, fraction)
     out = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     qw, qx, qy, qz = out[6:10]
     inv_norm = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
@@ -178,7 +187,8 @@ class RigidBodyPlant:
 
     A :class:`~simhost.dynamics.plant.Plant`: ``state_layout`` :data:`RIGID_BODY_STATE` (N×13),
     ``actuator_layout`` the four motor commands (``ActuatorCmd`` mode ``"motors"``), ``extra`` the
-    rotor speeds (:data:`ROTOR_LAYOUT`), :meth:`imu_truth` and :meth:`rotor_thrust_n`.
+    rotor speeds (:data:`ROTOR_LAYOUT`), :meth:`imu_truth` and :meth:`rotor_thrust_n`. Motor
+    faults: :meth:`set_motor_health`, read back as ``motor_running`` and ``motor_thrust_fraction``.
     """
 
     state_layout = RIGID_BODY_STATE
@@ -213,6 +223,11 @@ class RigidBodyPlant:
         self._last_dt_s = 0.0
         self._cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
         self._mean_accel = MeanAcceleration(self.vel)   # over each base tick, for imu_truth
+        # Motor faults (set_motor_health): per rotor, running and the fraction of its thrust; the
+        # faulted vehicles' rows (index -> (running, fraction) as lists) so a healthy step skips them.
+        self._running = np.ones((n, 4), dtype=bool)
+        self._thrust_fraction = np.ones((n, 4))
+        self._faulted: dict[int, tuple[list[bool], list[float]]] = {}
 
     # -- the state ------------------------------------------------------------------------
     @property
@@ -255,6 +270,39 @@ class RigidBodyPlant:
         """N×3×3 R(q): body FLU → world ENU."""
         return _rotation_matrices(self.quat)
 
+    # -- motor faults (simhost.faults: motor:off, motor:wrong) ----------------------------
+    def set_motor_health(self, index: int, running: Sequence[bool], thrust_fraction: Sequence[float]) -> None:
+        """Vehicle ``index``'s four motors from the next step on, PX4 quad X order: ``running``
+        False is a dead ESC or motor (no drive: the rotor spins down from its speed with the motor
+        lag τ_m, making thrust k_f·Ω² as it slows, whatever it is commanded); ``thrust_fraction`` in
+        [0, 1] scales the rotor's thrust and drag-torque coefficients (k_f, k_m) at the speed it
+        turns — a chipped or damaged prop, which loses lift and drag alike while its closed-loop
+        rpm ESC holds the commanded speed (so the rotor speed, as ESC telemetry reads it, shows
+        nothing). All running at 1 is the healthy vehicle, stepped exactly as with no fault."""
+        running = [bool(r) for r in running]
+        fraction = [float(f) for f in thrust_fraction]
+        if len(running) != 4 or len(fraction) != 4:
+            raise ValueError(f"vehicle {index}: four motors, got {len(running)} running flags and "
+                             f"{len(fraction)} thrust fractions")
+        if not all(0.0 <= f <= 1.0 for f in fraction):
+            raise ValueError(f"vehicle {index}: thrust fractions must be in [0, 1], got {fraction}")
+        self._running[index] = running
+        self._thrust_fraction[index] = fraction
+        if all(running) and all(f == 1.0 for f in fraction):
+            self._faulted.pop(index, None)
+        else:
+            self._faulted[index] = (running, fraction)
+
+    @property
+    def motor_running(self) -> np.ndarray:
+        """N×4 bool: whether each motor is driven (False: off by a fault)."""
+        return self._running.copy()
+
+    @property
+    def motor_thrust_fraction(self) -> np.ndarray:
+        """N×4: each rotor's fraction of its healthy thrust at its speed (1 = healthy)."""
+        return self._thrust_fraction.copy()
+
     # -- stepping -------------------------------------------------------------------------
     def step(self, dt_s: float, motor_command: np.ndarray, wind_mps: np.ndarray) -> ContactReport:
         """Advance ``dt_s`` with the motor commands (N×4 in [0, 1], clipped) and the wind (N×3,
@@ -279,8 +327,12 @@ class RigidBodyPlant:
             if self._n_wrecked and self._wrecked[i]:
                 continue
             rotor_set = [min(max(u, 0.0), 1.0) * omega_max for u in motor_command[i]]
+            fraction = None
+            if self._faulted and i in self._faulted:
+                running, fraction = self._faulted[i]
+                rotor_set = [s if on else 0.0 for s, on in zip(rotor_set, running)]   # a dead motor: no drive
             for _ in range(self.substeps):
-                row = _rk4_renormalised(row, h, rotor_set, wind[i], k, sqrt)
+                row = _rk4_renormalised(row, h, rotor_set, wind[i], k, sqrt, fraction)
             rows[i] = row
         self._x[:] = rows
         self._lowest_z_m = min(row[2] for row in rows)
@@ -290,10 +342,14 @@ class RigidBodyPlant:
         h, k = dt_s / self.substeps, self._kernel
         active = np.flatnonzero(~self._wrecked)
         rotor_set = np.clip(motor_command[active], 0.0, 1.0) * self.params.omega_max_rps
+        fraction = None
+        if self._faulted:   # healthy vehicles' fraction 1.0 multiplies exactly: their figures do not move
+            rotor_set = np.where(self._running[active], rotor_set, 0.0)
+            fraction = list(self._thrust_fraction[active].T.copy())
         cols = list(self._x[active].T.copy())
         rotor_cols, wind_cols = list(rotor_set.T.copy()), list(wind[active].T.copy())
         for _ in range(self.substeps):
-            cols = _rk4_renormalised(cols, h, rotor_cols, wind_cols, k, np.sqrt)
+            cols = _rk4_renormalised(cols, h, rotor_cols, wind_cols, k, np.sqrt, fraction)
         self._x[active] = np.column_stack(cols)
         self._lowest_z_m = float(self._x[:, 2].min())
 
@@ -373,8 +429,11 @@ class RigidBodyPlant:
 
     def rotor_thrust_n(self, motor_command: np.ndarray) -> np.ndarray:
         """The total thrust of the four rotors at their present speeds (N): Σ k_f·Ω_i². The rotors
-        lag the command, so the battery carries what they actually turn, not what was asked."""
+        lag the command, so the battery carries what they actually turn, not what was asked (and a
+        degraded prop, ``set_motor_health``, the thrust it still makes)."""
         omega = self.rotor_speed_rps
+        if self._faulted:
+            return self.params.k_f * np.sum(omega * omega * self._thrust_fraction, axis=1)
         return self.params.k_f * np.sum(omega * omega, axis=1)
 
 

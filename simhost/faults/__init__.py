@@ -9,7 +9,7 @@ Rooms:
 - :mod:`simhost.faults.effects`: one class per fault effect (:class:`Off`, :class:`Stuck`,
   the garbage, bias and drift classes (the magnetometer's :class:`MagGarbage`, :class:`MagBias`),
   :class:`Slow`, :class:`Delayed`, :class:`Intermittent`, :class:`Clear`, :class:`CellFailure`,
-  :class:`RateGroupHang`),
+  :class:`RateGroupHang`, the motors' :class:`MotorOff` and :class:`MotorThrustLoss`),
   each stating what it does to what, in what units.
 - :mod:`simhost.faults.registry` and :mod:`simhost.faults.catalog`: the units that can fail
   and :data:`CATALOG`, which registers each effect class against the units it serves.
@@ -21,7 +21,7 @@ Rooms:
   :data:`SUPPORTED` (unit, type) table; errors :class:`FaultSpecError` and
   :class:`FaultTableError` (also a ScenarioError); :class:`Px4Unsupported`.
 - :mod:`simhost.faults.injectors`: :class:`FaultInjector` with ``filter(t_s, frames)``,
-  ``plant_faults(t_s)``, ``task_faults(t_s)`` (or ``apply(t_s, frames, target)`` on a
+  ``plant_faults(t_s)``, ``motor_health(t_s)``, ``task_faults(t_s)`` (or ``apply(t_s, frames, target)`` on a
   :class:`FaultTarget`), ``log`` and ``injected``.
 """
 from simhost.faults.catalog import CATALOG
@@ -44,6 +44,10 @@ from simhost.faults.effects import (
     Intermittent,
     MagBias,
     MagGarbage,
+    MotorEffect,
+    MotorHealth,
+    MotorOff,
+    MotorThrustLoss,
     Off,
     PlantEffect,
     RateGroupHang,
@@ -52,7 +56,8 @@ from simhost.faults.effects import (
     TaskEffect,
 )
 from simhost.faults.injectors import FaultInjector, FaultTarget, FaultTransition, InjectorConfig, PlantFault, TaskFault
-from simhost.faults.registry import FaultRegistry, RateGroupInstances, Registration, SensorInstances, Unit
+from simhost.faults.registry import (FaultRegistry, MotorInstances, RateGroupInstances, Registration, SensorInstances,
+                                     Unit)
 from simhost.faults.spec import (
     DEFAULT_MAGNITUDE,
     SUPPORTED,
@@ -65,6 +70,7 @@ from simhost.faults.spec import (
     Px4FailureType,
     Px4FailureUnit,
     Px4Unsupported,
+    check_plant,
     check_vehicle,
     from_px4,
     from_table,
@@ -76,9 +82,10 @@ __all__ = [
     "CATALOG", "DEFAULT_MAGNITUDE", "SUPPORTED", "TASK_RATES_HZ", "TYPES", "UNITS",
     "AccelBias", "AccelGarbage", "BaroDrift", "BaroGarbage", "CellFailure", "Clear", "ClearEffect", "Delayed",
     "Effect", "EffectContext", "FrameEffect", "GpsDrift", "GpsGarbage", "GyroBias", "GyroGarbage", "Intermittent",
-    "MagBias", "MagGarbage", "Off", "PlantEffect", "RateGroupHang", "Slow", "Stuck", "TaskEffect",
+    "MagBias", "MagGarbage", "MotorEffect", "MotorHealth", "MotorInstances", "MotorOff", "MotorThrustLoss", "Off",
+    "PlantEffect", "RateGroupHang", "Slow", "Stuck", "TaskEffect",
     "FaultInjector", "FaultRegistry", "FaultSpec", "FaultSpecError", "FaultTableError", "FaultTarget",
     "FaultTransition", "InjectorConfig", "PlantFault", "Px4FailureType", "Px4FailureUnit", "Px4Unsupported",
     "RateGroupInstances", "Registration", "SensorInstances", "TaskFault", "Unit",
-    "check_vehicle", "from_px4", "from_table", "parse_fault", "to_px4",
+    "check_plant", "check_vehicle", "from_px4", "from_table", "parse_fault", "to_px4",
 ]

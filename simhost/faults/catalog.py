@@ -27,15 +27,18 @@ from simhost.faults.effects import (
     Intermittent,
     MagBias,
     MagGarbage,
+    MotorOff,
+    MotorThrustLoss,
     Off,
     RateGroupHang,
     Slow,
     Stuck,
 )
 from simhost.faults.px4 import Px4FailureType, Px4FailureUnit
-from simhost.faults.registry import FaultRegistry, RateGroupInstances, Unit
+from simhost.faults.registry import FaultRegistry, MotorInstances, RateGroupInstances, Unit
 
 TASK_RATES_HZ: tuple[int, ...] = (100, 50, 10, 1)     # fsw's rate groups (Hz)
+MOTOR_COUNT = 4                                       # the rigid body's quad X (simhost.dynamics.quadx)
 
 CATALOG = FaultRegistry(px4_type_ids={t.name.lower(): int(t) for t in Px4FailureType})
 
@@ -48,6 +51,10 @@ CATALOG.add_unit(Unit("battery", Px4FailureUnit.SYSTEM_BATTERY, frame_kind="batt
 # The magnetometer: only vehicles with an attitude (the rigid body) carry one; on the point mass a mag
 # fault finds no frames and does nothing.
 CATALOG.add_unit(Unit("mag", Px4FailureUnit.SENSOR_MAG, frame_kind="mag"))
+# The motors: only the rigid body has them (its set_motor_health hook); a motor fault on another
+# plant is refused before anything flies.
+CATALOG.add_unit(Unit("motor", Px4FailureUnit.SYSTEM_MOTOR, instances=MotorInstances(MOTOR_COUNT),
+                      plants=("rigid_body",), part="motors"))
 CATALOG.add_unit(Unit("task", None, instances=RateGroupInstances(TASK_RATES_HZ)))   # PX4 has no id for it
 
 # -- effects: the sensor faults, PX4's types in PX4's order, then ok ------------------------------
@@ -69,6 +76,12 @@ CATALOG.register(Slow, *SENSORS)
 CATALOG.register(Delayed, *SENSORS)
 CATALOG.register(Intermittent, *SENSORS)
 CATALOG.register(Clear, *SENSORS, "battery")
+
+# -- the motors: PX4's FailureInjector takes ok, off and wrong for FAILURE_UNIT_SYSTEM_MOTOR (101) and
+# answers the others UNSUPPORTED; here wrong is lost thrust, not PX4's scaled ESC telemetry ---------
+CATALOG.register(MotorOff, "motor")
+CATALOG.register(MotorThrustLoss, "motor", magnitude=0.5)   # fraction of the motor's thrust left
+CATALOG.register(Clear, "motor")
 
 # -- the flight software's rate groups -----------------------------------------------------------
 CATALOG.register(RateGroupHang, "task")

@@ -4,8 +4,8 @@ An effect object is built by the injector for one :class:`~simhost.faults.spec.F
 one vehicle (``Effect(spec, unit, context, index)``) and keeps that fault's state (a frozen
 frame, a frame count, a burst pattern) per instance. It acts from ``spec.t_start_s`` until
 ``spec.t_end_s`` (or for good), on the instances it names (0 = every instance), unless an
-``ok`` (:class:`Clear`) registered on the same unit clears it first. Four kinds, by base
-class, for the four places a fault can act:
+``ok`` (:class:`Clear`) registered on the same unit clears it first. Five kinds, by base
+class, for the five places a fault can act:
 
 - :class:`FrameEffect` — on the sensor frames of its unit, between the sensor models and
   the flight software (``on_frame``). The frame passes the active effects in ``order``
@@ -13,6 +13,9 @@ class, for the four places a fault can act:
   slow 60, delayed 70), ties by start time then listing; one that drops the frame ends
   its passage.
 - :class:`PlantEffect` — on the simulated hardware (``due``: a :class:`PlantFault`, once).
+- :class:`MotorEffect` — on the plant's motors while active (``on_motor``: the
+  :class:`MotorHealth` of each motor it names, recomputed each tick by the injector, so a
+  duration or an ``ok`` ends it).
 - :class:`TaskEffect` — on a flight-software rate group (hang and resume, merged per group).
 - :class:`ClearEffect` — ends earlier faults of its unit (``clears``, ``ends``).
 
@@ -22,16 +25,17 @@ takes no magnitude), ``magnitude_meaning`` and ``magnitude_range``, and ``instan
 it takes a duration; else why it does not, e.g. it acts for good). ``serves(unit)`` says
 why a unit cannot carry it. The classes are registered in :mod:`simhost.faults.catalog`.
 
-Adding an effect (the next issue adds motor, CAN, radio and gust faults) is a new class
-plus one registration, and touches no other effect::
+Adding an effect (CAN, radio and gust faults are next) is a new class plus one registration,
+and touches no other effect; the motor faults were added so::
 
-    class MotorOff(PlantEffect):
-        \"\"\"``off`` on a motor: from the start it gives no thrust, whatever it is commanded.\"\"\"
+    class MotorOff(MotorEffect):
+        \"\"\"``off`` on a motor: ... \"\"\"
         type = "off"
-        def due(self, t_s): ...     # once due, a MotorFault whose act_on(target) calls target.fail_motor(...)
+        def on_motor(self, health): return replace(health, running=False)
 
     # simhost/faults/catalog.py
-    CATALOG.add_unit(Unit("motor", px4_unit=Px4FailureUnit.SYSTEM_MOTOR))   # a new unit only
+    CATALOG.add_unit(Unit("motor", Px4FailureUnit.SYSTEM_MOTOR, instances=MotorInstances(4),
+                          plants=("rigid_body",), part="motors"))   # a new unit only
     CATALOG.register(MotorOff, "motor")
 
 The CLI (``motor:off:2@20``), the scenario table, INJECT_FAILURE (unit 101, type 1) and
@@ -140,11 +144,15 @@ class TaskFault:
 
 
 class FaultTarget(Protocol):
-    """What the plant and task effects act on (:meth:`FaultInjector.apply`): one vehicle's
-    hardware and flight software. A new kind of action (a motor's failure) adds its method here."""
+    """What the plant, motor and task effects act on (:meth:`FaultInjector.apply`): one vehicle's
+    hardware and flight software. A new kind of action adds its method here."""
 
     def lose_battery_capacity(self, instance: int, fraction: float) -> None:
         """Remove ``fraction`` of the remaining capacity of pack ``instance`` (0 = every pack)."""
+
+    def set_motor_health(self, health: tuple[MotorHealth, ...]) -> None:
+        """Fly the motors as ``health`` says (one per motor, PX4 order); called each tick while the
+        vehicle has a motor fault, healthy again once it ends."""
 
     def hang_rate_group(self, rate_hz: int, hung: bool) -> None:
         """Hang (True) or resume (False) the flight software's ``rate_hz`` rate group."""
@@ -215,6 +223,31 @@ class PlantEffect(Effect):
     """Acts on the simulated hardware: ``due`` returns the action once its time has come."""
 
     def due(self, t_s: float) -> PlantFault | None:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, slots=True)
+class MotorHealth:
+    """One motor as the plant flies it (:meth:`RigidBodyPlant.set_motor_health`): ``running``
+    (False: no drive, its rotor spins down with the motor lag) and ``thrust_fraction`` (of its
+    healthy thrust at the speed it turns, in [0, 1])."""
+
+    running: bool = True
+    thrust_fraction: float = 1.0
+
+
+HEALTHY_MOTOR = MotorHealth()
+
+
+class MotorEffect(Effect):
+    """Acts on the plant's motors while active: each tick the injector passes every motor it
+    names (its instance, 0 = all) through ``on_motor``, in start order, from :data:`HEALTHY_MOTOR`."""
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.part == "motors" else f"{unit.name} is not a motor"
+
+    def on_motor(self, health: MotorHealth) -> MotorHealth:
         raise NotImplementedError
 
 
@@ -567,3 +600,30 @@ class RateGroupHang(TaskEffect):
                     out.append(TaskFault(when_s, ended[-1].spec, ended[-1].spec.instance, "resume"))
         return out, hung
 
+
+
+class MotorOff(MotorEffect):
+    """``off`` on a motor: a dead ESC or motor. From the start (until the end, or for good) it is
+    not driven, whatever it is commanded: its rotor spins down from its speed with the motor lag
+    (τ_m, QuadParams.tau_motor_s) and gives thrust k_f·Ω² as it slows, not an instant stop."""
+
+    type = "off"
+
+    def on_motor(self, health: MotorHealth) -> MotorHealth:
+        return replace(health, running=False)
+
+
+class MotorThrustLoss(MotorEffect):
+    """``wrong`` on a motor: a damaged (chipped) prop. It gives ``magnitude`` (a fraction in (0, 1])
+    of its healthy thrust at the same command: the prop's thrust and drag-torque coefficients are
+    scaled, not the rotor speed (the ESC holds its rpm set-point, so rpm telemetry shows nothing;
+    a speed scaled by √f would instead be a motor that cannot reach its speed). Two at once
+    multiply."""
+
+    type = "wrong"
+    magnitude_unit = "fraction"
+    magnitude_meaning = "the fraction of its thrust the motor still gives"
+    magnitude_range = MagnitudeRange(0.0, 1.0, "(0, 1]")
+
+    def on_motor(self, health: MotorHealth) -> MotorHealth:
+        return replace(health, thrust_fraction=health.thrust_fraction * float(self.spec.magnitude or 0.0))

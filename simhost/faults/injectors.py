@@ -2,9 +2,11 @@
 
 Interface: ``FaultInjector(vehicle_id, specs, seed)``; each tick the harness calls
 ``filter(t_s, frames) -> SensorFrames`` (t_s = simulated s), ``plant_faults(t_s)``
-(battery capacity losses due, each once) and ``task_faults(t_s)`` (rate-group hangs and
-resumes due), or the three at once in that order with ``apply(t_s, frames, target)``,
-``target`` a :class:`FaultTarget` that carries out the plant and rate-group actions.
+(battery capacity losses due, each once), ``motor_health(t_s)`` (each motor's
+:class:`MotorHealth` at t_s, or None when the vehicle has no motor fault) and
+``task_faults(t_s)`` (rate-group hangs and resumes due), or all at once in that order with
+``apply(t_s, frames, target)``, ``target`` a :class:`FaultTarget` that carries out the plant,
+motor and rate-group actions.
 ``log`` holds the (t_s, spec, "start"/"end") transitions for the flight record and
 ``injected`` the specs as dicts for the summary's ``faults_injected``. Specs for other
 vehicles are left to their own injectors.
@@ -17,6 +19,7 @@ effect's kind (:mod:`simhost.faults.effects`, where each effect's semantics are 
   active at its time of validity t (t_start ≤ t < t_start + D, not cleared), in their
   ``order``, then joins its stream's delivery queue (a stream never reorders);
 - plant effects give their :class:`PlantFault` once, when due;
+- motor effects act on each motor they name while active (not cleared), in start order;
 - task effects hang their rate group, overlapping hangs of one group merged;
 - clear effects (``ok``) end the earlier faults of their unit.
 
@@ -34,6 +37,7 @@ from typing import Any, Iterable, Literal
 from fsw.interface import SensorFrames
 from simhost.faults.catalog import CATALOG
 from simhost.faults.effects import (
+    HEALTHY_MOTOR,
     ClearEffect,
     Effect,
     EffectContext,
@@ -42,15 +46,18 @@ from simhost.faults.effects import (
     FrameEffect,
     InFlight,
     InjectorConfig,
+    MotorEffect,
+    MotorHealth,
     PlantEffect,
     PlantFault,
     RateGroupHang,
     TaskFault,
 )
-from simhost.faults.registry import FaultRegistry
+from simhost.faults.registry import FaultRegistry, MotorInstances
 from simhost.faults.spec import FaultSpec
 
-__all__ = ["FaultInjector", "FaultTarget", "FaultTransition", "InjectorConfig", "PlantFault", "TaskFault"]
+__all__ = ["FaultInjector", "FaultTarget", "FaultTransition", "InjectorConfig", "MotorHealth", "PlantFault",
+           "TaskFault"]
 
 _KINDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SensorFrames))   # imu, gps, baro, battery
 _RELEASE_EPS_S = 1e-9    # ticks accumulate float error; a frame due "at" a tick is released on it
@@ -153,8 +160,12 @@ class FaultInjector:
     def apply(self, t_s: float, frames: SensorFrames, target: FaultTarget) -> SensorFrames:
         """One tick: the plant actions and rate-group hangs due carried out on ``target``, then the
         frames the flight software receives (as :meth:`plant_faults`, :meth:`task_faults`, :meth:`filter`)."""
-        for action in self.plant_faults(t_s) + self.task_faults(t_s):
+        plant = self.plant_faults(t_s)
+        health = self.motor_health(t_s)
+        for action in plant + self.task_faults(t_s):
             action.act_on(target)
+        if health is not None:
+            target.set_motor_health(health)
         return self.filter(t_s, frames)
 
     def filter(self, t_s: float, frames: SensorFrames) -> SensorFrames:
@@ -175,6 +186,21 @@ class FaultInjector:
         self._advance(t_s)
         due = (effect.due(t_s) for effect in self._plant_effects)
         return tuple(fault for fault in due if fault is not None)
+
+    def motor_health(self, t_s: float) -> tuple[MotorHealth, ...] | None:
+        """Each motor's health at t_s (PX4 order), or None if this vehicle has no motor fault at all
+        (the plant is then left alone). Healthy again once every motor fault has ended."""
+        self._advance(t_s)
+        if not self._motor_effects:
+            return None
+        health = [HEALTHY_MOTOR] * self._motor_count
+        for effect in self._motor_effects:
+            if not effect.in_window(t_s):
+                continue
+            for motor in range(1, self._motor_count + 1):
+                if effect.names(motor) and not self._cleared(effect, motor, t_s):
+                    health[motor - 1] = effect.on_motor(health[motor - 1])
+        return tuple(health)
 
     def task_faults(self, t_s: float) -> tuple[TaskFault, ...]:
         """Rate-group hangs and resumes whose time came in (previous call, t_s], in time order."""
@@ -209,6 +235,9 @@ class FaultInjector:
                 self._clears.setdefault(effect.spec.unit, []).append(effect)
         self._frame_effects = bool(self._by_kind)
         self._plant_effects = [e for e in self._order if isinstance(e, PlantEffect)]
+        self._motor_effects = [e for e in self._order if isinstance(e, MotorEffect)]
+        rules = {e.unit.instances for e in self._motor_effects}
+        self._motor_count = max((r.count for r in rules if isinstance(r, MotorInstances)), default=0)
         self._hangs = [e for e in self._order if isinstance(e, RateGroupHang)]
         self._schedule = self._transitions()
 

@@ -14,10 +14,10 @@ asks "is this fault possible, and what does it take?" reads this registry:
 
 The populated registry is :data:`simhost.faults.catalog.CATALOG`.
 
-Interface: :class:`Unit` (name, PX4 unit id, the frames it acts on, its instances),
-:class:`SensorInstances` and :class:`RateGroupInstances` (what ``instance`` means for a
-unit), :class:`Registration` (unit, type, effect class, default magnitude) and
-:class:`FaultRegistry` (``add_unit``, ``register``, lookups).
+Interface: :class:`Unit` (name, PX4 unit id, the frames it acts on, its instances, the plants
+that have it and ``plant_refusal``), :class:`SensorInstances`, :class:`RateGroupInstances` and
+:class:`MotorInstances` (what ``instance`` means for a unit), :class:`Registration` (unit,
+type, effect class, default magnitude) and :class:`FaultRegistry` (``add_unit``, ``register``, lookups).
 """
 from __future__ import annotations
 
@@ -75,6 +75,24 @@ class RateGroupInstances:
 
 
 @dataclass(frozen=True, slots=True)
+class MotorInstances:
+    """A motor's 1-based place in the airframe's order (PX4 quad X: 1 front right, 2 rear left,
+    3 front left, 4 rear right); 0 (the default) is every motor, as in PX4."""
+
+    count: int
+    default: int | None = 0
+
+    def refusal(self, unit: str, type_: str, instance: object) -> str | None:
+        reason = SensorInstances().refusal(unit, type_, instance)
+        if reason is not None:
+            return reason
+        if instance > self.count:   # type: ignore[operator]
+            return (f"{unit} instance {instance} is not a motor: expected 0 (all) or 1..{self.count} "
+                    "(quad X: 1 front right, 2 rear left, 3 front left, 4 rear right)")
+        return None
+
+
+@dataclass(frozen=True, slots=True)
 class Unit:
     """Something that can fail.
 
@@ -82,6 +100,8 @@ class Unit:
     ``frame_kind``: the :class:`~fsw.interface.SensorFrames` field whose frames it produces
     (None: it is not on the sensor path). ``frame_field``: for a unit that shares its frame
     with another (accel and gyro share the IMU frame), the field that is its own.
+    ``plants``: the scenario plants (``[vehicle] plant``) that have this part, None: every plant;
+    ``part``: what the others lack, for the refusal (:meth:`plant_refusal`).
     """
 
     name: str
@@ -89,6 +109,15 @@ class Unit:
     frame_kind: str | None = None
     frame_field: str | None = None
     instances: InstanceRule = SensorInstances()
+    plants: tuple[str, ...] | None = None
+    part: str = ""
+
+    def plant_refusal(self, plant: str) -> str | None:
+        """Why a fault of this unit cannot fly on ``plant`` (a scenario plant's name), or None."""
+        if self.plants is None or plant in self.plants:
+            return None
+        needs = " or ".join(f'plant = "{p}"' for p in self.plants)
+        return f"the {plant} plant has no {self.part or self.name} ({self.name} faults need {needs})"
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,7 +18,10 @@ seconds (≥ 0), ``duration_s`` the optional length in s (> 0; ``None`` = until 
 of the run or an ``ok``). ``magnitude`` is set for ``wrong`` only, in the unit's
 :data:`MAGNITUDE_UNIT` (defaults :data:`DEFAULT_MAGNITUDE`): GPS position drift rate
 (m/s), accelerometer bias (m/s²), gyro bias (rad/s), baro altitude drift rate (m/s),
-battery capacity lost (fraction of what remains, in (0, 1]).
+battery capacity lost (fraction of what remains, in (0, 1]), a motor's thrust left (fraction,
+in (0, 1], default 0.5). For ``motor`` the instance is the motor, 1..4 in PX4's quad X order
+(0 = all); a unit the scenario's plant lacks (the point mass's motors) is refused by
+:func:`check_plant` and, over MAVLink, by :func:`from_px4` given the plant.
 
 Which (unit, type) pairs exist, and what each takes, is the registry's
 (:data:`simhost.faults.catalog.CATALOG`): :data:`SUPPORTED`, :data:`UNITS`, :data:`TYPES`,
@@ -54,7 +57,7 @@ MAGNITUDE_UNIT: Mapping[str, str] = MappingProxyType(
 
 __all__ = ["DEFAULT_MAGNITUDE", "MAGNITUDE_UNIT", "SENSOR_UNITS", "SUPPORTED", "TASK_RATES_HZ", "TYPES", "UNITS",
            "FaultSpec", "FaultSpecError", "FaultTableError", "Px4FailureType", "Px4FailureUnit", "Px4Unsupported",
-           "check_vehicle", "from_px4", "from_table", "parse_fault", "to_px4"]
+           "check_plant", "check_vehicle", "from_px4", "from_table", "parse_fault", "to_px4"]
 
 
 class FaultSpecError(ValueError):
@@ -324,6 +327,14 @@ def from_table(path: str, index: int, table: Any) -> FaultSpec:
                      None if duration_s is None else float(duration_s), magnitude)
 
 
+def check_plant(spec: FaultSpec, plant: str, path: str = "") -> None:
+    """Refuse a spec whose unit the scenario's ``plant`` does not have (a motor fault on the point
+    mass: "the point_mass plant has no motors"), naming the scenario file ``path`` if given."""
+    reason = CATALOG.unit(spec.unit).plant_refusal(plant)
+    if reason is not None:
+        raise FaultSpecError(spec.describe(), f"{path}: {reason}" if path else reason)
+
+
 def check_vehicle(spec: FaultSpec, n_vehicles: int) -> None:
     """Refuse a spec aimed at a vehicle the run does not have (ids 0 .. n_vehicles-1)."""
     if not 0 <= spec.vehicle < n_vehicles:
@@ -344,9 +355,11 @@ class Px4Unsupported:
     reason: str
 
 
-def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int = 0) -> FaultSpec | Px4Unsupported:
+def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int = 0,
+             plant: str | None = None) -> FaultSpec | Px4Unsupported:
     """Map MAV_CMD_INJECT_FAILURE (param1 unit, param2 type, param3 instance) at time ``t_s``
-    to a lasting :class:`FaultSpec`, or say why it is unsupported."""
+    to a lasting :class:`FaultSpec`, or say why it is unsupported (``plant``: the scenario's plant,
+    which may lack the unit, e.g. the point mass's motors; None: not checked)."""
     def unsupported(reason: str) -> Px4Unsupported:
         return Px4Unsupported(unit_id, type_id, instance, reason)
 
@@ -358,6 +371,9 @@ def from_px4(unit_id: int, type_id: int, instance: int, t_s: float, vehicle: int
     if type_id not in {member.value for member in Px4FailureType}:
         return unsupported(f"unknown PX4 failure type {type_id}")
     unit, type_ = simulated.name, Px4FailureType(type_id).name.lower()
+    lacking = None if plant is None else simulated.plant_refusal(plant)
+    if lacking is not None:
+        return unsupported(lacking)
     try:
         magnitude = _validate(vehicle, unit, type_, instance, t_s, None, None)
     except _Invalid as exc:

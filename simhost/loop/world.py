@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -53,6 +53,7 @@ from simhost.dynamics.plant import ContactReport, Plant, attitude_q, recorded_fi
 from simhost.dynamics.point_mass import PointMassPlant
 from simhost.dynamics.quadx import QuadParams
 from simhost.dynamics.rigid_body import RigidBodyPlant
+from simhost.faults.catalog import CATALOG
 from simhost.faults.injectors import FaultInjector
 from simhost.faults.spec import FaultSpec, Px4Unsupported, from_px4
 from simhost.loop.transport import FleetTick, Hangs, TickInputs
@@ -76,6 +77,13 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
 # What the flight software is told it flies (VehicleConfig.airframe), per scenario plant: the point
 # mass and the corridor's velocity loop take a vector command; the rigid body four motor commands.
 AIRFRAMES = {"point_mass": "point_mass", "kinematic": "point_mass", "rigid_body": "quad_x"}
+
+
+@runtime_checkable
+class MotorHealthHook(Protocol):
+    """A plant whose motors can fail (the rigid body): the hook the ``motor`` faults act through."""
+
+    def set_motor_health(self, index: int, running: Sequence[bool], thrust_fraction: Sequence[float]) -> None: ...
 
 
 def start_positions(scenario: Scenario) -> np.ndarray:
@@ -189,6 +197,10 @@ class World:
         atmosphere = GpsAtmosphere(sensor_config.gps, self.seed)   # one sky for every receiver of the run
         self.sensors = [SensorSuite(vid, self.seed, sensor_config, atmosphere) for vid in ids]
         faults = tuple(scenario.faults) + tuple(extra_faults)
+        for spec in faults:      # the loader and Case refuse these first; a World given specs directly too
+            if CATALOG.unit(spec.unit).part == "motors" and not isinstance(self.plant, MotorHealthHook):
+                raise ValueError(f"{spec.describe()}: the {type(self.plant).__name__} has no motors "
+                                 f"to fail (the {scenario.plant} plant)")
         self.injectors = [FaultInjector(vid, faults, self.seed) for vid in ids]
         self.operator = Operator(scenario.operator, ids)
         self.capture_buses = capture_buses
@@ -384,6 +396,10 @@ class World:
         injector = self.injectors[i]
         for fault in injector.plant_faults(t):
             self.sensors[i].battery.apply_capacity_loss(fault.capacity_loss_fraction)
+        health = injector.motor_health(t)       # None: no motor fault on this vehicle, the plant untouched
+        if health is not None:
+            self.plant.set_motor_health(i, [m.running for m in health],      # type: ignore[attr-defined]
+                                        [m.thrust_fraction for m in health])
         hangs = tuple((float(f.rate_hz), f.action == "hang") for f in injector.task_faults(t))
         return injector.filter(t, frames), hangs
 
@@ -400,7 +416,8 @@ class World:
 
     def _inject_requested(self, i: int, t: float, request: FailureRequest) -> None:
         record, vid = self.record, self.vehicle_ids[i]
-        spec = from_px4(request.unit, request.type, request.instance, t + self.dt_s, vehicle=vid)
+        spec = from_px4(request.unit, request.type, request.instance, t + self.dt_s, vehicle=vid,
+                        plant=self.scenario.plant)
         data = {"unit": request.unit, "type": request.type, "instance": request.instance}
         if isinstance(spec, Px4Unsupported):
             record.event(t, vid, "harness", "failure_refused", spec.reason, data)

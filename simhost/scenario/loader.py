@@ -216,7 +216,7 @@ def _build(path: str, root: _Table) -> Scenario:
         raise ScenarioError(path, "world.corridor", "apf2d guidance needs a corridor")
 
     checks = tuple(_check(t) for t in root.array_of_tables("checks"))
-    faults = _faults(path, root.raw("faults", []), len(offsets))
+    faults = _faults(path, root.raw("faults", []), len(offsets), plant)
     operator = tuple(_operator(t, len(offsets)) for t in root.array_of_tables("operator"))
     sensor_params = _sensor_params(root.table("sensors"))
     recovery_rows = root.array_of_tables("recovery")
@@ -294,9 +294,9 @@ def _check(t: _Table) -> CheckSpec:
     return CheckSpec(name=name, metric=metric, op=op, limit=limit)
 
 
-def _faults(path: str, entries: Any, n_vehicles: int) -> tuple:
+def _faults(path: str, entries: Any, n_vehicles: int, plant: str) -> tuple:
     # Imported here: simhost.faults.spec reports table errors as ScenarioErrors, whose package imports this module.
-    from simhost.faults.spec import FaultSpecError, check_vehicle, from_table
+    from simhost.faults.spec import FaultSpecError, check_plant, check_vehicle, from_table
     if not isinstance(entries, list):
         raise ScenarioError(path, "faults", "must be an array of tables ([[faults]])")
     specs = []
@@ -306,6 +306,10 @@ def _faults(path: str, entries: Any, n_vehicles: int) -> tuple:
             check_vehicle(spec, n_vehicles)
         except FaultSpecError as exc:
             raise ScenarioError(path, f"faults[{i}].vehicle", exc.reason) from None
+        try:
+            check_plant(spec, plant)        # a motor fault on a plant without motors
+        except FaultSpecError as exc:
+            raise ScenarioError(path, f"faults[{i}].unit", exc.reason) from None
         specs.append(spec)
     return tuple(specs)
 
