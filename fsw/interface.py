@@ -204,6 +204,19 @@ class MagSample:
 
 
 @dataclass(frozen=True, slots=True)
+class EscSample:
+    """One ESC's telemetry (motor ``instance``, 1-based, in PX4's quad-X order): the rotor speed (rpm)
+    and the motor's current drawn from the battery (A, positive discharging). The 6-DOF vehicle's four
+    ESCs report; the point mass has none."""
+
+    instance: int
+    t_s: float
+    counter: int
+    rpm: float
+    current_a: float
+
+
+@dataclass(frozen=True, slots=True)
 class SensorFrames:
     """The sensor frames that arrived since the previous tick, each tuple in arrival order."""
 
@@ -212,6 +225,7 @@ class SensorFrames:
     baro: tuple[BaroSample, ...] = ()
     battery: tuple[BatterySample, ...] = ()
     mag: tuple[MagSample, ...] = ()
+    esc: tuple[EscSample, ...] = ()
 
 
 # -- Per-tick traffic ------------------------------------------------------------------------

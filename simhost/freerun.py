@@ -98,6 +98,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from fsw.interface import ActuatorCmd
 from fsw.params import ParamStore
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
@@ -190,13 +191,14 @@ class FreeRunningFleet:
     process died, raises :class:`~simhost.fsw_process.FswProcessError`."""
 
     def __init__(self, processes: FswProcesses, ids: list[int], dead_after_s: float,
-                 can_tap: CanTap | None = None) -> None:
+                 can_tap: CanTap | None = None, idle: ActuatorCmd | None = None) -> None:
+        """``idle``: the command held before a vehicle's first (default zero thrust)."""
         self.processes = processes
         self.ids = ids
         self.dead_after_s = dead_after_s
         buses = processes.start()
         try:
-            self.can = CanFreeRun(buses, ids)
+            self.can = CanFreeRun(buses, ids, idle=idle)
         except BaseException:
             processes.close()
             raise
@@ -276,8 +278,10 @@ class FreeRunner:
                                                   bind_port_base=mavlink.bind_port_base,
                                                   origin_lla=mavlink.origin_lla)
         self.processes = FswProcesses(vehicle_configs(scenario), dict(scenario.params), process_options)
+        layout = self.world.plant.actuator_layout
         self.fleet = FreeRunningFleet(self.processes, scenario.vehicle_ids, self.options.dead_after_s,
-                                      self.world.tap_can if capture_buses else None)
+                                      self.world.tap_can if capture_buses else None,
+                                      ActuatorCmd(layout.kind, np.zeros(layout.size)))
         self.clock = FreeRunning(stop, self.options.realtime, self.options.rt_priority)
         self.loop = Loop(self.world, self.fleet, self.clock)
 

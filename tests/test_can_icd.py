@@ -13,13 +13,13 @@ from hypothesis import strategies as st
 
 from fsw.fdir.heartbeat import HeartbeatConfig, HeartbeatMonitor
 from fsw.icd.busload import bus_bits_per_frame, bus_load, markdown_table, worst_case_frame_bits
-from fsw.icd.codec import (Ack, DecodedFrame, EscStatus, Icd, IcdCodec, IcdError, MotorCmd, NodeHealth, NodeMode,
-                           NodeStatus, Sync)
-from fsw.interface import ActuatorCmd, BaroSample, BatterySample, GpsFix, ImuSample
+from fsw.icd.codec import Ack, DecodedFrame, Icd, IcdCodec, IcdError, NodeHealth, NodeMode, NodeStatus, Sync
+from fsw.interface import ActuatorCmd, BaroSample, BatterySample, EscSample, GpsFix, ImuSample, MagSample
 from fsw.params import PARAM_TABLE
 from simhost.sensors.baro import BaroConfig
 from simhost.sensors.gps import GpsConfig
 from simhost.sensors.imu import STANDARD_GRAVITY_MPS2, ImuConfig
+from simhost.sensors.mag import MagConfig
 
 ICD = Icd.load()
 DOC = Path(__file__).resolve().parents[1] / "docs" / "can-icd.md"
@@ -99,6 +99,7 @@ def test_resolutions_are_well_below_the_sensor_noise():
     assert q("GPS1_POS_EN", "pos_e") < 0.01 * gps_cfg.h_white_sigma_m
     assert q("GPS1_VEL", "vel_e") < 0.05 * gps_cfg.vel_sigma_mps
     assert q("BARO1", "alt") < 0.01 * baro_cfg.white_sigma_m
+    assert q("MAG1", "field_x") < 0.01 * MagConfig().white_sigma_gauss
 
 
 def test_ranges_cover_the_physics():
@@ -174,24 +175,59 @@ def test_actuator_variants_round_trip(thrust, velocity, motors):
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
     t_out = decoder.decode(codec.encode_actuator(ActuatorCmd("thrust", np.array(thrust)))[0]).value
     v_out = decoder.decode(codec.encode_actuator(ActuatorCmd("velocity", np.array(velocity)))[0]).value
-    m_out = decoder.decode(codec.encode_motors(MotorCmd(motors))[0]).value
+    m_out = decoder.decode(codec.encode_actuator(ActuatorCmd("motors", np.array(motors), 21))[0]).value
     assert t_out.mode == "thrust" and all(close(a, b, "ACT_CMD", "thrust_e") for a, b in zip(t_out.value, thrust))
     assert v_out.mode == "velocity" and all(close(a, b, "ACT_CMD", "vel_e") for a, b in zip(v_out.value, velocity))
-    assert isinstance(m_out, MotorCmd) and all(close(a, b, "ACT_CMD", "motor1") for a, b in zip(m_out.throttle, motors))
+    assert m_out.mode == "motors" and m_out.seq == 21 % 16
+    assert all(close(a, b, "ACT_CMD", "motor1") for a, b in zip(m_out.value, motors))
+
+
+def test_motor_commands_are_exact_at_the_resolution_and_its_edges():
+    """ACT_CMD mode 2 carries four 14-bit commands at 1e-4 over [0, 1] (10 001 steps in the 56 bits the counter
+    and mode leave): 0, 1e-4, 0.5, 0.9999 and 1 come back exactly, in quad-X order; a value rounds to the
+    nearest step (0.70714 -> 0.7071, 0.70716 -> 0.7072)."""
+    codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
+    for sent in ((0.0, 1e-4, 0.5, 1.0), (0.9999, 0.0, 1.0, 0.25), (0.70714, 0.70716, 0.0, 0.0)):
+        out = decoder.decode(codec.encode_actuator(ActuatorCmd("motors", np.array(sent), 5))[0]).value
+        expected = [round(u * 1e4) * 1e-4 for u in sent]
+        assert out.value.tolist() == expected
+    assert sig("ACT_CMD", "motor4").length == 14 and sig("ACT_CMD", "motor1").scale == 1e-4
 
 
 @EXAMPLES
-@given(st.integers(1, 4), within("ESC1_STATUS", "speed"), within("ESC1_STATUS", "current"),
-       within("ESC1_STATUS", "temperature"), st.sampled_from(sorted(ICD.node_ids.values())),
-       st.integers(0, 2**32 - 1), st.sampled_from(list(NodeHealth)), st.sampled_from(list(NodeMode)),
-       st.integers(0, 2**32 - 1))
-def test_esc_heartbeat_sync_and_ack_round_trip(motor, rpm, amps, temp_c, node_id, uptime, health, mode, tick):
-    """ESC status, every node's heartbeat, SYNC and ACK come back as sent (ticks and ids exactly)."""
+@given(vec("MAG1", ("field_x", "field_y", "field_z")), ticks, offsets, st.integers(0, 10_000))
+def test_mag_round_trip(field_gauss, tick, offset, counter):
+    """A magnetometer sample comes back as sent: the field to within 1.25e-4 gauss, its validity tick exactly
+    (restored around a reference up to ±2047 ticks away) and its counter modulo 16."""
+    codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder(reference_tick=tick + offset)
+    out = decoder.decode(codec.encode_mag(MagSample(1, ICD.time_of(tick), counter, field_gauss))[0]).value
+    assert isinstance(out, MagSample) and out.t_s == ICD.time_of(tick) and out.counter == counter % 16
+    assert all(close(a, b, "MAG1", "field_x") for a, b in zip(out.field_gauss, field_gauss))
+
+
+def test_mag_is_exact_at_its_range_edges():
+    """±4 gauss (raw ±32 000 of an int16) and one step (1.25e-4 gauss) come back exactly; 4.0001 gauss is refused."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
-    esc = decoder.decode(codec.encode_esc_status(EscStatus(motor, rpm, amps, temp_c))[0]).value
-    assert esc.motor == motor and close(esc.speed_rpm, rpm, "ESC1_STATUS", "speed")
+    sent = (4.0, -4.0, 1.25e-4)
+    out = decoder.decode(codec.encode_mag(MagSample(1, 0.02, 1, sent))[0]).value
+    assert out.field_gauss == sent
+    with pytest.raises(IcdError, match="field_z = 4.0001"):
+        codec.encode_mag(MagSample(1, 0.02, 1, (0.0, 0.0, 4.0001)))
+
+
+@EXAMPLES
+@given(st.integers(1, 4), within("ESC1_STATUS", "speed"), within("ESC1_STATUS", "current"), ticks, offsets,
+       st.integers(0, 10_000), st.sampled_from(sorted(ICD.node_ids.values())),
+       st.integers(0, 2**32 - 1), st.sampled_from(list(NodeHealth)), st.sampled_from(list(NodeMode)))
+def test_esc_heartbeat_sync_and_ack_round_trip(motor, rpm, amps, tick, offset, counter, node_id, uptime, health,
+                                               mode):
+    """ESC telemetry (rpm to 1 rpm, current to 10 mA, its validity tick, its counter mod 16), every node's
+    heartbeat, SYNC and ACK come back as sent (ticks and ids exactly)."""
+    codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder(reference_tick=tick + offset)
+    esc = decoder.decode(codec.encode_esc(EscSample(motor, ICD.time_of(tick), counter, rpm, amps))[0]).value
+    assert isinstance(esc, EscSample) and esc.instance == motor and esc.counter == counter % 16
+    assert esc.t_s == ICD.time_of(tick) and close(esc.rpm, rpm, "ESC1_STATUS", "speed")
     assert close(esc.current_a, amps, "ESC1_STATUS", "current")
-    assert close(esc.temperature_c, temp_c, "ESC1_STATUS", "temperature")
     status = NodeStatus(node_id, uptime, health, mode)
     assert decoder.decode(codec.encode_node_status(status)[0]).value == status
     assert decoder.decode(codec.encode_sync(tick)[0]).value == Sync(tick, ICD.time_of(tick))
@@ -267,17 +303,18 @@ def test_sample_counters_wrap_to_their_field():
 
 
 def test_encoder_counters_roll_over_per_message_and_instance():
-    """The counters run 0..15 then 0 again, one per message name: ESC1 and ESC2 count separately; a
-    thrust command's counter is its freshness sequence modulo 16, and the motors variant of ACT_CMD
-    continues from the last ACT_CMD counter (the variants share one counter)."""
+    """The encoder's own counters (SYNC, heartbeats) run 0..15 then 0 again, one per message name; ACT_CMD's
+    counter is the command's freshness sequence modulo 16 in every mode (a motors command re-sent stale
+    repeats it), and an ESC's is its sample's counter modulo 16."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
     act = [decoder.decode(codec.encode_actuator(ActuatorCmd("thrust", np.zeros(3), seq))[0]).counter
            for seq in range(17)]
-    motors = decoder.decode(codec.encode_motors(MotorCmd((0.0, 0.0, 0.0, 0.0)))[0]).counter
-    esc1 = [decoder.decode(codec.encode_esc_status(EscStatus(1, 0.0, 0.0, 20.0))[0]).counter for _ in range(3)]
-    esc2 = decoder.decode(codec.encode_esc_status(EscStatus(2, 0.0, 0.0, 20.0))[0]).counter
-    assert act == list(range(16)) + [0] and motors == 1
-    assert esc1 == [0, 1, 2] and esc2 == 0
+    motors = [decoder.decode(codec.encode_actuator(ActuatorCmd("motors", np.zeros(4), seq))[0]).counter
+              for seq in (30, 31, 31)]
+    sync = [decoder.decode(codec.encode_sync(k)[0]).counter for k in range(17)]
+    esc1 = [decoder.decode(codec.encode_esc(EscSample(1, 0.0, c, 0.0, 0.0))[0]).counter for c in (15, 16, 16)]
+    assert act == list(range(16)) + [0] and sync == list(range(16)) + [0]
+    assert motors == [14, 15, 15] and esc1 == [15, 0, 0]
 
 
 def test_decoded_counter_lets_the_heartbeat_monitor_reject_a_stuck_frame():
@@ -321,11 +358,24 @@ def good_imu_pair_decodes(decoder) -> bool:
      "accel_x = 163.835"),
     (can.Message(arbitration_id=0x018, data=bytes([0x70]) + bytes(7), is_extended_id=False), "undecodable"),
     (can.Message(arbitration_id=0x70A, data=bytes([0, 0, 0, 0, 11, 0, 0]), is_extended_id=False), "node_id 11"),
+    # ACT_CMD mode 2 with motor1's raw 16383 (1.6383 > 1): above the [0, 1] range.
+    (can.Message(arbitration_id=0x018, data=bytes([0x20, 0xFF, 0x3F]) + bytes(5), is_extended_id=False),
+     "motor1 = 1.6383"),
+    (can.Message(arbitration_id=0x018, data=bytes([0x30]) + bytes(7), is_extended_id=False), "but got 3"),
+    (can.Message(arbitration_id=0x048, data=bytes(6), is_extended_id=False), "wrong length 6"),
+    # MAG1 field_x raw 32767 (4.096 gauss): beyond ±4 gauss.
+    (can.Message(arbitration_id=0x048, data=(32767).to_bytes(2, "little") + bytes(6), is_extended_id=False),
+     "field_x = 4.09588 gauss outside"),
+    (can.Message(arbitration_id=0x200, data=bytes(8), is_extended_id=False), "wrong length 8"),
+    # ESC1 current raw 32767 (327.67 A): beyond ±300 A.
+    (can.Message(arbitration_id=0x200, data=bytes(2) + (32767).to_bytes(2, "little") + bytes(2),
+                 is_extended_id=False), "current = 327.67"),
 ])
 def test_malformed_frame_is_reported_with_its_id_and_reason(msg, reason):
-    """Wrong length, unknown or extended id, a remote frame, an out-of-range value, an unknown multiplexer
-    value and a heartbeat claiming another node id each raise IcdError naming the id and the reason;
-    the decoder still decodes the next good frames."""
+    """Wrong length, unknown or extended id, a remote frame, an out-of-range value (an IMU axis, a motor
+    command above 1, a mag axis beyond ±4 gauss, an ESC current beyond ±300 A), an unknown multiplexer value
+    and a heartbeat claiming another node id each raise IcdError naming the id and the reason; the decoder
+    still decodes the next good frames."""
     decoder = IcdCodec(ICD).decoder()
     with pytest.raises(IcdError) as err:
         decoder.decode(msg)
@@ -355,6 +405,13 @@ def test_garbage_payloads_are_decoded_or_reported_never_crash(frame_id, payload)
     (BatterySample(1, 0.0, 0, 12.0, 1.0, 1.2), "remaining = 1.2"),
     (GpsFix(1, 0.0, 0, (40000.0, 0.0, 0.0), (0.0, 0.0, 0.0), 3, 12, 1.0, 1.0, 0.1), "pos_e = 40000"),
     (ActuatorCmd("thrust", np.array([0.0, 0.0, 700.0])), "thrust_u = 700"),
+    (ActuatorCmd("motors", np.array([0.5, 0.5, 1.001, 0.5])), "motor3 = 1.001"),
+    (ActuatorCmd("motors", np.array([0.5, -0.01, 0.5, 0.5])), "motor2 = -0.01"),
+    (ActuatorCmd("motors", np.array([0.5, 0.5, 0.5])), "motors: 3 commands, not 4"),
+    (ActuatorCmd("motors", np.array([0.5, 0.5, math.inf, 0.5])), "motor3 is inf"),
+    (MagSample(2, 0.0, 0, (0.2, 0.0, -0.4)), "MAG2"),
+    (EscSample(5, 0.0, 0, 1000.0, 1.0), "ESC5_STATUS"),
+    (EscSample(1, 0.0, 0, 70000.0, 1.0), "speed = 70000"),
 ])
 def test_unencodable_record_raises_naming_the_signal(record, reason):
     """A value out of the DBC's range, a NaN or an instance the ICD has no id for raises IcdError."""
@@ -380,11 +437,12 @@ def test_bus_load_of_one_message_matches_a_hand_calculation():
 
 
 def test_vehicle_bus_load_fits_with_margin():
-    """The whole vehicle (IMU ×2 and SYNC/ACK/ACT at 100 Hz, baro 50 Hz, GPS ×2, battery and ESCs at 10 Hz,
-    12 heartbeats at 1 Hz) uses under 50 % of 1 Mbit/s, and its busiest tick fits well inside 10 ms."""
+    """The whole 6-DOF vehicle (IMU ×2 and SYNC/ACK/ACT at 100 Hz, baro, magnetometer and 4 ESCs at 50 Hz,
+    GPS ×2 and battery at 10 Hz, 13 heartbeats at 1 Hz) uses under 50 % of 1 Mbit/s, and its busiest tick
+    fits well inside 10 ms."""
     load = bus_load(ICD.db)
     assert load.bitrate_bps == 1e6
-    assert load.frames_per_s == 3 * 100 + 4 * 100 + 50 + 8 * 10 + 10 + 4 * 10 + 12
+    assert load.frames_per_s == 3 * 100 + 4 * 100 + 50 + 50 + 4 * 50 + 8 * 10 + 10 + 13
     assert load.utilisation < 0.5
     assert load.burst_s < 0.5 * ICD.tick_s
 

@@ -1,6 +1,6 @@
 """The 6-DOF quad in the world (issue 9, the simulator's side): the rigid-body plant chosen by a scenario,
 stepped through the World with held motor commands, its IMU and magnetometer, its ground contacts as
-events, the ESC failsafe on motor commands, and the bus's refusal of it."""
+events and the ESC failsafe on motor commands (over the bus: tests/test_can_6dof.py)."""
 from __future__ import annotations
 
 import dataclasses
@@ -340,35 +340,6 @@ def test_esc_stops_the_motors_when_the_motor_commands_go_stale():
     touchdown = record.events_of("touchdown", "world")
     assert len(touchdown) == 1 and touchdown[0].data["speed_mps"] > QUAD.crash_speed_mps
     assert record.events_of("crash", "world")
-
-
-# -- the bus refuses it for now --------------------------------------------------------------------
-
-@pytest.mark.parametrize("argv, flag", [
-    (["run", str(SIX_DOF), "--quiet", "--bus", "virtual"], "--bus virtual"),
-    (["run", str(SIX_DOF), "--quiet", "--fsw-process"], "--fsw-process"),
-    (["serve", str(SIX_DOF), "--fsw-process", "--duration", "1"], "--fsw-process"),
-])
-def test_the_bus_and_the_processes_refuse_a_rigid_body_scenario(argv, flag, capsys):
-    """The CAN ICD has no motor-command or magnetometer frames yet: `fsil run --bus virtual`, `fsil run
-    --fsw-process` and `fsil serve --fsw-process` refuse mission_6dof with exit 2, naming the flag, the file
-    and why, before anything flies."""
-    from simhost.cli import main
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert flag in err and "mission_6dof.toml" in err and "motor commands and magnetometer" in err
-
-
-def test_the_runners_refuse_a_rigid_body_scenario_on_the_bus():
-    """The runners themselves refuse it the same way (a ValueError naming the plant and the reason): the
-    lockstep runner over virtual CAN and the free-running one."""
-    from simhost.freerun import FreeRunner
-    from simhost.runner import LockstepRunner
-    scenario = load_scenario(SIX_DOF)
-    with pytest.raises(ValueError, match="rigid_body plant, whose four motor commands"):
-        LockstepRunner(scenario, bus="virtual")
-    with pytest.raises(ValueError, match="free-running flies over CAN: .*rigid_body plant, whose four motor"):
-        FreeRunner(scenario)
 
 
 def test_summary_table_and_plot_sinks_take_a_rigid_body_record(tmp_path):

@@ -21,7 +21,8 @@ The protocol (``docs/can-icd.md``, Lockstep): the simulator publishes the sensor
 tick t, then SYNC(t). :meth:`CanNode.serve_once` decodes frames one at a time with the ICD's
 :class:`~fsw.icd.codec.Decoder` (reassembling the two-part IMU and four-part GPS samples, and
 restoring each sample's validity tick around the latest SYNC) into
-:class:`~fsw.interface.SensorFrames`, in arrival order per kind, until SYNC(t); then it calls
+:class:`~fsw.interface.SensorFrames` (IMU, GPS, baro, battery, and the 6-DOF vehicle's magnetometer
+and ESC telemetry), in arrival order per kind, until SYNC(t); then it calls
 ``fsw.tick(FswInputs(t_s, sensors, radio_rx, commands))`` with ``t_s`` the SYNC's time
 (``tick · 0.01 s``, the same double as the runner's ``k · dt_s``), sends the actuator command
 (ACT_CMD) and then ACK(t). Frames read before a timeout stay pending for the next SYNC.
@@ -46,10 +47,10 @@ from typing import Protocol, Sequence
 import can
 
 from fsw.icd.codec import Icd, IcdCodec, IcdError, Sync
-from fsw.interface import (BaroSample, BatterySample, Command, FswInputs, FswOutputs, GpsFix, ImuSample,
-                           NeighborMsg, SensorFrames)
+from fsw.interface import (BaroSample, BatterySample, Command, EscSample, FswInputs, FswOutputs, GpsFix, ImuSample,
+                           MagSample, NeighborMsg, SensorFrames)
 
-SensorSample = ImuSample | GpsFix | BaroSample | BatterySample
+SensorSample = ImuSample | GpsFix | BaroSample | BatterySample | MagSample | EscSample
 
 
 class TickingSoftware(Protocol):
@@ -74,33 +75,26 @@ class _Pending:
     """The sensor samples decoded since the last SYNC, per kind, in arrival order."""
 
     def __init__(self) -> None:
-        self.imu: list[ImuSample] = []
-        self.gps: list[GpsFix] = []
-        self.baro: list[BaroSample] = []
-        self.battery: list[BatterySample] = []
+        self._by_kind: dict[type, list[SensorSample]] = {t: [] for t in _SENSOR_TYPES.values()}
 
     def clear(self) -> None:
-        for samples in (self.imu, self.gps, self.baro, self.battery):
+        for samples in self._by_kind.values():
             samples.clear()
 
     def add(self, sample: SensorSample) -> None:
-        if isinstance(sample, ImuSample):
-            self.imu.append(sample)
-        elif isinstance(sample, GpsFix):
-            self.gps.append(sample)
-        elif isinstance(sample, BaroSample):
-            self.baro.append(sample)
-        else:
-            self.battery.append(sample)
+        self._by_kind[type(sample)].append(sample)
 
     def take(self) -> SensorFrames:
         """The frames gathered so far; starts afresh."""
-        frames = SensorFrames(tuple(self.imu), tuple(self.gps), tuple(self.baro), tuple(self.battery))
+        frames = SensorFrames(**{kind: tuple(self._by_kind[t]) for kind, t in _SENSOR_TYPES.items()})
         self.clear()
         return frames
 
 
-_SENSOR_TYPES = (ImuSample, GpsFix, BaroSample, BatterySample)
+# SensorFrames' field for each sample type the bus carries.
+_SENSOR_TYPES: dict[str, type] = {"imu": ImuSample, "gps": GpsFix, "baro": BaroSample, "battery": BatterySample,
+                                  "mag": MagSample, "esc": EscSample}
+_SENSOR_KINDS = frozenset(_SENSOR_TYPES.values())
 
 
 class CanNode:
@@ -184,7 +178,7 @@ class CanNode:
             self._dropped += 1
             self._last_error = str(exc)
             return None
-        if isinstance(value, _SENSOR_TYPES):
+        if type(value) in _SENSOR_KINDS:
             self._pending.add(value)
         elif value is not None and not isinstance(value, Sync):   # None: a multi-frame sample in progress
             self._ignored += 1

@@ -5,15 +5,15 @@ Interface:
 - :class:`Icd` — the loaded DBC with its lookup tables (``Icd.load(path=None)``): message specs
   by name and id, the tick period ``tick_s`` (0.01 s) and the node ids.
 - :class:`IcdCodec` (the encoder, one per sending side) — ``encode_imu(ImuSample)`` (2 frames),
-  ``encode_gps(GpsFix)`` (4 frames), ``encode_baro``, ``encode_battery``,
-  ``encode_actuator(ActuatorCmd)``, ``encode_motors(MotorCmd)``, ``encode_esc_status(EscStatus)``,
+  ``encode_gps(GpsFix)`` (4 frames), ``encode_baro``, ``encode_battery``, ``encode_mag(MagSample)``,
+  ``encode_esc(EscSample)``, ``encode_actuator(ActuatorCmd)`` (any of its three modes),
   ``encode_node_status(NodeStatus)``, ``encode_sync(tick)``, ``encode_ack(tick, node_id)`` and
   ``encode(record)`` (any of these by type); each returns ``list[can.Message]`` in sending order.
   ``decoder()`` makes a :class:`Decoder` on the same ICD.
 - :class:`Decoder` (one per receiving side) — ``decode(msg) -> DecodedFrame``: one ``can.Message``
   at a time. ``DecodedFrame.value`` is the decoded record (``ImuSample``, ``GpsFix``,
-  ``BaroSample``, ``BatterySample``, ``ActuatorCmd``, :class:`MotorCmd`, :class:`EscStatus`,
-  :class:`NodeStatus`, :class:`Sync`, :class:`Ack`), or None for a frame that opens or continues
+  ``BaroSample``, ``BatterySample``, ``MagSample``, ``EscSample``, ``ActuatorCmd`` (mode thrust,
+  velocity or motors), :class:`NodeStatus`, :class:`Sync`, :class:`Ack`), or None for a frame that opens or continues
   a multi-frame sample. ``DecodedFrame.counter`` is the frame's rolling counter, so a repeat can
   be told from a fresh frame (FDIR's heartbeat compares it with the previous one).
 - :class:`IcdError` (a ValueError) — a frame or record the ICD cannot carry: it names the CAN id,
@@ -24,10 +24,9 @@ Counters. Every periodic frame carries a rolling counter (4 bits; 8 bits for GPS
 that carry their own ``counter`` (the sensor samples) the wire counter is that counter modulo
 2^bits: the counter belongs to the sending node, so a stuck node that repeats its last frame
 (simhost's ``stuck`` fault) stays visible as a repeat after the bus. An ``ActuatorCmd`` carries
-its freshness sequence ``seq``; ACT_CMD's counter (thrust and velocity variants) is ``seq``
-modulo 16, so a flight software that re-sends a stale command repeats the counter, and the
-decoded ``ActuatorCmd.seq`` is the wire counter. For the records without one (motors, ESC
-status, heartbeats, SYNC, ACK) the encoder keeps one rolling counter per message name, i.e. per
+its freshness sequence ``seq``; ACT_CMD's counter (in all three modes) is ``seq`` modulo 16, so a
+flight software that re-sends a stale command repeats the counter, and the decoded
+``ActuatorCmd.seq`` is the wire counter. For the records without one (heartbeats, SYNC, ACK) the encoder keeps one rolling counter per message name, i.e. per
 (message, instance). Decoded samples carry the wire counter.
 
 Multi-frame samples. An IMU sample is an ACCEL frame then a GYRO frame; a GPS fix is POS_EN,
@@ -59,7 +58,7 @@ from cantools.database.can import Message as DbcMessage
 from cantools.database.can import Signal as DbcSignal
 
 from fsw.icd import load_database
-from fsw.interface import ActuatorCmd, BaroSample, BatterySample, GpsFix, ImuSample
+from fsw.interface import ActuatorCmd, BaroSample, BatterySample, EscSample, GpsFix, ImuSample, MagSample
 
 HEARTBEAT_BASE_ID = 0x700          # NODE_STATUS_<node> is sent on 0x700 + node id (as CANopen)
 IMU_PARTS = ("ACCEL", "GYRO")
@@ -105,23 +104,6 @@ class Ack:
 
 
 @dataclass(frozen=True, slots=True)
-class MotorCmd:
-    """Four normalised motor commands (0 stopped .. 1 full), for a 6-DOF plant; motor k is index k−1."""
-
-    throttle: tuple[float, float, float, float]
-
-
-@dataclass(frozen=True, slots=True)
-class EscStatus:
-    """One ESC's report: ``motor`` (1-based), speed (rpm), current (A) and temperature (°C)."""
-
-    motor: int
-    speed_rpm: float
-    current_a: float
-    temperature_c: float
-
-
-@dataclass(frozen=True, slots=True)
 class NodeStatus:
     """A node's heartbeat: its node id, health, mode and uptime (whole simulated seconds)."""
 
@@ -131,14 +113,14 @@ class NodeStatus:
     mode: NodeMode = NodeMode.OPERATIONAL
 
 
-Record = Union[ImuSample, GpsFix, BaroSample, BatterySample, ActuatorCmd, MotorCmd, EscStatus, NodeStatus,
+Record = Union[ImuSample, GpsFix, BaroSample, BatterySample, MagSample, EscSample, ActuatorCmd, NodeStatus,
                Sync, Ack]
 
 
 @dataclass(frozen=True, slots=True)
 class DecodedFrame:
     """One received frame: its id and DBC name, the source it belongs to (``imu1``, ``gps2``,
-    ``baro1``, ``battery1``, ``esc3``, ``actuator``, ``sync``, ``ack``, ``node:fc``), its rolling
+    ``baro1``, ``mag1``, ``battery1``, ``esc3``, ``actuator``, ``sync``, ``ack``, ``node:fc``), its rolling
     counter, and the decoded record (None while a multi-frame sample is still incomplete)."""
 
     frame_id: int
@@ -213,7 +195,7 @@ def _bit_range(sig: DbcSignal) -> tuple[int, int]:
 
 @dataclass(frozen=True, slots=True)
 class MessageSpec:
-    """One DBC message and its role: ``kind`` (imu, gps, baro, battery, esc, node, actuator, sync,
+    """One DBC message and its role: ``kind`` (imu, gps, baro, mag, battery, esc, node, actuator, sync,
     ack), ``instance`` (1-based; the node id for heartbeats), ``part`` of ``parts`` for multi-frame
     samples, and ``source``, the name the decoded frames are reported under."""
 
@@ -232,7 +214,7 @@ class MessageSpec:
 
 _ROLES: tuple[tuple[str, str], ...] = (
     (r"IMU(\d+)_(ACCEL|GYRO)", "imu"), (r"GPS(\d+)_(POS_EN|POS_U|VEL|STATUS)", "gps"),
-    (r"BARO(\d+)", "baro"), (r"BAT(\d+)", "battery"), (r"ESC(\d+)_STATUS", "esc"),
+    (r"BARO(\d+)", "baro"), (r"MAG(\d+)", "mag"), (r"BAT(\d+)", "battery"), (r"ESC(\d+)_STATUS", "esc"),
     (r"NODE_STATUS_(\w+)", "node"), (r"ACT_CMD", "actuator"), (r"SYNC", "sync"), (r"ACK", "ack"))
 
 
@@ -282,7 +264,7 @@ class Icd:
             names = IMU_PARTS if kind == "imu" else GPS_PARTS
             instance, part, parts = int(match.group(1)), names.index(match.group(2)), len(names)
             source = f"{kind}{instance}"
-        elif kind in ("baro", "battery", "esc"):
+        elif kind in ("baro", "mag", "battery", "esc"):
             instance = int(match.group(1))
             source = f"{kind}{instance}"
         elif kind == "node":
@@ -321,8 +303,8 @@ class IcdCodec:
     def encode(self, record: Record) -> list[can.Message]:
         """Any record this codec carries, by its type."""
         encoders = ((ImuSample, self.encode_imu), (GpsFix, self.encode_gps), (BaroSample, self.encode_baro),
-                    (BatterySample, self.encode_battery), (ActuatorCmd, self.encode_actuator),
-                    (MotorCmd, self.encode_motors), (EscStatus, self.encode_esc_status),
+                    (BatterySample, self.encode_battery), (MagSample, self.encode_mag),
+                    (EscSample, self.encode_esc), (ActuatorCmd, self.encode_actuator),
                     (NodeStatus, self.encode_node_status))
         for record_type, encoder in encoders:
             if isinstance(record, record_type):
@@ -366,33 +348,38 @@ class IcdCodec:
         values = {"voltage": sample.voltage_v, "current": sample.current_a, "remaining": sample.remaining}
         return [self._frame(spec, values, self._sample_raw(spec, sample))]
 
+    def encode_mag(self, sample: MagSample) -> list[can.Message]:
+        """The magnetic field (gauss, body FLU) as one MAG frame."""
+        spec = self.icd.message(f"MAG{sample.instance}")
+        return [self._frame(spec, _axes(spec, "field", sample.field_gauss), self._sample_raw(spec, sample))]
+
+    def encode_esc(self, sample: EscSample) -> list[can.Message]:
+        """One ESC's rotor speed (rpm) and motor current (A) as its ESCk_STATUS frame."""
+        spec = self.icd.message(f"ESC{sample.instance}_STATUS")
+        values = {"speed": sample.rpm, "current": sample.current_a}
+        return [self._frame(spec, values, self._sample_raw(spec, sample))]
+
     # -- records without a counter: the encoder's rolling counter ------------------------------
     def encode_actuator(self, cmd: ActuatorCmd) -> list[can.Message]:
-        """The thrust vector (N, ENU) or velocity set-point (m/s, ENU) as one ACT_CMD frame, its
-        counter the command's freshness sequence ``cmd.seq`` modulo 16."""
+        """The thrust vector (N, ENU), velocity set-point (m/s, ENU) or four motor commands ([0, 1],
+        quad-X order) as one ACT_CMD frame, its counter the command's freshness sequence ``cmd.seq``
+        modulo 16."""
         spec = self.icd.message("ACT_CMD")
-        prefixes = {"thrust": ("thrust", 0), "velocity": ("vel", 1)}
-        if cmd.mode not in prefixes:
+        modes = {"thrust": 0, "velocity": 1, "motors": 2}
+        if cmd.mode not in modes:
             raise IcdError(spec.frame_id, spec.name, f"unknown actuator mode {cmd.mode!r}")
-        prefix, mode = prefixes[cmd.mode]
-        values = _axes(spec, prefix, np.asarray(cmd.value, dtype=float).reshape(-1), ENU)
+        mode = modes[cmd.mode]
+        flat = np.asarray(cmd.value, dtype=float).reshape(-1)
+        if cmd.mode == "motors":
+            if len(flat) != len(MOTOR_SIGNALS):
+                raise IcdError(spec.frame_id, spec.name, f"motors: {len(flat)} commands, not {len(MOTOR_SIGNALS)}")
+            values = dict(zip(MOTOR_SIGNALS, (float(u) for u in flat)))
+        else:
+            values = _axes(spec, "thrust" if mode == 0 else "vel", flat, ENU)
         # The counter is the command's freshness sequence, not the encoder's: a hung flight
         # software that re-sends its last command repeats its counter, which the ESCs see.
         counter = cmd.seq % spec.signals[COUNTER].modulus
         return [self._frame(spec, values, {"mode": mode, COUNTER: counter})]
-
-    def encode_motors(self, cmd: MotorCmd) -> list[can.Message]:
-        """Four normalised motor commands as the ACT_CMD frame's motors variant."""
-        spec = self.icd.message("ACT_CMD")
-        if len(cmd.throttle) != 4:
-            raise IcdError(spec.frame_id, spec.name, f"{len(cmd.throttle)} motor commands, not 4")
-        values = {f"motor{k}": v for k, v in enumerate(cmd.throttle, start=1)}
-        return [self._frame(spec, values, {"mode": 2, **self._next(spec)})]
-
-    def encode_esc_status(self, status: EscStatus) -> list[can.Message]:
-        spec = self.icd.message(f"ESC{status.motor}_STATUS")
-        values = {"speed": status.speed_rpm, "current": status.current_a, "temperature": status.temperature_c}
-        return [self._frame(spec, values, self._next(spec))]
 
     def encode_node_status(self, status: NodeStatus) -> list[can.Message]:
         node = self.icd.node_names.get(status.node_id)
@@ -423,7 +410,8 @@ class IcdCodec:
         """This message's rolling counter for the frame being built; advanced only when the frame is."""
         return {COUNTER: self._counters.get(spec.name, 0)}
 
-    def _sample_raw(self, spec: MessageSpec, sample: BaroSample | BatterySample) -> dict[str, int]:
+    def _sample_raw(self, spec: MessageSpec,
+                    sample: BaroSample | BatterySample | MagSample | EscSample) -> dict[str, int]:
         return {COUNTER: sample.counter % spec.signals[COUNTER].modulus, "t_valid": self._tick(spec, sample.t_s)}
 
     def _tick(self, spec: MessageSpec, t_s: float) -> int:
@@ -450,7 +438,8 @@ class IcdCodec:
         return can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False, dlc=spec.length)
 
 
-_COUNTED_KINDS = frozenset({"actuator", "esc", "node", "sync", "ack"})   # the encoder owns their counters
+_COUNTED_KINDS = frozenset({"actuator", "node", "sync", "ack"})   # the encoder owns their counters
+MOTOR_SIGNALS = ("motor1", "motor2", "motor3", "motor4")         # ACT_CMD mode 2, quad-X order
 
 
 def _axes(spec: MessageSpec, prefix: str, vec, axes: str = "xyz") -> dict[str, float]:
@@ -540,8 +529,10 @@ class Decoder:
                                  v["remaining"])
         if kind == "actuator":
             return _actuator(v, raws["mode"], raws[COUNTER])
+        if kind == "mag":
+            return MagSample(spec.instance, self._t_valid(raws), raws[COUNTER], v.vec("field", "xyz"))
         if kind == "esc":
-            return EscStatus(spec.instance, v["speed"], v["current"], v["temperature"])
+            return EscSample(spec.instance, self._t_valid(raws), raws[COUNTER], v["speed"], v["current"])
         if kind == "node":
             return self._node_status(spec, raws)
         if kind == "sync":
@@ -627,10 +618,9 @@ class _Values:
         return (x, y, z)
 
 
-def _actuator(v: _Values, mode: int, counter: int) -> ActuatorCmd | MotorCmd:
+def _actuator(v: _Values, mode: int, counter: int) -> ActuatorCmd:
     if mode == 0:
         return ActuatorCmd("thrust", np.array(v.vec("thrust", ENU)), counter)
     if mode == 1:
         return ActuatorCmd("velocity", np.array(v.vec("vel", ENU)), counter)
-    m1, m2, m3, m4 = (v[f"motor{k}"] for k in range(1, 5))
-    return MotorCmd((m1, m2, m3, m4))
+    return ActuatorCmd("motors", np.array([v[name] for name in MOTOR_SIGNALS]), counter)

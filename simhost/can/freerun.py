@@ -10,7 +10,7 @@ Interface
 - ``CanFreeRun.collect() -> list[ActuatorArrival]``: drains every bus without waiting and returns,
   per vehicle, the latest actuator command received so far and how many ACT_CMD arrived in this
   drain (0: the flight computer's command is late this tick, and the vehicle keeps its last one;
-  zero thrust before its first).
+  zero thrust before its first, or ``idle``: the 6-DOF vehicle's motors stopped).
 - ``CanFreeRun.stats`` -> :class:`FreeRunStats`; ``CanFreeRun.tap``: called ``(vehicle index,
   "tx" | "rx", can.Message)`` for every frame sent or received, for a bus recording.
 
@@ -63,8 +63,8 @@ class CanFreeRun(SimulatorBuses):
     """The simulator's CAN side of free-running flight computers, one bus per vehicle."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
-                 icd: Icd | None = None) -> None:
-        super().__init__(buses, vehicle_ids, icd)
+                 icd: Icd | None = None, idle: ActuatorCmd | None = None) -> None:
+        super().__init__(buses, vehicle_ids, icd, idle)
         self._ignored = self._commands = 0
 
     @property

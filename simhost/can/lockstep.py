@@ -26,7 +26,8 @@ the plant only then. A vehicle that acked without a fresh ACT_CMD keeps its prev
 thrust, motors stopped, before its first). Each command carries the ACT_CMD counter as its
 ``ActuatorCmd.seq`` (the flight software's freshness sequence modulo 16), which the world's ESCs
 read: a command held or re-sent stale keeps it. ACKs of earlier ticks (a late flight computer) and
-frames the simulator does not consume (heartbeats, ESC status, 6-DOF motor commands) are ignored;
+frames the simulator does not consume (heartbeats) are ignored; the four motor commands of a 6-DOF
+vehicle are an ``ActuatorCmd`` of mode ``"motors"`` like any other;
 malformed frames are counted and dropped.
 
 A sensor sample the ICD cannot carry (a value outside the DBC range, e.g. an IMU past ±16 g at a
@@ -80,11 +81,11 @@ class LockstepStats:
 
 
 def encode_samples(codec: IcdCodec, frames: SensorFrames) -> tuple[list[can.Message], list[str]]:
-    """The CAN frames of every sample (imu, gps, baro, battery order) and the errors of those the
-    ICD cannot carry (not sent)."""
+    """The CAN frames of every sample (imu, gps, baro, battery, mag, esc order: the point mass's four
+    kinds first, as before the 6-DOF vehicle's two) and the errors of those the ICD cannot carry (not sent)."""
     messages: list[can.Message] = []
     errors: list[str] = []
-    for sample in (*frames.imu, *frames.gps, *frames.baro, *frames.battery):
+    for sample in (*frames.imu, *frames.gps, *frames.baro, *frames.battery, *frames.mag, *frames.esc):
         try:
             messages += codec.encode(sample)
         except IcdError as exc:
@@ -95,12 +96,12 @@ def encode_samples(codec: IcdCodec, frames: SensorFrames) -> tuple[list[can.Mess
 class VehicleLink:
     """One vehicle's bus with its encoder, decoder and the latest actuator command it sent."""
 
-    def __init__(self, vehicle_id: int, bus: can.BusABC, icd: Icd) -> None:
+    def __init__(self, vehicle_id: int, bus: can.BusABC, icd: Icd, idle: ActuatorCmd | None = None) -> None:
         self.vehicle_id = vehicle_id
         self.bus = bus
         self.codec = IcdCodec(icd)          # the simulator's counters (SYNC) are per bus
         self.decoder = self.codec.decoder()
-        self.latest = ActuatorCmd("thrust", np.zeros(3))
+        self.latest = idle if idle is not None else ActuatorCmd("thrust", np.zeros(3))
 
     @property
     def channel(self) -> str:
@@ -112,12 +113,14 @@ class SimulatorBuses:
     frames, and the counts both directions keep (shared by lockstep and free-running)."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
-                 icd: Icd | None = None) -> None:
+                 icd: Icd | None = None, idle: ActuatorCmd | None = None) -> None:
+        """``idle``: the command a vehicle holds before its first ACT_CMD (default zero thrust; a
+        6-DOF vehicle's is its four motors stopped, ``ActuatorCmd("motors", zeros(4))``)."""
         ids = list(range(len(buses))) if vehicle_ids is None else list(vehicle_ids)
         if len(ids) != len(buses):
             raise ValueError(f"{len(ids)} vehicle ids for {len(buses)} buses")
         icd = icd if icd is not None else Icd.load()
-        self._links = [VehicleLink(vid, bus, icd) for vid, bus in zip(ids, buses)]
+        self._links = [VehicleLink(vid, bus, icd, idle) for vid, bus in zip(ids, buses)]
         self._sent = self._received = self._dropped = self._unsent = 0
         self._last_error: str | None = None
         # Every frame sent ("tx") or received ("rx"), by vehicle index, for a bus recording.
@@ -157,8 +160,8 @@ class CanLockstep(SimulatorBuses):
     """The lockstep master of one or more vehicles, one CAN bus each."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
-                 icd: Icd | None = None) -> None:
-        super().__init__(buses, vehicle_ids, icd)
+                 icd: Icd | None = None, idle: ActuatorCmd | None = None) -> None:
+        super().__init__(buses, vehicle_ids, icd, idle)
         self._ticks = 0
 
     @property

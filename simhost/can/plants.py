@@ -9,8 +9,8 @@ from __future__ import annotations
 BUS_REFUSALS: dict[str, str] = {
     # The corridor's ideal velocity loop changes velocity in one step: its IMU readings exceed the ICD's ±16 g.
     "kinematic": "whose one-step velocity changes exceed the IMU range the CAN ICD carries",
-    # The ICD's ACT_CMD carries a thrust vector and it has no magnetometer frame (issue 9, a later step).
-    "rigid_body": "whose four motor commands and magnetometer frames the CAN ICD has no frames for yet",
+    # The rigid body flies over the bus: ACT_CMD mode 2 carries its four motor commands, MAG1 its
+    # magnetometer and ESC1-4_STATUS its ESC telemetry (docs/can-icd.md).
 }
 
 

@@ -46,14 +46,14 @@ from typing import TYPE_CHECKING, ClassVar, Iterable, Literal, Protocol, Union
 
 import numpy as np
 
-from fsw.interface import BaroSample, BatterySample, GpsFix, ImuSample, MagSample
+from fsw.interface import BaroSample, BatterySample, EscSample, GpsFix, ImuSample, MagSample
 from simhost.rng import stream
 
 if TYPE_CHECKING:
     from simhost.faults.registry import Unit
     from simhost.faults.spec import FaultSpec
 
-Frame = Union[ImuSample, GpsFix, BaroSample, BatterySample, MagSample]
+Frame = Union[ImuSample, GpsFix, BaroSample, BatterySample, MagSample, EscSample]
 Vec3 = tuple[float, float, float]
 
 # Garbage ranges: what the devices could physically emit.

@@ -52,7 +52,7 @@ from simhost.faults.spec import FaultSpec
 
 __all__ = ["FaultInjector", "FaultTarget", "FaultTransition", "InjectorConfig", "PlantFault", "TaskFault"]
 
-_KINDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SensorFrames))   # imu, gps, baro, battery
+_KINDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SensorFrames))   # imu, gps, baro, battery, mag, esc
 _RELEASE_EPS_S = 1e-9    # ticks accumulate float error; a frame due "at" a tick is released on it
 
 

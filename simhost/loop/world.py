@@ -156,6 +156,16 @@ class Operator:
         return out
 
 
+def rotor_speeds(plant: Plant) -> np.ndarray | None:
+    """N×R true rotor speeds (rad/s) of a plant whose ``extra_layout`` has a ``rotor_speed_rps`` field
+    (the rigid body's four), or None (no rotors: the point mass and the kinematic plant)."""
+    layout = getattr(plant, "extra_layout", None)
+    for f in layout.fields if layout is not None else ():
+        if f.name == "rotor_speed_rps":
+            return plant.extra[:, f.start:f.stop]
+    return None
+
+
 class World:
     """Everything physical of one run and its flight record; see the module docstring."""
 
@@ -186,6 +196,11 @@ class World:
         sensor_config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
         if attitude_q(self.plant) is not None:     # a body with an attitude carries a magnetometer
             sensor_config = dataclasses.replace(sensor_config, mag_count=1)
+        rotors = rotor_speeds(self.plant)
+        if rotors is not None:                     # a plant with rotors has an ESC per rotor reporting them
+            k_m = self.plant.params.k_m if isinstance(self.plant, RigidBodyPlant) else sensor_config.esc.k_m
+            sensor_config = dataclasses.replace(sensor_config, esc_count=rotors.shape[1],
+                                                esc=dataclasses.replace(sensor_config.esc, k_m=k_m))
         atmosphere = GpsAtmosphere(sensor_config.gps, self.seed)   # one sky for every receiver of the run
         self.sensors = [SensorSuite(vid, self.seed, sensor_config, atmosphere) for vid in ids]
         faults = tuple(scenario.faults) + tuple(extra_faults)
@@ -269,13 +284,15 @@ class World:
         imu = self.plant.imu_truth(self.dt_s)
         thrust = self.plant.rotor_thrust_n(self.command)
         attitude = attitude_q(self.plant)
+        rotors = rotor_speeds(self.plant)
         due = self.operator.due(t)
         self.t_now_s = t
         frames, hangs = [], []
         for i in range(len(ids)):
             sample = self.sensors[i].sample(t, pos[i], vel[i], imu.specific_force_mps2[i], float(thrust[i]),
                                             self.dt_s, imu.body_rate_rps[i],
-                                            attitude_q=None if attitude is None else attitude[i])
+                                            attitude_q=None if attitude is None else attitude[i],
+                                            rotor_speed_rps=None if rotors is None else rotors[i])
             filtered, hung = self._apply_faults(i, t, sample)
             frames.append(filtered)
             hangs.append(hung)

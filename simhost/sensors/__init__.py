@@ -10,6 +10,8 @@ Modules, one per sensor, each a small class taking a frozen config dataclass
 - ``battery``: :class:`~simhost.sensors.battery.Battery` -> ``BatterySample`` (10 Hz), 4S LiPo;
 - ``mag``: :class:`~simhost.sensors.mag.Mag` -> ``MagSample`` (50 Hz, the WMM field at home in the
   body frame; only on vehicles with an attitude);
+- ``esc``: :class:`~simhost.sensors.esc.Esc` -> ``EscSample`` (50 Hz, rpm and current of each rotor from
+  the plant's rotor speeds; only on vehicles with rotors; no noise, so no stream);
 - ``suite``: :class:`~simhost.sensors.suite.SensorSuite`, one vehicle's sensors on the
   100 Hz base tick, returning ``SensorFrames``; its ``PARAMS`` gathers every sensor's.
 

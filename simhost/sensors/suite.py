@@ -1,10 +1,11 @@
 """One vehicle's sensors on the 100 Hz base tick.
 
 Interface: ``SensorSuite(vehicle_id, seed, config=None)``;
-``sample(t_s, pos_m, vel_mps, specific_force_mps2, thrust_total_n, dt_s, body_rate_rps=None, attitude_q=None)
--> SensorFrames`` is called on every base tick, t_s = k / BASE_RATE_HZ, with the true state at t_s
+``sample(t_s, pos_m, vel_mps, specific_force_mps2, thrust_total_n, dt_s, body_rate_rps=None, attitude_q=None,
+rotor_speed_rps=None) -> SensorFrames`` is called on every base tick, t_s = k / BASE_RATE_HZ, with the true state at t_s
 (ENU: position m, velocity m/s; ``attitude_q`` the true attitude w, x, y, z, body FLU → ENU, needed
-when the vehicle carries a magnetometer), what an ideal IMU reads over the tick just ended (body
+when the vehicle carries a magnetometer; ``rotor_speed_rps`` the true rotor speeds, rad/s, needed when it
+carries ESCs), what an ideal IMU reads over the tick just ended (body
 FLU: specific force m/s², (0, 0, +9.80665) at rest; body rate rad/s, zero if omitted;
 both from :meth:`simhost.dynamics.plant.Plant.imu_truth`), the total rotor thrust (N,
 :meth:`~simhost.dynamics.plant.Plant.rotor_thrust_n`) and the tick length ``dt_s`` (s),
@@ -17,7 +18,10 @@ the frames due or delivered at this tick:
   to a tick;
 - battery every 10th tick (10 Hz), after the tick's load is applied;
 - magnetometer ×``mag_count`` every 2nd tick (50 Hz): none by default (the point mass has no
-  attitude to see the field with), one on a vehicle with an attitude (the world sets it).
+  attitude to see the field with), one on a vehicle with an attitude (the world sets it);
+- ESC telemetry ×``esc_count`` every 2nd tick (50 Hz), after the battery's step (its current is at
+  the battery's terminal voltage): none by default (the point mass has no rotors), four on the
+  rigid-body quad (the world sets it).
 
 Each instance counts its own frames (0, 1, 2, ...). ``battery`` is exposed for fault
 injection (:meth:`~simhost.sensors.battery.Battery.apply_capacity_loss`).
@@ -41,6 +45,7 @@ from fsw.interface import SensorFrames
 from fsw.paramdef import ParamDef
 from simhost.sensors import baro, battery, gps, imu, mag
 from simhost.sensors.baro import Baro, BaroConfig
+from simhost.sensors.esc import Esc, EscConfig
 from simhost.sensors.battery import Battery, BatteryConfig
 from simhost.sensors.gps import Gps, GpsAtmosphere, GpsConfig
 from simhost.sensors.imu import Imu, ImuConfig
@@ -54,16 +59,18 @@ PARAMS: tuple[ParamDef, ...] = imu.PARAMS + gps.PARAMS + baro.PARAMS + battery.P
 
 @dataclass(frozen=True, slots=True)
 class SensorSuiteConfig:
-    """Every sensor's config and how many IMUs, GPS receivers and magnetometers the vehicle carries."""
+    """Every sensor's config and how many IMUs, GPS receivers, magnetometers and ESCs the vehicle carries."""
 
     imu: ImuConfig = field(default_factory=ImuConfig)
     gps: GpsConfig = field(default_factory=GpsConfig)
     baro: BaroConfig = field(default_factory=BaroConfig)
     battery: BatteryConfig = field(default_factory=BatteryConfig)
     mag: MagConfig = field(default_factory=MagConfig)
+    esc: EscConfig = field(default_factory=EscConfig)
     imu_count: int = 2
     gps_count: int = 2
     mag_count: int = 0
+    esc_count: int = 0
 
     @classmethod
     def with_overrides(cls, overrides: Mapping[str, float]) -> SensorSuiteConfig:
@@ -105,6 +112,8 @@ class SensorSuite:
         self._battery_every = _ticks_per_sample(c.battery.rate_hz)
         self.mags = tuple(Mag(c.mag, seed, vehicle_id, i) for i in range(1, c.mag_count + 1))
         self._mag_every = _ticks_per_sample(c.mag.rate_hz)
+        self.escs = tuple(Esc(c.esc, i) for i in range(1, c.esc_count + 1))
+        self._esc_every = _ticks_per_sample(c.esc.rate_hz)
 
     @staticmethod
     def _tick(t_s: float) -> int:
@@ -115,7 +124,7 @@ class SensorSuite:
 
     def sample(self, t_s: float, pos_m: np.ndarray, vel_mps: np.ndarray, specific_force_mps2: np.ndarray,
                thrust_total_n: float, dt_s: float, body_rate_rps: np.ndarray | None = None,
-               attitude_q: np.ndarray | None = None) -> SensorFrames:
+               attitude_q: np.ndarray | None = None, rotor_speed_rps: np.ndarray | None = None) -> SensorFrames:
         """The frames due or delivered at base tick ``t_s`` (see the module docstring)."""
         k = self._tick(t_s)
         self.battery.step(dt_s, thrust_total_n)
@@ -132,5 +141,12 @@ class SensorSuite:
             if attitude_q is None:
                 raise ValueError(f"vehicle {self.vehicle_id} carries a magnetometer: sample needs its attitude_q")
             mag_frames = tuple(m.sample(t_s, attitude_q) for m in self.mags)
+        esc_frames: tuple = ()
+        if self.escs and k % self._esc_every == 0:
+            if rotor_speed_rps is None or len(rotor_speed_rps) != len(self.escs):
+                raise ValueError(f"vehicle {self.vehicle_id} carries {len(self.escs)} ESCs: sample needs as many "
+                                 f"rotor speeds (rotor_speed_rps), got {rotor_speed_rps!r}")
+            voltage_v = self.battery.terminal_voltage_v
+            esc_frames = tuple(e.sample(t_s, w, voltage_v) for e, w in zip(self.escs, rotor_speed_rps))
         return SensorFrames(imu=imu_frames, gps=gps_frames, baro=baro_frames, battery=battery_frames,
-                            mag=mag_frames)
+                            mag=mag_frames, esc=esc_frames)
