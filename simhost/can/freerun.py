@@ -14,8 +14,8 @@ Interface
 - ``CanFreeRun.stats`` -> :class:`FreeRunStats`; ``CanFreeRun.tap``: called ``(vehicle index,
   "tx" | "rx", can.Message)`` for every frame sent or received, for a bus recording.
 
-Frames the simulator does not consume (ACK or heartbeats from a flight computer, ESC status,
-6-DOF motor commands) are counted as ignored. Malformed frames (:class:`~fsw.icd.codec.IcdError`)
+Frames the simulator does not consume (ACK or heartbeats from a flight computer) are counted as
+ignored; a 6-DOF vehicle's motor commands are an ``ActuatorCmd`` of mode ``"motors"`` like any other. Malformed frames (:class:`~fsw.icd.codec.IcdError`)
 are counted and dropped; the decoder stays usable. A sensor sample the ICD cannot carry (a value
 outside the DBC range) is not sent and is counted in ``samples_unsent``, as in
 :mod:`simhost.can.lockstep`.
