@@ -10,12 +10,12 @@ Interface
 - ``CanFreeRun.collect() -> list[ActuatorArrival]``: drains every bus without waiting and returns,
   per vehicle, the latest actuator command received so far and how many ACT_CMD arrived in this
   drain (0: the flight computer's command is late this tick, and the vehicle keeps its last one;
-  zero thrust before its first).
+  zero thrust before its first, or ``idle``: the 6-DOF vehicle's motors stopped).
 - ``CanFreeRun.stats`` -> :class:`FreeRunStats`; ``CanFreeRun.tap``: called ``(vehicle index,
   "tx" | "rx", can.Message)`` for every frame sent or received, for a bus recording.
 
-Frames the simulator does not consume (ACK or heartbeats from a flight computer, ESC status,
-6-DOF motor commands) are counted as ignored. Malformed frames (:class:`~fsw.icd.codec.IcdError`)
+Frames the simulator does not consume (ACK or heartbeats from a flight computer) are counted as
+ignored; a 6-DOF vehicle's motor commands are an ``ActuatorCmd`` of mode ``"motors"`` like any other. Malformed frames (:class:`~fsw.icd.codec.IcdError`)
 are counted and dropped; the decoder stays usable. A sensor sample the ICD cannot carry (a value
 outside the DBC range) is not sent and is counted in ``samples_unsent``, as in
 :mod:`simhost.can.lockstep`.
@@ -63,8 +63,8 @@ class CanFreeRun(SimulatorBuses):
     """The simulator's CAN side of free-running flight computers, one bus per vehicle."""
 
     def __init__(self, buses: Sequence[can.BusABC], vehicle_ids: Sequence[int] | None = None,
-                 icd: Icd | None = None) -> None:
-        super().__init__(buses, vehicle_ids, icd)
+                 icd: Icd | None = None, idle: ActuatorCmd | None = None) -> None:
+        super().__init__(buses, vehicle_ids, icd, idle)
         self._ignored = self._commands = 0
 
     @property
