@@ -8,10 +8,11 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "golden"))
 import golden  # noqa: E402
 
-# Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) is flown only across
-# processes, at seed 7 only in one process; the short mission_single cases both ways.
-ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
-BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name != "debris3d_seed1_bus"]
+# Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) and the 6-DOF quad
+# are flown only across processes, the swarm at seed 7 only in one process; the short mission_single cases both ways.
+ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_6dof_seed1_bus"]
+ACROSS_PROCESSES = ONLY_ACROSS_PROCESSES + ["mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name not in ONLY_ACROSS_PROCESSES]
 
 
 @pytest.mark.parametrize("name", BUS)

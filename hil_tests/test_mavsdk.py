@@ -117,11 +117,12 @@ def test_the_mavsdk_mission_script_flies_against_fsil_serve(tmp_path, where):
     _fly_the_mission_script(tmp_path, where)
 
 
-def test_the_mavsdk_mission_script_flies_the_6dof_quad(tmp_path):
+@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
+def test_the_mavsdk_mission_script_flies_the_6dof_quad(tmp_path, where):
     """The same unchanged script against ``fsil serve scenarios/mission_6dof.toml``: the rigid-body quad X with
-    its attitude chain and mixer flies every step and touches down under 1 m/s without a crash (in process:
-    the 6-DOF vehicle is not yet on the CAN bus)."""
-    vehicle = _fly_the_mission_script(tmp_path, "in_process", "scenarios/mission_6dof.toml")
+    its attitude chain and mixer flies every step and touches down under 1 m/s without a crash, in process and
+    with one flight-software process over the CAN ICD."""
+    vehicle = _fly_the_mission_script(tmp_path, where, "scenarios/mission_6dof.toml")
     assert vehicle["crashes"] == [] and vehicle["last_touchdown_speed_mps"] < 1.0
 
 

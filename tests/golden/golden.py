@@ -12,7 +12,7 @@ Two transports: ``memory`` (the default ``--bus direct``) and ``bus`` (``--bus v
 the CAN ICD, so its figures differ from memory's by the ICD's quantisation, by design). ``--fsw-process``
 carries the same bytes in the same order as ``--bus virtual``, so it is checked against the ``bus`` files.
 corridor2d flies the kinematic plant, which the bus refuses, so it has memory cases only; mission_6dof (the
-rigid-body quad) has memory cases until its motor and magnetometer frames are on the bus.
+rigid-body quad) has seeds 1 and 7 in memory and seed 1 over the bus.
 """
 from __future__ import annotations
 
@@ -59,6 +59,7 @@ def _cases() -> list[Case]:
                 cases.append(Case(f"{scenario}_seed{seed}_{transport}", scenario, seed, transport=transport))
         for slug, fault in (("gps_off", "gps:off:0@26.5"), ("task_hang", "task:hang:50@30")):
             cases.append(Case(f"mission_single_seed1_{slug}_{transport}", "mission_single", 1, (fault,), transport))
+    cases.append(Case("mission_6dof_seed1_bus", "mission_6dof", 1, transport="bus"))
     return cases
 
 
