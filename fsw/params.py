@@ -64,6 +64,10 @@ _CORE: tuple[ParamDef, ...] = (
     ParamDef("FORM_VERT_COS", 0.95, "-", 0.5, 0.999, "cos of the angle to vertical past which k_ref switches to +x"),
     ParamDef("FORM_V_MIN", 0.3, "m/s", 0.0, 5.0, "Filtered speed below which the formation frame is held"),
     ParamDef("FORM_NBR_TOUT", 0.5, "s", 0.02, 10.0, "A neighbour not heard for this long leaves the graph"),
+    ParamDef("FORM_SEP_DIST", 0.0, "m", 0.0, 10.0,
+             "Centre distance inside which a follower is repelled from a formation member (APF_ETA, APF_CLIP); 0: off"),
+    ParamDef("FORM_SEP_LEAD", 0.0, "s", 0.0, 5.0,
+             "Look-ahead of the member repulsion: it acts on the closest approach within this time"),
     # Phase guidance (what TAKEOFF, RETURN_TO_HOME and LAND ask for) and the land detector.
 
     ParamDef("MPC_TKO_SPEED", 1.5, "m/s", 0.1, 5.0, "Climb speed in TAKEOFF"),

@@ -72,6 +72,8 @@ LIVE = {
     **{name: _LAW(name) for name in ("APF_ETA", "APF_K_AVOID_2D", "APF_RHO0", "APF_CLIP", "APF_K_ATT",
                                      "APF_K_WALL", "APF_WALL_MRG", "FORM_K_FOLLOW")},
     "FORM_K_CONS": _MISSION("FORM_K_CONS"),
+    "FORM_SEP_DIST": _MISSION("FORM_SEP_DIST"),
+    "FORM_SEP_LEAD": _MISSION("FORM_SEP_LEAD"),
     "FORM_LPF_ALPHA": (lambda sw: sw.mission_flight.frame.alpha, lambda sw, v: v),
     "FORM_VERT_COS": (lambda sw: sw.mission_flight.frame.vertical_cos, lambda sw, v: v),
     "FORM_V_MIN": (lambda sw: sw.mission_flight.frame.v_min, lambda sw, v: v),

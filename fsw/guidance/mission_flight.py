@@ -8,7 +8,9 @@ Interface: :class:`MissionFlight` ``(config, params, phase, hold, neighbors, mac
   frame says ``in_formation`` are formation members: the consensus graph, and the leader's slot
   and frame (a follower whose leader left holds, with consensus among the rest, and still takes the
   leader's progress); a neighbour out of the formation is steered clear of (a point repulsion at
-  its predicted position, APF_ETA, APF_RHO0, APF_CLIP; apf3d only). Raises
+  its predicted position, APF_ETA, APF_RHO0, APF_CLIP; apf3d only), and, when FORM_SEP_DIST > 0, a
+  follower keeps clear of the members whose closest approach within FORM_SEP_LEAD comes inside it (a
+  point repulsion, APF_ETA, APF_CLIP; apf3d only; off by default). Raises
   FIRST_WAYPOINT_REACHED (in CRUISE), and at the last waypoint the mission's end: MISSION_COMPLETE
   (a return), LAND, or a hold at the last waypoint (:class:`~fsw.mode.hold.HoldLatch`).
 - ``repulsion(pos_m)``: the obstacles' repulsion (ENU m/s) added while holding or returning.
@@ -145,7 +147,7 @@ class MissionFlight:
         else:
             v_des = self.law.desired_velocity(pos)
         if self.config.guidance != "apf2d":
-            v_des = v_des + self._clearance(t_s, pos)
+            v_des = v_des + self._clearance(t_s, pos) + self._separation(t_s, pos, vel)
         v_cons, n = self._consensus(t_s, pos, R)
         return v_des, v_cons, n
 
@@ -209,6 +211,39 @@ class MissionFlight:
         centers = np.array([NeighborTable.predicted_position(m, t_s) for m in left])
         p = self.params
         return apf.sphere_repulsion(pos, centers, np.zeros(len(left)), p["APF_ETA"], p["APF_RHO0"], p["APF_CLIP"])
+
+    def _separation(self, t_s: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """A follower's repulsion (ENU m/s) from the formation members heard that come closer than
+        FORM_SEP_DIST (centre to centre, m): each a point obstacle (APF_ETA, APF_CLIP) placed by the
+        closest approach within FORM_SEP_LEAD seconds at the constant relative velocity (the relative
+        position now when they are not closing). Zero when FORM_SEP_DIST is 0 (the default).
+
+        Why: the formation keeps its members apart only through its stiffness toward the slots
+        (FORM_K_FOLLOW + FORM_K_CONS·(degree + 1) on the differential modes: 15.5 1/s with the seed's
+        gains and six neighbours). A vehicle whose thrust direction lags its command by its attitude
+        loop (the 6-DOF quad) cannot fly that stiffness: its formation loop rings and diverges above
+        about 3 1/s. A softer formation lets an obstacle's repulsion, or a wingman that starts its cruise
+        late, push one member onto the next (measured in debris3d_6dof: 0.29 m between centres, contact
+        at 0.5 m). The look-ahead is the vehicle's reaction time (attitude rise plus the velocity loop's
+        time constant, about 0.4 s on the quad): at 3 m/s of closing speed a repulsion that waits for
+        the distance itself comes too late to stop. Set inside the formation's nearest slot spacing,
+        the term is zero in formation flight. The leader does not yield (it is the graph's root, as for
+        the consensus): its followers keep clear of it."""
+        p = self.params
+        dist_m = p["FORM_SEP_DIST"]
+        if dist_m <= 0.0 or self.config.is_leader:
+            return np.zeros(3)
+        members = [m for m in self.neighbors.current(t_s) if m.in_formation]
+        if not members:
+            return np.zeros(3)
+        rel = pos - np.array([NeighborTable.predicted_position(m, t_s) for m in members])   # M×3, from them to us
+        rel_vel = vel - np.array([m.vel_mps for m in members], float)
+        closing = np.einsum("ij,ij->i", rel, rel_vel)                # < 0: approaching
+        speed2 = np.einsum("ij,ij->i", rel_vel, rel_vel)
+        t_cpa = np.clip(-closing / np.maximum(speed2, 1e-9), 0.0, p["FORM_SEP_LEAD"])
+        rel_cpa = rel + rel_vel * t_cpa[:, None]
+        return apf.sphere_repulsion(np.zeros(3), -rel_cpa, np.zeros(len(members)), p["APF_ETA"], dist_m,
+                                    p["APF_CLIP"])
 
     def _consensus(self, t_s: float, pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, int]:
         heard = [m for m in self.neighbors.current(t_s) if m.sender_id in self.offsets and m.in_formation]
