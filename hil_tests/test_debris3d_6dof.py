@@ -51,9 +51,11 @@ def test_debris3d_6dof_raises_no_fault(flight):
 
 def test_debris3d_6dof_quads_fly_on_their_attitude(flight):
     """The rigid bodies really fly the wedge by tilting: every quad leans by more than 5° at some point, and none
-    beyond MPC_TILTMAX_AIR (45°) plus the attitude loop's overshoot allowance (10 %)."""
+    beyond the scenario's MPC_TILTMAX_AIR (30°) plus the attitude loop's overshoot allowance (10 %)."""
     record, _ = flight
     q = record["attitude_q"]
     tilt_deg = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2), -1.0, 1.0)))
+    tilt_max_deg = record.scenario.params["MPC_TILTMAX_AIR"]
+    assert tilt_max_deg == 30.0
     assert (tilt_deg.max(axis=0) > 5.0).all()
-    assert tilt_deg.max() < 45.0 * 1.10
+    assert tilt_deg.max() < tilt_max_deg * 1.10
