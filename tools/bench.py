@@ -20,6 +20,7 @@ from simhost.scenario import load_scenario
 RUNS = (
     ("scenarios/debris3d.toml", "direct"), ("scenarios/mission_single.toml", "direct"),
     ("scenarios/corridor2d.toml", "direct"), ("scenarios/mission_6dof.toml", "direct"),
+    ("scenarios/debris3d_6dof.toml", "direct"),
     ("scenarios/mission_single.toml", "virtual"), ("scenarios/mission_single.toml", "process"),
     ("scenarios/debris3d.toml", "virtual"), ("scenarios/debris3d.toml", "process"),
 )
