@@ -4,9 +4,10 @@ The harness calls :meth:`FlightSoftware.tick` on every 100 Hz base tick. The tic
 a parameter change take effect (:class:`~fsw.param_watch.ParamWatch`), then the rate-group
 driver runs the groups due, fastest first, each member in this order:
 
-rg_100hz  ingest     sensor frames -> heartbeats, battery monitor; radio frames -> neighbour table;
+rg_100hz  ingest     sensor frames -> heartbeats (quad_x: mag1 too), battery monitor; radio frames -> neighbour table;
                      GCS heartbeats -> the link monitor (watched while armed); operator commands queued
-          estimate_attitude  (quad_x only) primary IMU gyro + accel, mag -> attitude estimate
+          estimate_attitude  (quad_x only) primary IMU gyro + accel, mag -> attitude estimate;
+                     every IMU's gyro -> the frozen-value check -> FDIR
           navigate   Navigator.step(frames) -> nav solution (quad_x: the specific force rotated into
                      ENU with the attitude estimate); home at the first fix; each NIS -> FDIR
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
@@ -63,6 +64,7 @@ from fsw.telemetry.component import TelemetryAssembly
 BASE_RATE_HZ = 100.0
 CONTROL_RATE_HZ = 50.0
 SENSOR_PERIODS_S = {"imu1": 0.01, "imu2": 0.01, "gps1": 0.1, "gps2": 0.1, "baro1": 0.02, "battery1": 0.1}
+MAG_PERIODS_S = {"mag1": 0.02}    # the 6-DOF quad's magnetometer (50 Hz); the point mass has none
 SENSORS_BY_KIND = {kind: tuple(n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind)
                    for kind in ("imu", "baro", "gps")}
 
@@ -100,7 +102,8 @@ class FlightSoftware:
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
                                    self.mission_flight)
-        self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(SENSOR_PERIODS_S))
+        self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
+        self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
         self.ingest = Ingest(p, self.inputs, self.fdir, self.battery, self.neighbors, self.phase, self.land,
                              self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ)
@@ -112,7 +115,9 @@ class FlightSoftware:
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
                                self.events, self.machine_events)
         if self.quad:
-            self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude)
+            self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude,
+                                                      self.fdir, self.recovery)
+            self.recovery.attitude = self.estimate_attitude     # its magnetometer switch
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
                                  self.machine_events, self.guide)
@@ -144,7 +149,7 @@ class FlightSoftware:
         self.driver = RateGroupDriver(BASE_RATE_HZ, groups)
         for group in groups:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
-        for instance, period_s in SENSOR_PERIODS_S.items():
+        for instance, period_s in self.sensor_periods_s.items():
             self.fdir.register_sensor(instance, period_s, 0.0)
 
     # -- the published tick -----------------------------------------------------------------

@@ -1,13 +1,14 @@
 """Estimate attitude: the ``estimate_attitude`` member of rg_100hz (the 6-DOF quad only).
 
-Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out)``; ``PARAMS``: ATT_ACC_COMP and
-ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
+Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out, fdir=None, recovery=None)``; ``PARAMS``:
+ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
 
 - ``run(t_s)``: one step of the complementary filter (:class:`~fsw.estimation.attitude.AttitudeEstimator`)
   with the tick's fresh frame of the primary IMU — the navigator's primary instance of the last
-  tick, or the lowest instance in the tick's frames before there is one — gyro (rad/s, FLU) and
-  specific force (m/s², FLU), and the tick's latest fresh magnetometer frame when there is one
-  (gauss, FLU; the filter uses its direction only). The estimate (attitude body FLU → ENU,
+  tick, or the lowest instance in the tick's frames before there is one, so after FDIR's failover
+  to imu2 the filter runs on imu2 from the next tick — gyro (rad/s, FLU) and
+  specific force (m/s², FLU), and the tick's latest fresh magnetometer frame of an enabled
+  instance when there is one (gauss, FLU; the filter uses its direction only). The estimate (attitude body FLU → ENU,
   bias-corrected body rates, innovations) goes to the :class:`~fsw.ports.AttitudePort`. A tick
   without a fresh IMU frame leaves the estimate as it was. It runs before ``navigate``, so the
   navigator rotates this tick's specific force with this tick's attitude.
@@ -24,18 +25,35 @@ ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
   compensation may not close on the estimate's own prediction alone.
 - The ATT_* settings are taken at launch (the parameter table declares them launch-only).
 
-Not done here: feeding the innovations' NIS to FDIR.
+- ``enable("mag1", False)``: the recovery dispatch's isolation handle for the magnetometer (as the
+  navigator's ``enable`` for IMU, GPS and baro): a disabled magnetometer's frames are not fused, so
+  the filter keeps its tilt from the accelerometer and integrates the heading on the bias-corrected
+  gyro alone (its heading variance grows by the gyro's random walk).
+- The frozen-gyro check (:class:`~fsw.estimation.gyro_check.GyroFreezeCheck`): every fresh frame of
+  every IMU instance (not only the primary, so a standby that froze is isolated before it is needed)
+  is booked; a fault goes through ``fdir.report`` to the recovery dispatch (given ``fdir`` and
+  ``recovery``; without them the check does not run).
+
+Not done here: feeding the innovations' NIS to FDIR (a stuck gyro is caught by the frozen-value
+check in 0.1 s, or by the heartbeat when its counter freezes too; a garbage magnetometer would
+need the heading innovation as a channel).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Protocol
 
 from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig
+from fsw.estimation.gyro_check import GyroFreezeCheck
+from fsw.fdir.manager import FdirManager, FdirReport
 from fsw.interface import ImuSample, MagSample
 from fsw.paramdef import ParamDef
 from fsw.ports import AttitudePort, InputPort, NavPort
+
+
+class ReportSink(Protocol):
+    def handle(self, t_s: float, report: FdirReport) -> None: ...
 
 PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_ACC_COMP", 1, "-", 0, 1,
@@ -66,6 +84,7 @@ class EstimateAttitude:
     """The attitude estimate of one 6-DOF vehicle; see the module docstring."""
 
     def __init__(self, params: Mapping[str, float], inputs: InputPort, nav: NavPort, out: AttitudePort,
+                 fdir: FdirManager | None = None, recovery: ReportSink | None = None,
                  dt_s: float = 0.01) -> None:
         self.estimator = AttitudeEstimator(AttitudeEstimatorConfig.from_params(params, dt_s))
         self.compensation = AccelCompensation.from_params(params)
@@ -75,10 +94,27 @@ class EstimateAttitude:
         self.nav = nav
         self.out = out
         self._last_counter: dict[tuple[str, int], int] = {}
+        self.fdir = fdir
+        self.recovery = recovery
+        self.gyro_check = GyroFreezeCheck()
+        self._check_counter: dict[int, int] = {}
+        self._disabled_mag: set[int] = set()
+
+    def enable(self, source: str, enabled: bool) -> None:
+        """Fuse (True) or stop fusing (False) magnetometer ``source`` (``"mag1"``)."""
+        head = source.split(":", 1)[0]
+        if not head.startswith("mag") or not head[3:].isdigit():
+            raise ValueError(f"EstimateAttitude.enable: {source!r} is not a magnetometer instance (mag<i>)")
+        (self._disabled_mag.discard if enabled else self._disabled_mag.add)(int(head[3:]))
+
+    def is_enabled(self, source: str) -> bool:
+        return int(source.split(":", 1)[0][3:]) not in self._disabled_mag
 
     def run(self, t_s: float) -> None:
         self._update_acceleration(t_s)
         frames = self.inputs.latest.sensors
+        if self.fdir is not None and self.recovery is not None:
+            self._check_gyros(t_s, frames.imu)
         imu = self._primary_imu(frames.imu)
         if imu is None:
             return
@@ -124,7 +160,18 @@ class EstimateAttitude:
             return None
         return latest
 
+    def _check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
+        """Book every fresh frame of every IMU with the frozen-gyro check; its faults to FDIR."""
+        for s in samples:
+            if self._check_counter.get(s.instance) == s.counter:
+                continue
+            self._check_counter[s.instance] = s.counter
+            fault = self.gyro_check.book(t_s, s)
+            if fault is not None:
+                self.recovery.handle(t_s, self.fdir.report(fault))
+
     def _fresh_mag(self, samples: tuple[MagSample, ...]) -> MagSample | None:
+        samples = tuple(s for s in samples if s.instance not in self._disabled_mag)
         if not samples:
             return None
         latest = samples[-1]

@@ -7,11 +7,12 @@ Interface:
   and its report to the recovery dispatch.
 - :class:`WatchdogCheck` ``(fdir, recovery)``: the ``watchdog`` member of rg_10hz, a second
   watchdog check so that a hung rg_100hz group (which runs ``fdir``) is caught too.
-- :class:`RecoveryDispatch` ``(events, navigator, commander, sensor_instances)``: ``handle(t_s,
-  report)`` logs each fault (event ``fault``) and each action chosen for it (event ``recovery``),
-  then applies the action. FAILOVER and ISOLATE switch the navigator's sources (FAILOVER: the
-  faulted instance off, the alternate on; ISOLATE of a kind: every IMU, GPS or baro instance of
-  it off); RTL, LAND and EMERGENCY go to the flight-phase machine through one path,
+- :class:`RecoveryDispatch` ``(events, navigator, commander, sensor_instances, attitude=None)``:
+  ``handle(t_s, report)`` logs each fault (event ``fault``) and each action chosen for it (event
+  ``recovery``), then applies the action. FAILOVER and ISOLATE switch the sources of the estimator
+  that fuses them — the navigator's for IMU, GPS and baro, the attitude filter's (``attitude``, the
+  6-DOF quad's ``EstimateAttitude``) for the magnetometer (FAILOVER: the faulted instance off, the
+  alternate on; ISOLATE of a kind: every instance of it off); RTL, LAND and EMERGENCY go to the flight-phase machine through one path,
   :meth:`fsw.mode.commander.Commander.recover` (see there when each is applied); NONE does nothing.
 """
 from __future__ import annotations
@@ -26,8 +27,15 @@ from fsw.fdir.recovery import ActionKind, RecoveryAction
 from fsw.interface import FswEvent
 from fsw.ports import EventLog
 
-_FUSED_KINDS = ("imu", "gps", "baro")
+_FUSED_KINDS = ("imu", "gps", "baro")     # fused by the navigator
+_ATTITUDE_KINDS = ("mag",)                # fused by the attitude filter (the 6-DOF quad)
 _PHASE_ACTIONS = (ActionKind.RTL, ActionKind.LAND, ActionKind.EMERGENCY)
+
+
+class SourceSwitch(Protocol):
+    """An estimator's handle on the sources it fuses (``enable("mag1", False)``)."""
+
+    def enable(self, source: str, enabled: bool) -> None: ...
 
 
 class PhaseRecovery(Protocol):
@@ -44,9 +52,10 @@ class RecoveryDispatch:
     """Every FDIR report's faults and actions, logged and applied; see the module docstring."""
 
     def __init__(self, events: EventLog, navigator: Navigator, phase: PhaseRecovery,
-                 sensor_instances: Sequence[str]) -> None:
+                 sensor_instances: Sequence[str], attitude: SourceSwitch | None = None) -> None:
         self.events = events
         self.navigator = navigator
+        self.attitude = attitude
         self.phase = phase
         self.sensor_instances = tuple(sensor_instances)
 
@@ -64,16 +73,24 @@ class RecoveryDispatch:
                                  {"action": action.kind.value, "target": action.target, "fault_id": fault_id}))
         kind = action.kind
         if kind is ActionKind.FAILOVER:
-            self.navigator.enable(source.split(":")[0], False)
-            self.navigator.enable(action.target, True)
+            self._switch(source.split(":")[0], False)
+            self._switch(action.target, True)
         elif kind is ActionKind.ISOLATE:
             target = action.target or source_kind(source)
             instances = [s for s in self.sensor_instances if _kind(s) == target] or [target]
             for instance in instances:
-                if _kind(instance) in _FUSED_KINDS:
-                    self.navigator.enable(instance, False)
+                if _kind(instance) in _FUSED_KINDS or _kind(instance) in _ATTITUDE_KINDS:
+                    self._switch(instance, False)
         elif kind in _PHASE_ACTIONS:
             self.phase.recover(t_s, kind, f"{fault_id}: {reason}")
+
+    def _switch(self, instance: str, enabled: bool) -> None:
+        """The estimator fusing ``instance`` takes it (on) or drops it (off)."""
+        if _kind(instance) in _ATTITUDE_KINDS:
+            if self.attitude is not None:
+                self.attitude.enable(instance, enabled)
+        else:
+            self.navigator.enable(instance, enabled)
 
 
 class FdirCheck:

@@ -33,6 +33,7 @@ heartbeat  any               radio    neighbour silent             NONE (formati
 any        any               gps      heartbeat or NIS             FAILOVER, ISOLATE, EMERGENCY
 any        any               imu      heartbeat, NIS or range      FAILOVER, ISOLATE, EMERGENCY
 any        any               baro     heartbeat or NIS             FAILOVER, ISOLATE (GPS altitude)
+any        any               mag      heartbeat (silent or stuck)  FAILOVER, ISOLATE (gyro heading)
 any        any               battery  battery monitor silent       FAILOVER, RTL (charge unknown)
 any        any               any      anything else                EMERGENCY
 =========  ================  =======  ==========================  ==================================
@@ -41,6 +42,13 @@ So losing gps1 fails over to gps2, losing gps2 as well isolates GPS and declares
 (the vehicle reaches SAFE_MODE); losing every IMU isolates the IMUs (the navigator then
 predicts on zero acceleration with its process noise inflated, EKF_CST_ACC_NSD, fused with GPS
 and baro, so the SAFE_MODE descent flies on the best remaining estimate) and declares EMERGENCY.
+
+Losing the magnetometer (the 6-DOF quad's one) isolates it and flies on: the attitude filter keeps
+its tilt from the accelerometer and integrates the heading on the bias-corrected gyro (a residual
+bias of 1e-3 rad/s drifts the heading by 3.4° a minute), which holds a short mission's heading
+well enough; position comes from GPS, not from the heading. PX4 does alike: the
+EKF falls back to no yaw aiding and the vehicle keeps flying (COM_ARM_MAG only refuses arming). An
+RTL would shorten the flight but gain nothing the gyro does not already give over its few minutes.
 
 Interface: :class:`ActionKind`, :class:`RecoveryAction` ``(kind, target)``,
 :class:`RecoveryRule`, :class:`RecoveryPolicy` (``rule_for(fault)``), :class:`RecoveryConfig`
@@ -132,6 +140,7 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
         RecoveryRule(None, None, "gps", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "GPS lost"),
         RecoveryRule(None, None, "imu", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "IMU lost: coast on GPS and baro"),
         RecoveryRule(None, None, "baro", (A.FAILOVER, A.ISOLATE), "baro lost: GPS altitude"),
+        RecoveryRule(None, None, "mag", (A.FAILOVER, A.ISOLATE), "mag lost: heading on the gyro, fly on"),
         RecoveryRule(None, None, "battery", (A.FAILOVER, A.RTL), "battery monitor lost"),
         RecoveryRule(None, None, None, (A.EMERGENCY,), "unforeseen fault"),
     ))

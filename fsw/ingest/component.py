@@ -4,8 +4,8 @@ Interface: :class:`Ingest` ``(params, inputs, fdir, battery, neighbors, phase, l
 radio_period_s)``.
 
 - ``run(t_s)``: from the :class:`~fsw.ports.InputPort` (the host's :class:`~fsw.interface.FswInputs`):
-  every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``; a repeated counter is not
-  one), a fresh battery frame updates the battery monitor, each GPS fix is kept per receiver
+  every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``, the 6-DOF quad's ``"mag1"``;
+  a repeated counter is not one), a fresh battery frame updates the battery monitor, each GPS fix is kept per receiver
   (:class:`~fsw.ports.GpsFixPort`, for telemetry); every radio message is a heartbeat of its
   link (``"radio:v3"``, registered when first heard: period ``radio_period_s``, jitter allowance
   FORM_NBR_TOUT s) and enters
@@ -82,3 +82,5 @@ class Ingest:
         for f in frames.battery:
             if self.fdir.beat(f"battery{f.instance}", t_s, f.counter):
                 self.battery.update(f)
+        for f in frames.mag:      # the 6-DOF quad's magnetometer (registered only on it)
+            self.fdir.beat(f"mag{f.instance}", t_s, f.counter)

@@ -1,0 +1,172 @@
+"""The 6-DOF quad's sensor detectors (issue 9): the frozen-gyro check, the magnetometer's isolation
+handle on the attitude filter, and the mag recovery rule."""
+import math
+
+import numpy as np
+import pytest
+
+from fsw.estimation.attitude_component import EstimateAttitude
+from fsw.estimation.gyro_check import GYRO_FROZEN_FAULT_ID, GYRO_FROZEN_SAMPLES, GyroFreezeCheck
+from fsw.fdir.component import RecoveryDispatch
+from fsw.fdir.fault import Fault
+from fsw.fdir.manager import FdirManager
+from fsw.fdir.recovery import ActionKind, RecoveryAction
+from fsw.interface import FswInputs, ImuSample, MagSample, SensorFrames
+from fsw.params import ParamStore
+from fsw.ports import AttitudePort, EventLog, InputPort, NavPort
+
+DT_S = 0.01
+GYRO_SIGMA_RPS = 8.7e-4          # the simulated gyro's per-sample white noise at 100 Hz (SIM_GYR_ND)
+ICD_GYRO_LSB_RPS = 1e-4          # the CAN ICD's gyro resolution (fsw/icd/fsil.dbc, IMU1_GYRO)
+FIELD_FLU = (0.2, 0.0, -0.44)    # a level, east-facing quad's field in body (gauss, 63° inclination)
+
+
+def _imu(instance: int, k: int, gyro) -> ImuSample:
+    return ImuSample(instance, k * DT_S, k, (0.0, 0.0, 9.80665), tuple(float(g) for g in gyro))
+
+
+class _Reports:
+    def __init__(self) -> None:
+        self.reports = []
+
+    def handle(self, t_s, report) -> None:
+        self.reports.append(report)
+
+
+def test_a_noisy_gyro_quantised_as_on_the_bus_never_looks_frozen():
+    """Two IMUs for 10 minutes at 100 Hz, white noise 8.7e-4 rad/s quantised to the ICD's 1e-4 rad/s,
+    at rest (the worst case: no motion to change the values): no fault (expected rate < 1e-40 per sample)."""
+    rng = np.random.default_rng(9)
+    check = GyroFreezeCheck()
+    for k in range(60_000):
+        for instance in (1, 2):
+            gyro = np.round(rng.normal(0.0, GYRO_SIGMA_RPS, 3) / ICD_GYRO_LSB_RPS) * ICD_GYRO_LSB_RPS
+            assert check.book(k * DT_S, _imu(instance, k, gyro)) is None
+
+
+def test_a_frozen_gyro_with_a_live_counter_is_caught_at_its_tenth_identical_sample():
+    """Values frozen from sample 100 on (the counter still rising): the fault comes with the 10th
+    bit-identical sample, 0.09 s after the last good one, named IMU_GYRO_FROZEN on imu1, and only once."""
+    rng = np.random.default_rng(1)
+    check = GyroFreezeCheck()
+    frozen = None
+    faults = []
+    for k in range(200):
+        gyro = rng.normal(0.0, GYRO_SIGMA_RPS, 3) if k < 100 else frozen
+        if k == 99:
+            frozen = gyro
+        fault = check.book(k * DT_S, _imu(1, k, gyro))
+        if fault is not None:
+            faults.append(fault)
+    assert [(f.fault_id, f.source) for f in faults] == [(GYRO_FROZEN_FAULT_ID, "imu1")]
+    assert faults[0].t_s == pytest.approx((99 + GYRO_FROZEN_SAMPLES - 1) * DT_S)
+
+
+def test_the_exact_zero_gyro_of_a_noiseless_simulation_at_rest_is_not_a_fault():
+    """A noiseless simulated gyro at rest reads (0, 0, 0) exactly for ever: exempt (no real gyro does)."""
+    check = GyroFreezeCheck()
+    assert all(check.book(k * DT_S, _imu(1, k, (0.0, 0.0, 0.0))) is None for k in range(1000))
+
+
+def test_one_frozen_imu_does_not_implicate_the_other():
+    """imu2 frozen, imu1 noisy: the fault names imu2 only."""
+    rng = np.random.default_rng(2)
+    check = GyroFreezeCheck()
+    frozen = (1e-3, -2e-3, 5e-4)
+    faults = [f for k in range(50) for f in (check.book(k * DT_S, _imu(1, k, rng.normal(0, GYRO_SIGMA_RPS, 3))),
+                                              check.book(k * DT_S, _imu(2, k, frozen))) if f is not None]
+    assert [f.source for f in faults] == ["imu2"]
+
+
+def _component(p: ParamStore):
+    fdir = FdirManager.from_params(p, check_rate_hz=100.0)
+    for instance in ("imu1", "imu2", "mag1"):
+        fdir.register_sensor(instance, 0.01, 0.0)
+    inputs, reports = InputPort(), _Reports()
+    return EstimateAttitude(p, inputs, NavPort(), AttitudePort(), fdir, reports), inputs, reports
+
+
+def test_the_attitude_component_reports_a_frozen_gyro_and_fdir_fails_over_to_imu2():
+    """Through EstimateAttitude and a real FdirManager: imu1's gyro frozen with its counter live gives one
+    report, IMU_GYRO_FROZEN on imu1, whose decision is the imu rule's FAILOVER to imu2."""
+    p = ParamStore()
+    comp, inputs, reports = _component(p)
+    rng = np.random.default_rng(3)
+    frozen = tuple(rng.normal(0.0, GYRO_SIGMA_RPS, 3))
+    for k in range(100):
+        g1 = rng.normal(0.0, GYRO_SIGMA_RPS, 3) if k < 50 else frozen
+        g2 = rng.normal(0.0, GYRO_SIGMA_RPS, 3)
+        inputs.latest = FswInputs(k * DT_S, sensors=SensorFrames(imu=(_imu(1, k, g1), _imu(2, k, g2))))
+        comp.run(k * DT_S)
+    decisions = [d for r in reports.reports for d in r.decisions]
+    assert [(d.fault.fault_id, d.fault.source) for d in decisions] == [(GYRO_FROZEN_FAULT_ID, "imu1")]
+    assert decisions[0].actions == (RecoveryAction(ActionKind.FAILOVER, "imu2"),)
+
+
+def _run_with_mag(comp: EstimateAttitude, inputs: InputPort, k: int):
+    frames = SensorFrames(imu=(_imu(1, k, (1e-4 * math.sin(k), 2e-4, -1e-4)),),
+                          mag=(MagSample(1, k * DT_S, k, FIELD_FLU),))
+    inputs.latest = FswInputs(k * DT_S, sensors=frames)
+    comp.run(k * DT_S)
+    return comp.out.estimate
+
+
+def test_an_isolated_magnetometer_is_not_fused_and_the_heading_uncertainty_grows():
+    """With mag1 disabled its arriving frames give no heading innovation and the heading's 1-σ grows
+    (gyro integration only); enabled again, the innovation is back and the 1-σ shrinks."""
+    comp, inputs, _ = _component(ParamStore())
+    for k in range(100):
+        est = _run_with_mag(comp, inputs, k)
+    assert est.mag is not None
+    comp.enable("mag1", False)
+    sd_before = est.heading_sd_rad
+    for k in range(100, 200):
+        est = _run_with_mag(comp, inputs, k)
+        assert est.mag is None
+    assert est.heading_sd_rad > sd_before
+    sd_isolated = est.heading_sd_rad
+    comp.enable("mag1", True)
+    for k in range(200, 300):
+        est = _run_with_mag(comp, inputs, k)
+    assert est.mag is not None and est.heading_sd_rad < sd_isolated
+
+
+def test_the_magnetometer_switch_refuses_what_is_not_a_magnetometer():
+    """enable("imu1", False) on the attitude component is a clear error naming the source, and changes nothing."""
+    comp, _, _ = _component(ParamStore())
+    with pytest.raises(ValueError, match="imu1"):
+        comp.enable("imu1", False)
+    assert comp.is_enabled("mag1")
+
+
+def test_the_default_policy_isolates_a_lost_magnetometer_and_flies_on():
+    """HB_TIMEOUT on mag1 (the only one): no alternate to fail over to, so ISOLATE mag, and no
+    phase action (no RTL, LAND or EMERGENCY)."""
+    fdir = FdirManager.from_params(ParamStore(), check_rate_hz=100.0)
+    fdir.register_sensor("mag1", 0.02, 0.0)
+    report = fdir.report(Fault("HB_TIMEOUT", "heartbeat", "mag1", 30.05, "mag1 silent"))
+    assert report.actions == (RecoveryAction(ActionKind.ISOLATE, "mag"),)
+    assert fdir.health.is_isolated("mag")
+
+
+class _Switch:
+    def __init__(self) -> None:
+        self.calls = []
+
+    def enable(self, source, enabled) -> None:
+        self.calls.append((source, enabled))
+
+
+class _Phase:
+    def recover(self, t_s, kind, cause) -> None:
+        raise AssertionError("no phase action expected")
+
+
+def test_the_dispatch_isolates_the_magnetometer_in_the_attitude_filter_not_the_navigator():
+    """ISOLATE mag switches mag1 off on the attitude component and leaves the navigator alone."""
+    fdir = FdirManager.from_params(ParamStore(), check_rate_hz=100.0)
+    fdir.register_sensor("mag1", 0.02, 0.0)
+    navigator, attitude = _Switch(), _Switch()
+    dispatch = RecoveryDispatch(EventLog(), navigator, _Phase(), ("imu1", "imu2", "mag1"), attitude)
+    dispatch.handle(30.05, fdir.report(Fault("HB_TIMEOUT", "heartbeat", "mag1", 30.05, "mag1 silent")))
+    assert attitude.calls == [("mag1", False)] and navigator.calls == []
