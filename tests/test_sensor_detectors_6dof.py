@@ -170,3 +170,27 @@ def test_the_dispatch_isolates_the_magnetometer_in_the_attitude_filter_not_the_n
     dispatch = RecoveryDispatch(EventLog(), navigator, _Phase(), ("imu1", "imu2", "mag1"), attitude)
     dispatch.handle(30.05, fdir.report(Fault("HB_TIMEOUT", "heartbeat", "mag1", 30.05, "mag1 silent")))
     assert attitude.calls == [("mag1", False)] and navigator.calls == []
+
+
+class _Solution:
+    """The navigation solution's fields the attitude component reads (not GPS-aided: no compensation)."""
+
+    def __init__(self, primary_imu: int) -> None:
+        self.primary_imu, self.initialised, self.aiding = primary_imu, False, ()
+
+
+def test_after_a_failover_the_attitude_filter_runs_on_the_new_primary_imu():
+    """imu1 reads a 0.5 rad/s yaw rate, imu2 none: while the navigator's primary is imu1 the estimate's
+    yaw rate is 0.5 rad/s, once it is imu2 (FDIR's failover) the estimate takes imu2's 0 on the next tick."""
+    comp, inputs, _ = _component(ParamStore())
+    comp.nav.solution = _Solution(1)
+
+    def step(k):
+        inputs.latest = FswInputs(k * DT_S, sensors=SensorFrames(imu=(_imu(1, k, (0.0, 0.0, 0.5)),
+                                                                      _imu(2, k, (0.0, 0.0, 0.0)))))
+        comp.run(k * DT_S)
+        return comp.out.estimate.rate_rps[2]
+
+    assert step(0) == pytest.approx(0.5, abs=1e-6)
+    comp.nav.solution = _Solution(2)
+    assert step(1) == pytest.approx(0.0, abs=1e-6)
