@@ -51,7 +51,8 @@ class Corridor:
 class RecoveryRuleSpec:
     """One row of a recovery policy given with the mission: faults matching ``detector``,
     ``fault_id`` and ``source_kind`` (None matches any) get ``escalation``, a sequence of
-    steps from: failover, isolate, rtl, land, emergency, none."""
+    steps from: failover, isolate, rtl, land, emergency, terminate (flight termination: motors
+    cut), none."""
 
     detector: str | None
     fault_id: str | None

@@ -27,6 +27,7 @@ from fsw.control.params import PARAMS as _CONTROL
 from fsw.estimation.attitude import PARAMS as _ATTITUDE
 from fsw.estimation.attitude_component import PARAMS as _ATTITUDE_COMP
 from fsw.estimation.params import PARAMS as _ESTIMATION
+from fsw.fdir.motor import PARAMS as _FDIR_MOTOR
 from fsw.fdir.params import PARAMS as _FDIR
 from fsw.fsm.params import PARAMS as _FSM
 from fsw.paramdef import ParamDef
@@ -78,7 +79,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _CONTROL + _FDIR + _FSM + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

@@ -9,6 +9,8 @@ rg_100hz  ingest     sensor frames -> heartbeats, battery monitor; radio frames 
           estimate_attitude  (quad_x only) primary IMU gyro + accel, mag -> attitude estimate
           navigate   Navigator.step(frames) -> nav solution (quad_x: the specific force rotated into
                      ENU with the attitude estimate); home at the first fix; each NIS -> FDIR
+          motor_check  (quad_x only) ESC frames -> heartbeats; rpm vs the lag-filtered motor
+                     commands -> MOTOR_FAILURE -> recovery (default: flight termination)
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
           mode       commands (hold, mission upload and set-current here, the rest as machine
                      events), queued machine events (guidance, touchdown, recovery RTL/LAND)
@@ -40,6 +42,7 @@ from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
 from fsw.fdir.limit_values import LimitValues
 from fsw.fdir.manager import FdirManager
+from fsw.fdir.motor import ESC_PERIOD_S, MotorCheck, MotorCheckConfig, MotorFailureCheck
 from fsw.fdir.recovery import policy_from_specs
 from fsw.formation.neighbors import NeighborTable
 from fsw.formation.radio_out import RadioOut
@@ -52,6 +55,7 @@ from fsw.interface import FswInputs, FswOutputs, VehicleConfig
 from fsw.mode.commander import Commander
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
+from fsw.mode.termination import TerminationLatch
 from fsw.param_watch import ParamWatch
 from fsw.params import ParamStore
 from fsw.ports import (AckPort, ActuatorPort, AttitudePort, CommandQueue, EventLog, GpsFixPort, GuidancePort, InputPort,
@@ -80,6 +84,7 @@ class FlightSoftware:
         self.radio, self.gps_fixes, self.acks = RadioPort(), GpsFixPort(), AckPort()
         self.commands, self.machine_events, self.events = CommandQueue(), MachineEvents(), EventLog()
         self.hold = HoldLatch()
+        self.termination = TerminationLatch()
         self.home = Home(self.nav_port, self.events)
         # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
         # motor commands to self.actuator; the attitude estimate has a port of its own.
@@ -99,7 +104,7 @@ class FlightSoftware:
                                             self.machine_events, self.events)
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
-                                   self.mission_flight)
+                                   self.mission_flight, self.termination)
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(SENSOR_PERIODS_S))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
         self.ingest = Ingest(p, self.inputs, self.fdir, self.battery, self.neighbors, self.phase, self.land,
@@ -110,10 +115,12 @@ class FlightSoftware:
                                         self.actuator, self.attitude)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
-                               self.events, self.machine_events)
+                               self.events, self.machine_events, self.termination)
         if self.quad:
             self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude)
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator)
+            self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
+                                          self.inputs, self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
                                  self.machine_events, self.guide)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
@@ -129,12 +136,14 @@ class FlightSoftware:
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)
-                                      + ((self.quad_actuate.reconfigure,) if self.quad else ()))
+                                      + ((self.quad_actuate.reconfigure, self.motor_check.reconfigure)
+                                         if self.quad else ()))
         # -- rate groups --------------------------------------------------------------------------
         quad_first = [("estimate_attitude", self.estimate_attitude.run)] if self.quad else []
         quad_last = [("quad_actuate", self.quad_actuate.run)] if self.quad else []
+        quad_fdir = [("motor_check", self.motor_check.run)] if self.quad else []
         groups = standard_rate_groups(
-            members_100hz=[("ingest", self.ingest.run), *quad_first, ("navigate", self.navigate.run),
+            members_100hz=[("ingest", self.ingest.run), *quad_first, ("navigate", self.navigate.run), *quad_fdir,
                            ("fdir", self.fdir_check.run), ("mode", self.commander.run),
                            ("actuate", self.actuate.run), *quad_last],
             members_50hz=[("guidance", self.guidance.run), ("radio_out", self.radio_out.run)],
@@ -146,6 +155,9 @@ class FlightSoftware:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
         for instance, period_s in SENSOR_PERIODS_S.items():
             self.fdir.register_sensor(instance, period_s, 0.0)
+        if self.quad:       # the four ESCs' telemetry: a silent ESC raises HB_TIMEOUT on esc<i>
+            for motor in range(1, 5):
+                self.fdir.register_sensor(f"esc{motor}", ESC_PERIOD_S, 0.0)
 
     # -- the published tick -----------------------------------------------------------------
     def tick(self, inputs: FswInputs) -> FswOutputs:

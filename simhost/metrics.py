@@ -83,6 +83,34 @@ def _flight_software_row(rec: FlightRecord, vid: int, i: int) -> dict[str, Any]:
     return row
 
 
+def fault_responses(rec: FlightRecord) -> list[dict[str, Any]]:
+    """Each injected fault (``rec.faults_injected``, in order) with the flight software's answer, from the
+    record's events: ``detected_by`` (``fault_id``, ``detector``, ``source`` of the first fault the
+    vehicle's flight software raised at or after the injection's start, or None), ``latency_s`` (that
+    fault's time − the injection's start, simulated s), ``recovery`` (the actions chosen for it) and
+    ``outcome``: ``"FLIGHT_TERMINATION"`` if the vehicle's motors were cut (event ``termination``) after
+    the injection, else the vehicle's final flight phase. The first fault after an injection is taken
+    as its detection: with several injections on one vehicle, the later ones may share it."""
+    rows = []
+    for spec in rec.faults_injected:
+        vid, t0 = spec["vehicle"], spec["t_start_s"]
+        own = [e for e in rec.events if e.vehicle_id == vid and e.source == "fsw" and e.kind in ("fault", "recovery")]
+        at = next((k for k, e in enumerate(own) if e.kind == "fault" and e.t_s >= t0 - 1e-9), None)
+        fault = None if at is None else own[at]
+        recovery = []            # the flight software logs a fault's actions right after it
+        for e in own[at + 1:] if at is not None else ():
+            if e.kind == "fault":
+                break
+            recovery.append(e.data["action"])
+        terminated = any(e.t_s >= t0 - 1e-9 for e in rec.events_of("termination", "fsw", vid))
+        rows.append({**spec,
+                     "detected_by": None if fault is None else {k: fault.data[k] for k in ("fault_id", "detector", "source")},
+                     "latency_s": None if fault is None else round(fault.t_s - t0, 9),
+                     "recovery": recovery,
+                     "outcome": "FLIGHT_TERMINATION" if terminated else rec.final.get(vid, {}).get("state")})
+    return rows
+
+
 def ground_contacts(rec: FlightRecord, vid: int) -> list:
     """The vehicle's ground contacts from the air, in time order (ground truth, each with ``speed_mps``,
     its downward speed at z = 0): the point mass's ``ground_contact`` events, the rigid body's

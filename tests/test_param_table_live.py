@@ -145,7 +145,14 @@ QUAD_LIVE = {
     "VEH_ANG_DAMP": (lambda sw: sw.quad_actuate.design.bandwidth_rps,
                      lambda sw, v: RateLoopDesign.from_params(sw.params).bandwidth_rps),
 }
+# The motor-failure check's parameters (fsw.fdir.motor), on the quad that has the check.
+MOTOR_LIVE = {
+    "FD_ESC_RPM_FRAC": (lambda sw: sw.motor_check.check.config.rpm_frac, lambda sw, v: v),
+    "FD_ESC_TTRI": (lambda sw: sw.motor_check.check.config.persistence_s, lambda sw, v: v),
+    "FD_ESC_CMD_MIN": (lambda sw: sw.motor_check.check.config.cmd_min, lambda sw, v: v),
+}
 LIVE.update(QUAD_LIVE)
+LIVE.update(MOTOR_LIVE)
 
 
 def other_value(name: str) -> float:
@@ -189,7 +196,7 @@ def test_every_control_parameter_is_checked_on_the_quad():
 @pytest.mark.parametrize("name", sorted(LIVE))
 def test_a_live_parameter_takes_effect_on_the_next_tick(name):
     """Set to another valid value on a launched vehicle, the parameter's setting follows after one tick."""
-    sw = launched("quad_x" if name in QUAD_LIVE else "point_mass")
+    sw = launched("quad_x" if name in QUAD_LIVE or name in MOTOR_LIVE else "point_mass")
     read, expected = LIVE[name]
     value = other_value(name)
     before = read(sw)

@@ -1,8 +1,11 @@
 """Actuate: the ``actuate`` member of rg_100hz, the actuator command and the land detector.
 
-Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events)``.
+Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events,
+termination=None)``.
 
-- ``run(t_s)``: motors idle (zero command) unless the estimate is initialised, the motors are armed
+- ``run(t_s)``: once the :class:`~fsw.mode.termination.TerminationLatch` is set (flight termination),
+  the motors-off zero command on every tick, whatever the phase, and the land detector runs on (no push)
+  until it calls the vehicle on the ground (event ``touchdown``, TOUCHDOWN). Otherwise motors idle (zero command) unless the estimate is initialised, the motors are armed
   and the phase flies; else the velocity command is the :class:`~fsw.ports.GuidancePort`'s
   ``v_cmd`` (ENU m/s), or in SAFE_MODE a vertical descent at FS_DESC_SPEED computed here, so a
   hung 50 Hz group cannot stop it, plus the repulsion of the vehicle's known obstacle map
@@ -31,6 +34,7 @@ from fsw.guidance import apf
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, behavior_for, motors_armed
 from fsw.guidance.land import LandDetector
 from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
+from fsw.mode.termination import TerminationLatch
 from fsw.params import ParamStore
 from fsw.ports import ActuatorPort, EventLog, GuidancePort, LandPort, MachineEvents, NavPort, PhasePort
 
@@ -47,7 +51,8 @@ class Actuate:
 
     def __init__(self, config: VehicleConfig, params: ParamStore, nav: NavPort, phase: PhasePort,
                  guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
-                 machine_events: MachineEvents) -> None:
+                 machine_events: MachineEvents, termination: TerminationLatch | None = None) -> None:
+        self.termination = termination if termination is not None else TerminationLatch()
         self.velocity_control = config.control == "velocity"
         # the known obstacle map as arrays: centres K×3 (ENU, m), radii K (m)
         self.obstacle_centers_m = np.array([o.center_m for o in config.obstacles], float).reshape(-1, 3)
@@ -86,14 +91,27 @@ class Actuate:
         self._step(t_s)
         self.land.landed = self.detector.landed
 
+    def _motors_off(self) -> None:
+        self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
+        self.out.flying = False
+
     def _step(self, t_s: float) -> None:
         sol = self.nav.solution
         state = self.phase.state
         directive = behavior_for(state).guidance
         idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
+        if self.termination.terminated:
+            self._motors_off()
+            if sol is not None and sol.initialised and not self.detector.landed:
+                # The motors are cut and push nothing: the land detector calls the fall's end as it
+                # calls a landing, so the terminated vehicle on the ground counts as disarmed.
+                gps_aided = any(source.startswith("gps") for source in sol.aiding)
+                if self.detector.update(t_s, sol.vel_mps, False, True, gps_aided):
+                    self.events.add(FswEvent(t_s, "touchdown", "after flight termination"))
+                    self.machine_events.push(Event.TOUCHDOWN, "land detector: on the ground (terminated)")
+            return
         if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
-            self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
-            self.out.flying = False
+            self._motors_off()
             return
         self.out.flying = True
         if directive is GuidanceDirective.SAFE_DESCENT:

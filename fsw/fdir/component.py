@@ -11,7 +11,7 @@ Interface:
   report)`` logs each fault (event ``fault``) and each action chosen for it (event ``recovery``),
   then applies the action. FAILOVER and ISOLATE switch the navigator's sources (FAILOVER: the
   faulted instance off, the alternate on; ISOLATE of a kind: every IMU, GPS or baro instance of
-  it off); RTL, LAND and EMERGENCY go to the flight-phase machine through one path,
+  it off); RTL, LAND, EMERGENCY and TERMINATE (flight termination) go to the flight-phase machine through one path,
   :meth:`fsw.mode.commander.Commander.recover` (see there when each is applied); NONE does nothing.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ from fsw.interface import FswEvent
 from fsw.ports import EventLog
 
 _FUSED_KINDS = ("imu", "gps", "baro")
-_PHASE_ACTIONS = (ActionKind.RTL, ActionKind.LAND, ActionKind.EMERGENCY)
+_PHASE_ACTIONS = (ActionKind.RTL, ActionKind.LAND, ActionKind.EMERGENCY, ActionKind.TERMINATE)
 
 
 class PhaseRecovery(Protocol):

@@ -3,7 +3,8 @@
 Interface:
 
 - :class:`Fault`: ``fault_id`` (a stable code such as ``"HB_TIMEOUT"``), ``detector``
-  (``"watchdog" | "heartbeat" | "limit" | "kalman"``), ``source`` (what failed), ``t_s``
+  (``"watchdog" | "heartbeat" | "limit" | "kalman" | "motor"``; the last is
+  :class:`fsw.fdir.motor.MotorFailureCheck`, on the 6-DOF quad), ``source`` (what failed), ``t_s``
   (simulated seconds at detection) and ``reason`` (a sentence with the numbers).
 - :func:`source_instance`, :func:`source_kind`, :func:`instance_number`: parse a source name.
 
@@ -11,15 +12,16 @@ Source names: sensor instances are 1-based, kind then number (``gps1``, ``gps2``
 ``baro1``, ``battery1``), as in PX4's failure injection where instance 0 means "all". A
 measurement channel of an instance adds a suffix after a colon (``gps1:pos``, ``gps1:vel``).
 Other sources: ``gcs`` (the ground-station link), ``radio:v3`` (radio neighbour vehicle 3),
-``rg_50hz`` (the 50 Hz rate group), ``nav`` (the navigation solution, for limits).
+``rg_50hz`` (the 50 Hz rate group), ``nav`` (the navigation solution, for limits), ``motor1`` ..
+``motor4`` (a motor, by the motor check) and ``esc1`` .. ``esc4`` (an ESC's telemetry, by the heartbeat).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
 
-Detector = Literal["watchdog", "heartbeat", "limit", "kalman"]
-DETECTORS: tuple[Detector, ...] = ("watchdog", "heartbeat", "limit", "kalman")
+Detector = Literal["watchdog", "heartbeat", "limit", "kalman", "motor"]
+DETECTORS: tuple[Detector, ...] = ("watchdog", "heartbeat", "limit", "kalman", "motor")
 
 
 @dataclass(frozen=True, slots=True)

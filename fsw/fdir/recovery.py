@@ -12,7 +12,10 @@ the escalation, an ordered tuple of :class:`ActionKind` steps that :func:`plan` 
   kind remains, the plan is FAILOVER(to=alternate) and ends (the lowest-numbered healthy
   alternate is chosen). Otherwise the escalation goes on to its next step.
 - ISOLATE: ISOLATE(kind): stop fusing every instance of that kind and dead-reckon without it.
-- RTL, LAND, EMERGENCY, NONE: emitted as they are (NONE records that no action was chosen).
+- RTL, LAND, EMERGENCY, TERMINATE, NONE: emitted as they are (NONE records that no action was chosen).
+  TERMINATE is flight termination (PX4's): the motors are cut at once and stay at zero for the rest
+  of the flight, and the machine goes EMERGENCY → SAFE_MODE (its terminal state in flight) with them
+  cut; the vehicle falls (with a parachute, it is PX4's answer to a failure it cannot fly through).
 
 The hierarchy is the seed's: sensor failover → subsystem isolation → EMERGENCY → SAFE_MODE;
 the flight-phase machine itself goes from EMERGENCY to SAFE_MODE, so no rule names SAFE_MODE.
@@ -24,6 +27,11 @@ detector   fault_id          kind     trigger                      escalation
 =========  ================  =======  ==========================  ==================================
 limit      LIMIT_BAT_CRIT    any      remaining < BAT_CRIT_THR     LAND (PX4, ArduPilot critical)
 limit      LIMIT_BAT_LOW     any      remaining < BAT_LOW_THR      RTL (PX4, ArduPilot low)
+motor      MOTOR_FAILURE     any      rpm < FD_ESC_RPM_FRAC of     TERMINATE (PX4: a quad X that
+                                      the filtered command,        loses a motor cannot hold its
+                                      FD_ESC_TTRI                  attitude; FD_ACT_EN terminates)
+heartbeat  any               esc      ESC telemetry silent         EMERGENCY (the motor may still
+                                                                   run: SAFE_MODE's descent)
 limit      LIMIT_TILT        any      tilt > FD_TILT_MAX           EMERGENCY (PX4 failure detector)
 limit      any               any      ceiling, floor, speed,       RTL (ArduPilot's fence action;
                                       geofence                     the return climbs to RTL alt)
@@ -36,6 +44,10 @@ any        any               baro     heartbeat or NIS             FAILOVER, ISO
 any        any               battery  battery monitor silent       FAILOVER, RTL (charge unknown)
 any        any               any      anything else                EMERGENCY
 =========  ================  =======  ==========================  ==================================
+
+A scenario that prefers a controlled attempt to a fall names it in its ``[[recovery]]`` rows, e.g.
+``detector = "motor"``, ``escalation = ["emergency"]`` (SAFE_MODE, motors running; the rows replace
+the whole default policy, so a scenario lists every row it wants).
 
 So losing gps1 fails over to gps2, losing gps2 as well isolates GPS and declares EMERGENCY
 (the vehicle reaches SAFE_MODE); losing every IMU isolates the IMUs (the navigator then
@@ -63,6 +75,7 @@ class ActionKind(Enum):
     RTL = "rtl"
     LAND = "land"
     EMERGENCY = "emergency"
+    TERMINATE = "terminate"
     NONE = "none"
 
 
@@ -124,6 +137,8 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
     return RecoveryPolicy((
         RecoveryRule("limit", "LIMIT_BAT_CRIT", None, (A.LAND,), "battery critical: land"),
         RecoveryRule("limit", "LIMIT_BAT_LOW", None, (A.RTL,), "battery low: return"),
+        RecoveryRule("motor", "MOTOR_FAILURE", None, (A.TERMINATE,), "motor lost: flight termination"),
+        RecoveryRule("heartbeat", None, "esc", (A.EMERGENCY,), "ESC telemetry lost: the motor may still run"),
         RecoveryRule("limit", "LIMIT_TILT", None, (A.EMERGENCY,), "loss of attitude control"),
         RecoveryRule("limit", None, None, (A.RTL,), "envelope or fence breach: return"),
         RecoveryRule("watchdog", None, None, (A.EMERGENCY,), "software hang"),

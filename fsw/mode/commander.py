@@ -7,7 +7,9 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   events) and acks each on the :class:`~fsw.ports.AckPort`; then hands the machine the queued
   :class:`~fsw.ports.MachineEvents` in order, then a TICK; then logs the transitions.
 - ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
-  EMERGENCY) enters the machine here and nowhere else. RTL and LAND are queued and handed to
+  EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
+  :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
+  ``termination``) and is then handed over as EMERGENCY, so the machine ends in SAFE_MODE. RTL and LAND are queued and handed to
   the machine by the next ``run`` (the same tick when FDIR found the fault in rg_100hz, whose
   ``mode`` member runs after ``navigate`` and ``fdir``). EMERGENCY is handed to the machine at
   once, for two reasons: the 10 Hz watchdog exists to catch a hung rg_100hz group, and that is
@@ -38,6 +40,7 @@ from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.interface import Command, CommandAck, FswEvent
 from fsw.mode.hold import HOLDABLE, HoldLatch
+from fsw.mode.termination import TerminationLatch
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor
 from fsw.ports import AckPort, CommandQueue, EventLog, LandPort, MachineEvents, NavPort, PhasePort
@@ -64,7 +67,8 @@ class Commander:
 
     def __init__(self, params: ParamStore, commands: CommandQueue, machine_events: MachineEvents,
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
-                 fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight) -> None:
+                 fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
+                 termination: TerminationLatch | None = None) -> None:
         self.params = params
         self.commands = commands
         self.machine_events = machine_events
@@ -77,6 +81,7 @@ class Commander:
         self.battery = battery
         self.hold = hold
         self.mission = mission
+        self.termination = termination if termination is not None else TerminationLatch()
         self.machine = FlightPhaseMachine()
         self.phase.state = self.machine.state
         self.transition_out: Sequence[TransitionObserver] = ()
@@ -99,7 +104,10 @@ class Commander:
 
     def recover(self, t_s: float, kind: ActionKind, cause: str) -> None:
         """A recovery action for the flight phase (see the module docstring for its timing)."""
-        if kind is ActionKind.EMERGENCY:
+        if kind is ActionKind.TERMINATE and not self.termination.terminated:
+            self.termination.terminate(t_s, cause)
+            self.events.add(FswEvent(t_s, "termination", cause, {"cause": cause}))
+        if kind in (ActionKind.EMERGENCY, ActionKind.TERMINATE):
             self._hand(Event.FAULT, t_s, cause)
             self._log_transitions()
         else:

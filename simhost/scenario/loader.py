@@ -21,7 +21,7 @@ from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, Opera
 # corridor's ideal velocity loop, and the 6-DOF quad X (simhost.dynamics.rigid_body, QuadParams).
 PLANTS = ("point_mass", "kinematic", "rigid_body")
 
-RECOVERY_STEPS = ("failover", "isolate", "rtl", "land", "emergency", "none")
+RECOVERY_STEPS = ("failover", "isolate", "rtl", "land", "emergency", "terminate", "none")
 
 _REQUIRED = object()
 CHECK_OPS = ("<=", ">=", "<", ">", "==")

@@ -7,7 +7,11 @@ vehicles[{id, waypoints_reached, waypoints_total, collisions, min_obstacle_clear
 final_state, states, first_fault, faults, safe_mode_t_s, touchdown_speed_mps, airborne_at_end,
 home_distance_m, max_nis_ratio, scheduler, and for a rigid-body vehicle last_touchdown_speed_mps and
 crashes[{t_s, reason}]}], swarm{min_separation_m, formation_rms_error_m},
-metrics{...}, faults_injected[...], events[...]``. ``params``: the values the flight software was launched with
+metrics{...}, faults_injected[{spec, vehicle, unit, type, instance, t_start_s, duration_s, magnitude,
+detected_by, latency_s, recovery, outcome}], events[...]``; ``faults_injected``' answer fields
+(``simhost.metrics.fault_responses``): the first fault the flight software raised at or after the
+injection, the latency (s), the actions chosen for it and the outcome (FLIGHT_TERMINATION or the final
+flight phase). ``params``: the values the flight software was launched with
 in place of the table's defaults (the scenario's ``[fsw.params]`` with ``--param`` laid over them).
 ``serve{stopped_by, ticks, late_ticks, max_lateness_s, speed}`` is added by ``fsil serve`` only.
 
@@ -31,7 +35,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from simhost.checks import evaluate
-from simhost.metrics import compute_metrics
+from simhost.metrics import compute_metrics, fault_responses
 from simhost.record import FlightRecord
 from simhost.sinks.base import Output, RecordSink
 
@@ -61,7 +65,7 @@ def build_summary(rec: FlightRecord) -> dict[str, Any]:
         "vehicles": m["vehicles"],
         "swarm": m["swarm"],
         "metrics": m["scalars"],
-        "faults_injected": rec.faults_injected,
+        "faults_injected": fault_responses(rec),
         "events": [{"t_s": round(e.t_s, 9), "vehicle": e.vehicle_id, "source": e.source,
                     "kind": e.kind, "detail": e.detail, **({"data": e.data} if e.data else {})}
                    for e in rec.events if e.kind != "ack" or not e.data.get("accepted", True)
