@@ -147,6 +147,33 @@ def test_mavsdk_failure_injection_is_denied_then_gps_loss_ends_in_safe_mode(tmp_
     assert vehicle["first_fault"]["source"].startswith("gps")
 
 
+@pytest.mark.parametrize("where", ["in_process", "fsw_process"])
+def test_mavsdk_motor_failure_ends_in_flight_termination(tmp_path, where):
+    """tools/missions/motor_failure.py against ``fsil serve scenarios/mission_6dof.toml``: with SYS_FAILURE_EN
+    = 1, INJECT_FAILURE SYSTEM_MOTOR OFF on motor 1 at the takeoff altitude is detected by the motor check
+    within 0.5 s and ends as the default policy names: flight termination (a status text says so), the quad
+    falls, and is on the ground and disarmed; the summary's injection row names the detector, the latency and
+    the outcome, as for ``fsil run --fault motor:off:1@T`` (hil_tests/test_motor_failure.py)."""
+    served = Served(tmp_path, *(["--fsw-process"] if where == "fsw_process" else []),
+                    scenario="scenarios/mission_6dof.toml")
+    try:
+        code, lines = run_script("motor_failure.py", "--timeout", "200")
+    finally:
+        status, output = served.stop()
+    assert code == 0, "\n".join(lines)
+    assert_in_order(lines, ["armed", "at ", "injected MOTOR OFF on motor 1", "answer announced", "on the ground",
+                            "disarmed", "done"])
+    assert any("status_text" in line and "Flight termination" in line for line in lines)
+    assert status == 0, output
+    summary = served.summary()
+    (injected,) = summary["faults_injected"]
+    assert (injected["unit"], injected["type"], injected["instance"]) == ("motor", "off", 1)
+    assert injected["detected_by"] == {"fault_id": "MOTOR_FAILURE", "detector": "motor", "source": "motor1"}
+    assert 0.0 < injected["latency_s"] <= 0.5
+    assert injected["recovery"] == ["terminate"] and injected["outcome"] == "FLIGHT_TERMINATION"
+    assert summary["vehicles"][0]["final_state"] == "SAFE_MODE"
+
+
 def test_mavsdk_parameters_script(tmp_path):
     """tools/missions/parameters.py: the whole table lists, MPC_XY_CRUISE changes and reads back, an
     out-of-range MIS_TAKEOFF_ALT is refused and reads back unchanged."""

@@ -20,7 +20,7 @@ from fsw.control.mixer import MixerInput, QuadGeometry, QuadMixer
 from fsw.control.quad_actuate import QuadActuate, RateLoopDesign
 from fsw.estimation.attitude import AttitudeEstimate, AttitudeEstimatorConfig
 from fsw.estimation.attitude_component import EstimateAttitude
-from fsw.interface import (BaroSample, BatterySample, Command, FswInputs, GpsFix, ImuSample, MagSample,
+from fsw.interface import (BaroSample, BatterySample, Command, EscSample, FswInputs, GpsFix, ImuSample, MagSample,
                            SensorFrames, VehicleConfig)
 from fsw.launch import launch
 from fsw.params import ParamStore
@@ -79,7 +79,8 @@ def _mag_body(q) -> tuple[float, float, float]:
 
 class _Sensors:
     """Noiseless frames from the plant's truth: both IMUs every tick, baro at 50 Hz, both GPS, the
-    battery at 10 Hz (no latency), the magnetometer every tick."""
+    battery at 10 Hz (no latency), the magnetometer every tick, the four ESCs' rpm at 50 Hz (the flight
+    software's motor check watches them: without them their heartbeats time out)."""
 
     def __init__(self, plant: RigidBodyPlant) -> None:
         self.plant = plant
@@ -99,7 +100,9 @@ class _Sensors:
         if k % 10 == 0:
             gps = tuple(GpsFix(i, t_s, k // 10, pos, vel, 3, 12, 0.5, 0.8, 0.1) for i in (1, 2))
             battery = (BatterySample(1, t_s, k // 10, 16.0, 8.0, 0.9),)
-        return SensorFrames(imu=imu, gps=gps, baro=baro, battery=battery, mag=mag)
+        esc = tuple(EscSample(i + 1, t_s, k // 2, float(w_rotor) * 60.0 / (2.0 * math.pi), 4.5)
+                    for i, w_rotor in enumerate(pl.rotor_speed_rps[0])) if k % 2 == 0 else ()
+        return SensorFrames(imu=imu, gps=gps, baro=baro, battery=battery, mag=mag, esc=esc)
 
 
 def _tilt_deg(q) -> float:

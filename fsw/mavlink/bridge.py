@@ -176,14 +176,19 @@ def _quat(value) -> tuple[float, float, float, float] | None:
 
 
 def _event_texts(outputs: FswOutputs) -> list[tuple[int, str]]:
-    """The STATUSTEXTs of one tick: every accepted transition and every fault (MAV_SEVERITY, text)."""
+    """The STATUSTEXTs of one tick: every accepted transition, every fault and recovery action, and a flight
+    termination (MAV_SEVERITY, text)."""
     texts: list[tuple[int, str]] = []
     primary = outputs.telemetry.primary_fault
+    terminated = any(ev.kind == "termination" for ev in outputs.events)
     for ev in outputs.events:
-        if ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
+        if ev.kind == "termination":
+            texts.append((SEV_CRITICAL, f"Flight termination: motors cut after {ev.data.get('cause', '')}"))
+        elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
             dst = ev.data["dst"]
             if dst == "SAFE_MODE":
-                texts.append((SEV_CRITICAL, f"SAFE_MODE: {primary or 'fault'}, controlled descent"))
+                texts.append((SEV_CRITICAL, f"SAFE_MODE: {primary or 'fault'}, "
+                                            + ("motors cut (flight termination)" if terminated else "controlled descent")))
             else:
                 severity = SEV_CRITICAL if dst in _CRITICAL_STATES else SEV_INFO
                 texts.append((severity, f"{dst}: {ev.data.get('reason', '')}"))
