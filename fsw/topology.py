@@ -115,7 +115,7 @@ class FlightSoftware:
                                         self.actuator, self.attitude)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
-                               self.events, self.machine_events, self.termination)
+                               self.events, self.machine_events, self.termination, self.inputs)
         if self.quad:
             self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude)
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator)

@@ -173,3 +173,19 @@ def test_the_quad_watches_its_escs_and_the_point_mass_has_no_motor_check():
     assert not hasattr(pm, "motor_check")
     assert "motor_check" not in [m for m, _ in pm.driver.group("rg_100hz").members]
     assert not any(i.startswith("esc") for i in pm.fdir.health.instances)
+
+
+def test_a_terminated_vehicle_is_on_the_ground_once_its_imu_says_it_lies_still():
+    """The rest detector after a termination: a falling vehicle (specific force ~0) or a tumbling one (3 rad/s)
+    is not at rest; a wreck reading g (on its side: along body y) with no rotation is, after LNDMC_TRIG_TIME
+    (0.5 s) of it and not before."""
+    from fsw.interface import ImuSample
+    from fsw.mode.termination import GRAVITY_MPS2, RestDetector
+    rest = RestDetector(0.5)
+    falling = [ImuSample(1, k * DT_S, k, (0.0, 0.0, 0.3), (0.0, 0.0, 0.0)) for k in range(100)]
+    tumbling = [ImuSample(1, 1.0 + k * DT_S, k, (0.0, 0.0, GRAVITY_MPS2), (3.0, 0.0, 0.0)) for k in range(100)]
+    for s in falling + tumbling:
+        assert not rest.update(s.t_s, (s,))
+    wreck = [ImuSample(1, 2.0 + k * DT_S, k, (0.0, GRAVITY_MPS2, 0.05), (0.01, 0.0, 0.0)) for k in range(60)]
+    results = [rest.update(s.t_s, (s,)) for s in wreck]
+    assert results.index(True) == 50

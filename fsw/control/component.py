@@ -1,11 +1,13 @@
 """Actuate: the ``actuate`` member of rg_100hz, the actuator command and the land detector.
 
 Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events,
-termination=None)``.
+termination=None, inputs=None)``.
 
 - ``run(t_s)``: once the :class:`~fsw.mode.termination.TerminationLatch` is set (flight termination),
-  the motors-off zero command on every tick, whatever the phase, and the land detector runs on (no push)
-  until it calls the vehicle on the ground (event ``touchdown``, TOUCHDOWN). Otherwise motors idle (zero command) unless the estimate is initialised, the motors are armed
+  the motors-off zero command on every tick, whatever the phase; the vehicle is landed (event ``touchdown``,
+  TOUCHDOWN, and the LandPort) once the IMU frames of ``inputs`` say it lies still
+  (:class:`~fsw.mode.termination.RestDetector`, LNDMC_TRIG_TIME), not on the navigation solution, which a
+  fall and a crash leave untrustworthy. Otherwise motors idle (zero command) unless the estimate is initialised, the motors are armed
   and the phase flies; else the velocity command is the :class:`~fsw.ports.GuidancePort`'s
   ``v_cmd`` (ENU m/s), or in SAFE_MODE a vertical descent at FS_DESC_SPEED computed here, so a
   hung 50 Hz group cannot stop it, plus the repulsion of the vehicle's known obstacle map
@@ -34,9 +36,9 @@ from fsw.guidance import apf
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, behavior_for, motors_armed
 from fsw.guidance.land import LandDetector
 from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
-from fsw.mode.termination import TerminationLatch
+from fsw.mode.termination import RestDetector, TerminationLatch
 from fsw.params import ParamStore
-from fsw.ports import ActuatorPort, EventLog, GuidancePort, LandPort, MachineEvents, NavPort, PhasePort
+from fsw.ports import ActuatorPort, EventLog, GuidancePort, InputPort, LandPort, MachineEvents, NavPort, PhasePort
 
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
 
@@ -51,7 +53,8 @@ class Actuate:
 
     def __init__(self, config: VehicleConfig, params: ParamStore, nav: NavPort, phase: PhasePort,
                  guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
-                 machine_events: MachineEvents, termination: TerminationLatch | None = None) -> None:
+                 machine_events: MachineEvents, termination: TerminationLatch | None = None,
+                 inputs: InputPort | None = None) -> None:
         self.termination = termination if termination is not None else TerminationLatch()
         self.velocity_control = config.control == "velocity"
         # the known obstacle map as arrays: centres K×3 (ENU, m), radii K (m)
@@ -68,6 +71,8 @@ class Actuate:
         self.machine_events = machine_events
         self.detector = LandDetector(params)
         self.seq = 0                    # the freshness sequence of the latest command written
+        self.inputs = inputs
+        self.rest: RestDetector | None = None     # built at the termination
         self.land.landed = self.detector.landed
         self.reconfigure(params)
 
@@ -89,7 +94,7 @@ class Actuate:
     def run(self, t_s: float) -> None:
         self.seq += 1
         self._step(t_s)
-        self.land.landed = self.detector.landed
+        self.land.landed = self.detector.landed or (self.rest is not None and self.rest.at_rest)
 
     def _motors_off(self) -> None:
         self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
@@ -102,13 +107,12 @@ class Actuate:
         idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
         if self.termination.terminated:
             self._motors_off()
-            if sol is not None and sol.initialised and not self.detector.landed:
-                # The motors are cut and push nothing: the land detector calls the fall's end as it
-                # calls a landing, so the terminated vehicle on the ground counts as disarmed.
-                gps_aided = any(source.startswith("gps") for source in sol.aiding)
-                if self.detector.update(t_s, sol.vel_mps, False, True, gps_aided):
-                    self.events.add(FswEvent(t_s, "touchdown", "after flight termination"))
-                    self.machine_events.push(Event.TOUCHDOWN, "land detector: on the ground (terminated)")
+            if self.rest is None:
+                self.rest = RestDetector(self.params["LNDMC_TRIG_TIME"])
+            imu = self.inputs.latest.sensors.imu if self.inputs is not None else ()
+            if not self.rest.at_rest and self.rest.update(t_s, imu):
+                self.events.add(FswEvent(t_s, "touchdown", "at rest after flight termination"))
+                self.machine_events.push(Event.TOUCHDOWN, "at rest on the ground after flight termination")
             return
         if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
             self._motors_off()

@@ -15,7 +15,10 @@ detector                                        model        covers
 - :mod:`fsw.fdir.manager`: :class:`FdirManager` owns the four, latches the first fault as
   ``primary_fault``, keeps ``history`` and answers each new fault from the recovery policy.
 - :mod:`fsw.fdir.recovery`: the policy as data (ordered rules → escalation of
-  FAILOVER / ISOLATE / RTL / LAND / EMERGENCY / NONE) and the instance health table.
+  FAILOVER / ISOLATE / RTL / LAND / EMERGENCY / TERMINATE / NONE) and the instance health table.
+- :mod:`fsw.fdir.motor`: the 6-DOF quad's motor-failure check (ESC rpm against the lag-filtered
+  motor command, ``MOTOR_FAILURE``), its rate-group member and its ``PARAMS`` (FD_ESC_*); it reports
+  through ``FdirManager.report``.
 - :mod:`fsw.fdir.params`: ``PARAMS``, the parameters the package reads.
 
 Units: SI; times are simulated seconds handed in as ``t_s``; FDIR never reads a clock.
