@@ -1,8 +1,13 @@
 """Actuate: the ``actuate`` member of rg_100hz, the actuator command and the land detector.
 
-Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events)``.
+Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events,
+termination=None, inputs=None)``.
 
-- ``run(t_s)``: motors idle (zero command) unless the estimate is initialised, the motors are armed
+- ``run(t_s)``: once the :class:`~fsw.mode.termination.TerminationLatch` is set (flight termination),
+  the motors-off zero command on every tick, whatever the phase; the vehicle is landed (event ``touchdown``,
+  TOUCHDOWN, and the LandPort) once the IMU frames of ``inputs`` say it lies still
+  (:class:`~fsw.mode.termination.RestDetector`, LNDMC_TRIG_TIME), not on the navigation solution, which a
+  fall and a crash leave untrustworthy. Otherwise motors idle (zero command) unless the estimate is initialised, the motors are armed
   and the phase flies; else the velocity command is the :class:`~fsw.ports.GuidancePort`'s
   ``v_cmd`` (ENU m/s), or in SAFE_MODE a vertical descent at FS_DESC_SPEED computed here, so a
   hung 50 Hz group cannot stop it, plus the repulsion of the vehicle's known obstacle map
@@ -31,8 +36,9 @@ from fsw.guidance import apf
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, behavior_for, motors_armed
 from fsw.guidance.land import LandDetector
 from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
+from fsw.mode.termination import RestDetector, TerminationLatch
 from fsw.params import ParamStore
-from fsw.ports import ActuatorPort, EventLog, GuidancePort, LandPort, MachineEvents, NavPort, PhasePort
+from fsw.ports import ActuatorPort, EventLog, GuidancePort, InputPort, LandPort, MachineEvents, NavPort, PhasePort
 
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
 
@@ -47,7 +53,9 @@ class Actuate:
 
     def __init__(self, config: VehicleConfig, params: ParamStore, nav: NavPort, phase: PhasePort,
                  guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
-                 machine_events: MachineEvents) -> None:
+                 machine_events: MachineEvents, termination: TerminationLatch | None = None,
+                 inputs: InputPort | None = None) -> None:
+        self.termination = termination if termination is not None else TerminationLatch()
         self.velocity_control = config.control == "velocity"
         # the known obstacle map as arrays: centres K×3 (ENU, m), radii K (m)
         self.obstacle_centers_m = np.array([o.center_m for o in config.obstacles], float).reshape(-1, 3)
@@ -63,6 +71,8 @@ class Actuate:
         self.machine_events = machine_events
         self.detector = LandDetector(params)
         self.seq = 0                    # the freshness sequence of the latest command written
+        self.inputs = inputs
+        self.rest: RestDetector | None = None     # built at the termination
         self.land.landed = self.detector.landed
         self.reconfigure(params)
 
@@ -84,16 +94,28 @@ class Actuate:
     def run(self, t_s: float) -> None:
         self.seq += 1
         self._step(t_s)
-        self.land.landed = self.detector.landed
+        self.land.landed = self.detector.landed or (self.rest is not None and self.rest.at_rest)
+
+    def _motors_off(self) -> None:
+        self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
+        self.out.flying = False
 
     def _step(self, t_s: float) -> None:
         sol = self.nav.solution
         state = self.phase.state
         directive = behavior_for(state).guidance
         idle = directive in (GuidanceDirective.MOTORS_OFF, GuidanceDirective.GROUND_IDLE)
+        if self.termination.terminated:
+            self._motors_off()
+            if self.rest is None:
+                self.rest = RestDetector(self.params["LNDMC_TRIG_TIME"])
+            imu = self.inputs.latest.sensors.imu if self.inputs is not None else ()
+            if not self.rest.at_rest and self.rest.update(t_s, imu):
+                self.events.add(FswEvent(t_s, "touchdown", "at rest after flight termination"))
+                self.machine_events.push(Event.TOUCHDOWN, "at rest on the ground after flight termination")
+            return
         if sol is None or not sol.initialised or idle or not motors_armed(state, self.detector.landed):
-            self.out.cmd = ActuatorCmd("velocity" if self.velocity_control else "thrust", np.zeros(3), self.seq)
-            self.out.flying = False
+            self._motors_off()
             return
         self.out.flying = True
         if directive is GuidanceDirective.SAFE_DESCENT:
