@@ -75,8 +75,15 @@ def test_serve_stops_on_a_signal(sig, where):
 
 def test_ctrl_c_in_fsil_run_stops_its_flight_computers():
     """SIGINT during `fsil run --fsw-process` ends it with exit 130 after stopping its 7 flight computers."""
-    proc = subprocess.Popen(FSIL + ["run", "scenarios/debris3d.toml", "--fsw-process", "--quiet"], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A command started in the background of a non-interactive shell (`pytest ... &` in a script) inherits
+    # SIGINT ignored, and so would `fsil run` (POSIX; Python keeps an inherited SIG_IGN). A handled signal is
+    # reset to its default across exec, so the child gets a live Ctrl-C however pytest was started.
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(FSIL + ["run", "scenarios/debris3d.toml", "--fsw-process", "--quiet"], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, saved)
     deadline = time.monotonic() + 60
     children: list[int] = []
     while len(children) < 7 and time.monotonic() < deadline:
