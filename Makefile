@@ -35,10 +35,10 @@ bench: $(STAMP)
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every fault kind on one
 # vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the winds of more seeds,
-# twenty nominal flights of the 6-DOF quad
+# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds
 campaign: $(STAMP)
 	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
-	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py
+	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py
 
 # Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
 golden: $(STAMP)

@@ -81,8 +81,14 @@ def _fly(job: tuple[str, int]) -> dict:
 
 
 @pytest.fixture(scope="module")
-def flights() -> dict[tuple[str, int], dict]:
-    jobs = [(case, seed) for case in (*CASES, "frozen1") for seed in SEEDS] + [("frozen_both", 1)]
+def flights(request) -> dict[tuple[str, int], dict]:
+    """The catalogue's faults over every seed; the live-counter freeze at seed 1 (every seed when the campaign
+    tier is selected: `make campaign`)."""
+    campaign = any(item.get_closest_marker("campaign") for item in request.session.items
+                   if item.module is request.module)
+    frozen_seeds = SEEDS if campaign else SEEDS[:1]
+    jobs = ([(case, seed) for case in CASES for seed in SEEDS] + [("frozen1", seed) for seed in frozen_seeds]
+            + [("frozen_both", 1)])
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         return {(r["case"], r["seed"]): r for r in pool.map(_fly, jobs)}
 
@@ -124,7 +130,8 @@ def test_a_lost_magnetometer_is_isolated_and_the_mission_flown_on_gyro_heading(f
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+# The freeze is the fsw's own check, not the issue's catalogue fault: seed 1 in make test, 2 and 3 in the campaign.
+@pytest.mark.parametrize("seed", [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]])
 def test_a_frozen_gyro_with_a_live_counter_is_caught_by_the_frozen_value_check(flights, seed):
     """imu1's gyro frozen, counter live (the heartbeat cannot see it): the one fault is IMU_GYRO_FROZEN on
     imu1 within 0.10 s, answered by FAILOVER to imu2; the mission is flown and the quad lands softly."""
