@@ -19,6 +19,8 @@ import numpy as np
 
 Vec3 = tuple[float, float, float]
 
+GRAVITY_MPS2 = 9.80665   # standard gravity (m/s²), the one value every fsw room uses
+
 # Home when a scenario names none: PX4 SITL's default (Zurich), WGS-84 latitude deg, longitude deg,
 # altitude m. The ENU frame's origin; MAVLink reports positions about it.
 DEFAULT_ORIGIN_LLA: tuple[float, float, float] = (47.397742, 8.545594, 488.0)

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from fsw.interface import GRAVITY_MPS2
+
 
 @dataclass(frozen=True)
 class LqrDesign:
@@ -50,7 +52,6 @@ def design_lqr(mass_kg: float, drag_nspm: float, q_pos: float, q_vel: float, r: 
     return LqrDesign(A=A, B=B, K=K)
 
 
-GRAVITY_MPS2 = 9.80665
 
 
 class LqrVelocityController:

@@ -68,10 +68,10 @@ from dataclasses import dataclass, replace
 from typing import Mapping
 
 from fsw import quaternion as quat
+from fsw.interface import GRAVITY_MPS2
 from fsw.paramdef import ParamDef
 from fsw.quaternion import Quat, Vec3
 
-GRAVITY_MPS2 = 9.80665
 
 _PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_W_ACC", 0.4, "1/s", 0.0, 1.0, "Complementary filter accelerometer weight (PX4)"),

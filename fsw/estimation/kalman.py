@@ -55,7 +55,8 @@ from typing import Literal
 
 import numpy as np
 
-GRAVITY_UP_MPS2 = 9.80665
+from fsw.interface import GRAVITY_MPS2 as GRAVITY_UP_MPS2
+
 GRAVITY_MPS2 = np.array([0.0, 0.0, GRAVITY_UP_MPS2])
 TIME_TOL_S = 1e-6  # two times closer than this are the same epoch
 _MAX_STEP_MODELS = 64   # cached step models per filter; split steps add new lengths

@@ -11,9 +11,9 @@ Interface:
   ``"motor"``, source ``"motor<i>"``, 1-based as the ESC instances). ``expected_rpm``: the lag-filtered
   commanded rotor speed of each motor (rpm).
 - :class:`MotorCheck` ``(check, inputs, actuator, fdir, recovery)``: the ``motor_check`` member of
-  rg_100hz on the 6-DOF quad (airframe quad_x only). ``run(t_s)``: each ESC frame is a heartbeat of
-  ``esc<i>`` (registered as a sensor, so a silent ESC raises HB_TIMEOUT like any sensor), the frames and
-  the actuator port's motor command go to the check, and its faults through ``FdirManager.report`` to the
+  rg_100hz on the 6-DOF quad (airframe quad_x only). ``run(t_s)``: the ESC frames and the actuator
+  port's motor command go to the check (the frames' heartbeats, ``esc<i>``, registered as sensors so
+  that a silent ESC raises HB_TIMEOUT like any sensor, are Ingest's, as every sensor's), and its faults through ``FdirManager.report`` to the
   recovery dispatch. ``reconfigure(params)``: the check's settings follow at once (its filter and
   persistence state are kept).
 
@@ -135,9 +135,7 @@ class MotorCheck:
         self.check.config = MotorCheckConfig.from_params(p)
 
     def run(self, t_s: float) -> None:
-        samples = self.inputs.latest.sensors.esc
-        for s in samples:
-            self.fdir.beat(f"esc{s.instance}", t_s, s.counter)
+        samples = self.inputs.latest.sensors.esc      # their heartbeats: Ingest, as every sensor's
         cmd = self.actuator.cmd
         commands = tuple(float(u) for u in cmd.value) if cmd.mode == "motors" else ()
         for fault in self.check.update(t_s, commands, self.actuator.flying, samples):

@@ -4,7 +4,7 @@ Interface: :class:`Ingest` ``(params, inputs, fdir, battery, neighbors, phase, l
 radio_period_s)``.
 
 - ``run(t_s)``: from the :class:`~fsw.ports.InputPort` (the host's :class:`~fsw.interface.FswInputs`):
-  every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``, the 6-DOF quad's ``"mag1"``;
+  every sensor frame is a heartbeat to FDIR (by instance, ``"gps1"``, the 6-DOF quad's ``"mag1"`` and ``"esc1"``;
   a repeated counter is not one), a fresh battery frame updates the battery monitor, each GPS fix is kept per receiver
   (:class:`~fsw.ports.GpsFixPort`, for telemetry); every radio message is a heartbeat of its
   link (``"radio:v3"``, registered when first heard: period ``radio_period_s``, jitter allowance
@@ -84,3 +84,5 @@ class Ingest:
                 self.battery.update(f)
         for f in frames.mag:      # the 6-DOF quad's magnetometer (registered only on it)
             self.fdir.beat(f"mag{f.instance}", t_s, f.counter)
+        for f in frames.esc:      # the 6-DOF quad's ESC telemetry (registered only on it)
+            self.fdir.beat(f"esc{f.instance}", t_s, f.counter)

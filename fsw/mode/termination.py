@@ -23,9 +23,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from fsw.interface import ImuSample
+from fsw.interface import GRAVITY_MPS2, ImuSample
 
-GRAVITY_MPS2 = 9.80665
 REST_ACCEL_TOL = 0.1 * GRAVITY_MPS2     # m/s²: |specific force| − g at rest (vibration-free wreck)
 REST_RATE_RPS = 0.1                     # rad/s: body rates at rest
 

@@ -188,10 +188,8 @@ def recorded_fields(plant: Plant) -> tuple[RecordedField, ...]:
     return state + extra
 
 
-def attitude_q(plant: Plant) -> np.ndarray | None:
-    """N×4 true attitudes (scalar first, body FLU → world ENU) of a plant whose state has an
-    ``attitude_q`` field, or None (no attitude: body = ENU)."""
-    for f in plant.state_layout.fields:
-        if f.name == "attitude_q":
-            return plant.state[:, f.start:f.stop]
-    return None
+def recorded_field(plant: Plant, name: str) -> RecordedField | None:
+    """The plant's field ``name`` (``"attitude_q"``, the rigid body's N×4 true attitudes, scalar first,
+    body FLU → world ENU; ``"rotor_speed_rps"``, its N×4 rotor speeds), or None if it has none (the
+    point mass: no attitude, body = ENU, and no rotors). Its :meth:`RecordedField.read` is the view now."""
+    return next((f for f in recorded_fields(plant) if f.field.name == name), None)

@@ -49,7 +49,7 @@ from fsw.launch import BASE_RATE_HZ
 from fsw.params import ParamStore
 from simhost.dynamics.esc import Esc
 from simhost.dynamics.kinematic import KinematicPlant
-from simhost.dynamics.plant import ContactReport, Plant, attitude_q, recorded_fields
+from simhost.dynamics.plant import ContactReport, Plant, recorded_field, recorded_fields
 from simhost.dynamics.point_mass import PointMassPlant
 from simhost.dynamics.quadx import QuadParams
 from simhost.dynamics.rigid_body import RigidBodyPlant
@@ -164,16 +164,6 @@ class Operator:
         return out
 
 
-def rotor_speeds(plant: Plant) -> np.ndarray | None:
-    """N×R true rotor speeds (rad/s) of a plant whose ``extra_layout`` has a ``rotor_speed_rps`` field
-    (the rigid body's four), or None (no rotors: the point mass and the kinematic plant)."""
-    layout = getattr(plant, "extra_layout", None)
-    for f in layout.fields if layout is not None else ():
-        if f.name == "rotor_speed_rps":
-            return plant.extra[:, f.start:f.stop]
-    return None
-
-
 class World:
     """Everything physical of one run and its flight record; see the module docstring."""
 
@@ -202,12 +192,13 @@ class World:
         self.waypoints = WaypointMonitor(scenario.waypoints_m, self._reach_radii(), ids)
         self.radio = RadioLink(len(ids), scenario.radio_range_m)
         sensor_config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
-        if attitude_q(self.plant) is not None:     # a body with an attitude carries a magnetometer
+        self._attitude_field = recorded_field(self.plant, "attitude_q")
+        self._rotor_field = recorded_field(self.plant, "rotor_speed_rps")
+        if self._attitude_field is not None:       # a body with an attitude carries a magnetometer
             sensor_config = dataclasses.replace(sensor_config, mag_count=1)
-        rotors = rotor_speeds(self.plant)
-        if rotors is not None:                     # a plant with rotors has an ESC per rotor reporting them
+        if self._rotor_field is not None:          # a plant with rotors has an ESC per rotor reporting them
             k_m = self.plant.params.k_m if isinstance(self.plant, RigidBodyPlant) else sensor_config.esc.k_m
-            sensor_config = dataclasses.replace(sensor_config, esc_count=rotors.shape[1],
+            sensor_config = dataclasses.replace(sensor_config, esc_count=self._rotor_field.width,
                                                 esc=dataclasses.replace(sensor_config.esc, k_m=k_m))
         atmosphere = GpsAtmosphere(sensor_config.gps, self.seed)   # one sky for every receiver of the run
         self.sensors = [SensorSuite(vid, self.seed, sensor_config, atmosphere) for vid in ids]
@@ -295,8 +286,8 @@ class World:
             record.event(ev.t_s, ev.vehicle_id, "world", ev.kind, ev.detail)
         imu = self.plant.imu_truth(self.dt_s)
         thrust = self.plant.rotor_thrust_n(self.command)
-        attitude = attitude_q(self.plant)
-        rotors = rotor_speeds(self.plant)
+        attitude = None if self._attitude_field is None else self._attitude_field.read(self.plant)
+        rotors = None if self._rotor_field is None else self._rotor_field.read(self.plant)
         due = self.operator.due(t)
         self.t_now_s = t
         frames, hangs = [], []
