@@ -77,6 +77,8 @@ class FlightComputer:
             if tick is not None:
                 for rate_hz, hung in tick.hangs:
                     self.software.hang_rate_group(rate_hz, hung)
+                if self.bridge is not None:
+                    self.bridge.answer_failures(tick.failure_answers)
             commands, heartbeats = self._mavlink_in(t_s)
             rig_commands = tick.commands if tick is not None else ()
             radio = tick.radio_rx if tick is not None else ()
@@ -203,6 +205,8 @@ class FlightComputer:
             commands.extend(message.commands)
             for rate_hz, hung in message.hangs:
                 self.software.hang_rate_group(rate_hz, hung)
+            if self.bridge is not None:
+                self.bridge.answer_failures(message.failure_answers)
 
     # ---- shared ---------------------------------------------------------------------------------------
     def _mavlink_in(self, t_s: float) -> tuple[tuple, int]:

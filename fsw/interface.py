@@ -267,12 +267,25 @@ class FailureRequest:
     """A failure injection asked for over MAVLink (MAV_CMD_INJECT_FAILURE, allowed by SYS_FAILURE_EN),
     for the simulator host, which owns the sensors and the plant. PX4's numbering: ``unit``
     FAILURE_UNIT, ``type`` FAILURE_TYPE, ``instance`` 1-based (0 = every instance); ``t_s`` when
-    the flight software received it (simulated s)."""
+    the flight software received it (simulated s); ``ticket``: the number its answer
+    (:class:`FailureAnswer`) carries back, so the flight software can ack the command (0: no answer awaited)."""
 
     unit: int
     type: int
     instance: int
     t_s: float
+    ticket: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class FailureAnswer:
+    """The simulator host's answer to a :class:`FailureRequest` (its ``ticket``): carried out, or refused
+    with the reason (a unit it does not simulate, a type it does not implement, a plant that lacks the
+    unit). The flight software acks the MAVLink command with it: ACCEPTED or UNSUPPORTED."""
+
+    ticket: int
+    accepted: bool
+    reason: str = ""
 
 
 @dataclass(frozen=True, slots=True)

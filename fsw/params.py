@@ -26,6 +26,7 @@ from typing import Mapping
 from fsw.control.params import PARAMS as _CONTROL
 from fsw.estimation.attitude import PARAMS as _ATTITUDE
 from fsw.estimation.attitude_component import PARAMS as _ATTITUDE_COMP
+from fsw.estimation.mag_check import PARAMS as _MAG_CHECK
 from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.motor import PARAMS as _FDIR_MOTOR
 from fsw.fdir.params import PARAMS as _FDIR
@@ -77,13 +78,15 @@ _CORE: tuple[ParamDef, ...] = (
     ParamDef("LNDMC_Z_VEL_MAX", 0.25, "m/s", 0.01, 2.0, "Land detector: vertical speed below which the vehicle may be landed"),
     ParamDef("LNDMC_XY_VEL_MAX", 0.5, "m/s", 0.01, 5.0, "Land detector: horizontal speed below which the vehicle may be landed"),
     ParamDef("LNDMC_TRIG_TIME", 0.5, "s", 0.0, 10.0, "Land detector: how long the landed conditions must hold"),
+    ParamDef("LNDMC_ROT_MAX", 20.0, "deg/s", 0.1, 360.0,
+             "Land detector: estimated body rate below which the 6-DOF vehicle may be landed (PX4)"),
     ParamDef("LNDMC_THR_FRAC", 0.9, "-", 0.1, 1.0, "Land detector: commanded thrust below this fraction of hover"),
     # MAVLink edge.
     ParamDef("SYS_FAILURE_EN", 0, "-", 0, 1, "Allow MAV_CMD_INJECT_FAILURE (PX4's gate; 0 refuses every injection)",
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

@@ -37,7 +37,7 @@ from typing import Any, BinaryIO
 
 import can
 
-from fsw.interface import (Command, Corridor, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
+from fsw.interface import (Command, Corridor, FailureAnswer, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
                            SphereObstacle, VehicleConfig)
 
 @dataclass(frozen=True, slots=True)
@@ -115,13 +115,15 @@ class RigHello:
 
 @dataclass(frozen=True, slots=True)
 class RigTick:
-    """Tick ``tick``'s inputs that do not travel on CAN: radio frames, operator commands, and the
-    software-hang fault (``hangs``: (rate group Hz, hung) pairs to apply before the tick)."""
+    """Tick ``tick``'s inputs that do not travel on CAN: radio frames, operator commands, the
+    software-hang fault (``hangs``: (rate group Hz, hung) pairs to apply before the tick), and the
+    host's answers to earlier INJECT_FAILURE requests (``failure_answers``, acked over MAVLink)."""
 
     tick: int
     radio_rx: tuple[NeighborMsg, ...] = ()
     commands: tuple[Command, ...] = ()
     hangs: tuple[tuple[float, bool], ...] = ()
+    failure_answers: tuple[FailureAnswer, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

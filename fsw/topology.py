@@ -118,7 +118,7 @@ class FlightSoftware:
                                         self.actuator, self.attitude)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
-                               self.events, self.machine_events, self.termination, self.inputs)
+                               self.events, self.machine_events, self.termination, self.inputs, self.attitude)
         if self.quad:
             self.estimate_attitude = EstimateAttitude(p, self.inputs, self.nav_port, self.attitude,
                                                       self.fdir, self.recovery)

@@ -1,5 +1,6 @@
 """Sensor faults on the 6-DOF quad (issue 9): a stuck gyro and a lost magnetometer, each caught by a
-detector and recovered from, over seeds 1, 2 and 3 of mission_6dof (six flights, two processes).
+detector and recovered from, over seeds 1, 2 and 3 of mission_6dof (six flights, two processes); a garbage
+and a biased magnetometer, and a frozen gyro with a live counter, at seed 1 (seeds 2 and 3 in the campaign).
 
 - ``gyro:stuck:1@30``: the simulated stuck gyro repeats its last good frame's gyro values *and*
   its counter (simhost/faults/effects.py ``Stuck``), so the heartbeat monitor sees imu1 fall silent
@@ -17,6 +18,12 @@ detector and recovered from, over seeds 1, 2 and 3 of mission_6dof (six flights,
   nor the attitude filter (its accelerometer reads the thrust axis as up) has anything to fly on.
 - ``mag:off:1@30``: the magnetometer's frames stop; its heartbeat (mag1, 50 Hz) times out and the mag
   rule isolates it: the mission is flown on the gyro's heading.
+- ``mag:garbage:1@30`` (each axis uniform over ±4 gauss) and ``mag:wrong:1@30`` (+0.2 gauss on every
+  axis, a hard-iron disturbance of 40 % of the field): the frames keep coming, so the heartbeat cannot
+  see them; the field check (fsw/estimation/mag_check.py, PX4's strength and inclination tests) raises
+  MAG_STRENGTH or MAG_INCLINATION at the fifth bad frame, and the mag rule isolates the magnetometer.
+  Bound: five 50 Hz frames, the first at most one period after the injection, seen at once (the check
+  runs in the 100 Hz attitude step): 0.10 s. Seed 1 in make test, 2 and 3 in the campaign tier.
 
 Latency bound, both: the heartbeat timeout is the period plus the jitter allowance max(1.5 periods,
 50 ms) — 0.06 s for the 100 Hz IMU, 0.07 s for the 50 Hz magnetometer — counted from the last fresh
@@ -37,9 +44,12 @@ from simhost.sinks.summary import build_summary
 SCENARIO = "scenarios/mission_6dof.toml"
 FAULT_AT_S = 30.0
 SEEDS = (1, 2, 3)
-CASES = {"gyro": f"gyro:stuck:1@{FAULT_AT_S:g}", "mag": f"mag:off:1@{FAULT_AT_S:g}"}
+CASES = {"gyro": f"gyro:stuck:1@{FAULT_AT_S:g}", "mag": f"mag:off:1@{FAULT_AT_S:g}",
+         "mag_garbage": f"mag:garbage:1@{FAULT_AT_S:g}", "mag_wrong": f"mag:wrong:1@{FAULT_AT_S:g}"}
+CATALOGUE_THREE_SEEDS = ("gyro", "mag")       # the issue's catalogue pair: every seed in make test
+FIELD_CASES = {"mag_garbage": "MAG_STRENGTH", "mag_wrong": "MAG_INCLINATION"}
 FROZEN = {"frozen1": (1,), "frozen_both": (1, 2)}      # the live-counter gyro freeze: which IMUs
-LATENCY_BOUND_S = {"gyro": 0.08, "mag": 0.10, "frozen": 0.10}
+LATENCY_BOUND_S = {"gyro": 0.08, "mag": 0.10, "frozen": 0.10, "field": 0.10}
 
 
 class _FrozenGyro:
@@ -86,9 +96,9 @@ def flights(request) -> dict[tuple[str, int], dict]:
     tier is selected: `make campaign`)."""
     campaign = any(item.get_closest_marker("campaign") for item in request.session.items
                    if item.module is request.module)
-    frozen_seeds = SEEDS if campaign else SEEDS[:1]
-    jobs = ([(case, seed) for case in CASES for seed in SEEDS] + [("frozen1", seed) for seed in frozen_seeds]
-            + [("frozen_both", 1)])
+    tier_seeds = SEEDS if campaign else SEEDS[:1]
+    jobs = ([(case, seed) for case in CASES for seed in (SEEDS if case in CATALOGUE_THREE_SEEDS else tier_seeds)]
+            + [("frozen1", seed) for seed in tier_seeds] + [("frozen_both", 1)])
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         return {(r["case"], r["seed"]): r for r in pool.map(_fly, jobs)}
 
@@ -126,6 +136,20 @@ def test_a_lost_magnetometer_is_isolated_and_the_mission_flown_on_gyro_heading(f
     EMERGENCY); the mission is completed and the quad lands softly near home."""
     r = flights[("mag", seed)]
     assert r["recoveries"] == [{"action": "isolate", "target": "mag", "fault_id": "HB_TIMEOUT"}]
+    assert r["waypoints"] == (4, 4) and r["final"] == "IDLE" and "EMERGENCY" not in r["states"]
+    assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
+
+
+@pytest.mark.parametrize("case", sorted(FIELD_CASES))
+@pytest.mark.parametrize("seed", [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]])
+def test_a_garbage_or_biased_magnetometer_is_caught_by_the_field_check_and_isolated(flights, case, seed):
+    """mag:garbage raises MAG_STRENGTH, mag:wrong MAG_INCLINATION, on mag1 within 0.10 s, the one fault of
+    the flight; the mag rule's ISOLATE and nothing else; the mission is flown on the gyro's heading and the
+    quad lands softly near home."""
+    r = flights[(case, seed)]
+    assert [(f["detector"], f["fault_id"], f["source"]) for f in r["faults"]] == [("kalman", FIELD_CASES[case], "mag1")]
+    assert FAULT_AT_S < r["faults"][0]["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["field"] + 1e-9
+    assert r["recoveries"] == [{"action": "isolate", "target": "mag", "fault_id": FIELD_CASES[case]}]
     assert r["waypoints"] == (4, 4) and r["final"] == "IDLE" and "EMERGENCY" not in r["states"]
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
 

@@ -24,7 +24,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from fsw.interface import Command, FailureRequest, FswInputs, FswOutputs
+from fsw.interface import Command, FailureAnswer, FailureRequest, FswInputs, FswOutputs
 from fsw.launch import BASE_RATE_HZ, FlightSoftware, MavlinkBridge, mavlink_link, serve_on_bus
 from fsw.rig import RigTick
 from simhost.can.lockstep import CanLockstep
@@ -71,8 +71,12 @@ class _Bridges:
                                              bind_port=options.bind_port_base + vid,
                                              tap=lambda d, t, data, i=i: self._taps[i].append((t, d, data))))
 
-    def before(self, i: int, t_s: float) -> tuple[tuple[Command, ...], int]:
-        return self.bridges[i].before_tick(t_s) if self.bridges is not None else ((), 0)
+    def before(self, i: int, t_s: float, answers: tuple[FailureAnswer, ...] = ()) -> tuple[tuple[Command, ...], int]:
+        """The host's answers to INJECT_FAILURE are acked, then the GCS's datagrams read."""
+        if self.bridges is None:
+            return (), 0
+        self.bridges[i].answer_failures(answers)
+        return self.bridges[i].before_tick(t_s)
 
     def after(self, i: int, t_s: float, out: FswOutputs) -> tuple[tuple[FailureRequest, ...], tuple]:
         if self.bridges is None:
@@ -103,7 +107,7 @@ class DirectFleet:
         for i, sw in enumerate(self.vehicles):
             for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
-            gcs_commands, heartbeats = self._links.before(i, t)
+            gcs_commands, heartbeats = self._links.before(i, t, inputs.answers_for(i))
             out = sw.tick(FswInputs(t, inputs.frames[i], inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands,
                                     heartbeats))
             requests, tap = self._links.after(i, t, out)
@@ -149,7 +153,7 @@ class VirtualBusFleet:
         for i, (sw, node) in enumerate(zip(self.vehicles, self.nodes)):
             for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
-            gcs_commands, heartbeats = self._links.before(i, t)
+            gcs_commands, heartbeats = self._links.before(i, t, inputs.answers_for(i))
             node.serve_once(1.0, inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands, heartbeats)
             requests, tap = self._links.after(i, t, node.last_outputs)
             failures.append(requests)
@@ -187,7 +191,8 @@ class ProcessFleet:
         pass
 
     def fly(self, k: int, inputs: TickInputs) -> FleetTick:
-        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), tuple(inputs.commands[i]), tuple(inputs.hangs[i]))
+        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), tuple(inputs.commands[i]), tuple(inputs.hangs[i]),
+                                     inputs.answers_for(i))
                              for i in range(len(inputs.frames))])
         self.can.send(k, inputs.frames)
         actuators = self.can.collect(k, wait_s=self.processes.options.wait_s)

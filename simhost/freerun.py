@@ -212,7 +212,8 @@ class FreeRunningFleet:
         self._origin_s = time.monotonic()
 
     def fly(self, k: int, inputs: TickInputs) -> FleetTick:
-        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), inputs.commands[i], tuple(inputs.hangs[i]))
+        self.processes.send([RigTick(k, tuple(inputs.radio_rx[i]), inputs.commands[i], tuple(inputs.hangs[i]),
+                                     inputs.answers_for(i))
                              for i in range(len(self.ids))])
         self.can.publish(inputs.frames)
         wall_s = time.monotonic() - self._origin_s

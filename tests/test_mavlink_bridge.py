@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import ActuatorCmd, CommandAck, FswEvent, FswOutputs, Telemetry
+from fsw.interface import ActuatorCmd, CommandAck, FailureAnswer, FswEvent, FswOutputs, Telemetry
 from fsw.mavlink.bridge import MavlinkBridge
 from fsw.params import ParamStore
 
@@ -118,15 +118,51 @@ def test_transitions_and_faults_become_status_texts(rig):
 
 
 def test_failure_requests_are_checked_against_mavlinks_enums(rig):
-    """A defined FAILURE_UNIT/FAILURE_TYPE is accepted and queued for the simulator host once; an undefined
-    unit is UNSUPPORTED and queues nothing."""
+    """A defined FAILURE_UNIT/FAILURE_TYPE is queued for the simulator host once, with a ticket for its
+    answer; an undefined unit is UNSUPPORTED at once and queues nothing."""
     _station, bridge = rig
-    result, text = bridge.inject_failure(4, 1, 0)
-    assert result == 0 and "SENSOR_GPS OFF" in text and "all instances" in text
-    assert bridge.inject_failure(77, 1, 0)[0] == 3
+    ticket = bridge.inject_failure(4, 1, 0)
+    assert isinstance(ticket, int) and ticket > 0
+    assert bridge.inject_failure(77, 1, 0)[0] == mavlink2.MAV_RESULT_UNSUPPORTED
     (request,) = bridge.take_failure_requests()
-    assert (request.unit, request.type, request.instance) == (4, 1, 0)
+    assert (request.unit, request.type, request.instance, request.ticket) == (4, 1, 0, ticket)
     assert bridge.take_failure_requests() == ()
+
+
+def _inject_over_the_wire(station: Station, bridge: MavlinkBridge, unit: int, type_: int, instance: int):
+    """SYS_FAILURE_EN = 1, the GCS's INJECT_FAILURE read by a tick; the request the bridge queued."""
+    bridge.params.set("SYS_FAILURE_EN", 1)
+    station.send(station.mav.command_long_encode(1, 1, mavlink2.MAV_CMD_INJECT_FAILURE, 0, unit, type_, instance,
+                                                 0, 0, 0, 0))
+    for _ in range(20):
+        bridge.before_tick(0.0)
+        requests = bridge.take_failure_requests()
+        if requests:
+            return requests[0]
+        time.sleep(0.01)
+    raise AssertionError("the INJECT_FAILURE did not arrive")
+
+
+@pytest.mark.parametrize("accepted", [True, False])
+def test_the_hosts_answer_acks_the_failure_injection(rig, accepted):
+    """INJECT_FAILURE SYSTEM_MOTOR OFF (101, 1, 1) gets no ack until the host answers its ticket; then one
+    COMMAND_ACK, ACCEPTED with "Failure injected: SYSTEM_MOTOR OFF (instance 1)", or UNSUPPORTED with the
+    host's reason in a STATUSTEXT (the point mass has no motors). A second answer to the ticket sends nothing."""
+    station, bridge = rig
+    request = _inject_over_the_wire(station, bridge, 101, 1, 1)
+    assert not [m for m in station.read(0.1) if m.get_type() == "COMMAND_ACK"]
+    reason = "the point_mass plant has no motors"
+    bridge.answer_failures((FailureAnswer(request.ticket, accepted, "" if accepted else reason),))
+    got = station.read(0.2)
+    (ack,) = [m for m in got if m.get_type() == "COMMAND_ACK"]
+    texts = [m.text for m in got if m.get_type() == "STATUSTEXT"]
+    assert ack.command == mavlink2.MAV_CMD_INJECT_FAILURE
+    if accepted:
+        assert ack.result == mavlink2.MAV_RESULT_ACCEPTED and "Failure injected: SYSTEM_MOTOR OFF (instance 1)" in texts
+    else:
+        assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED and any(reason in t for t in texts)
+    bridge.answer_failures((FailureAnswer(request.ticket, True),))
+    assert not [m for m in station.read(0.1) if m.get_type() == "COMMAND_ACK"]
 
 
 def test_the_6dof_telemetry_reaches_the_wire_and_the_point_mass_sends_none_of_it(rig):

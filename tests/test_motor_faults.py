@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import FailureRequest
+from fsw.interface import FailureAnswer, FailureRequest
 from simhost.cli import main
 from simhost.dynamics.quadx import GRAVITY_MPS2, QuadParams
 from simhost.dynamics.rigid_body import RigidBodyPlant
@@ -171,12 +171,15 @@ class HeldCommand:
 
     def __init__(self, command, requests: dict[int, tuple[FailureRequest, ...]] | None = None) -> None:
         self.command, self.requests, self.n = np.asarray(command, dtype=float), requests or {}, 0
+        self.answers: dict[int, tuple] = {}      # tick -> the host's FailureAnswers handed over then (vehicle 0)
 
     def start(self) -> None:
         pass
 
     def fly(self, k: int, inputs) -> FleetTick:
         self.n = len(inputs.frames)
+        if inputs.answers_for(0):
+            self.answers[k] = inputs.answers_for(0)
         return FleetTick(np.tile(self.command, (self.n, 1)), [()] * self.n,
                          [self.requests.get(k, ())] * self.n, [()] * self.n, [k] * self.n)
 
@@ -201,7 +204,7 @@ def _fly_hover(extra_faults=(), requests=None, scenario_path=SIX_DOF, duration_s
     loop.start()
     while loop.step():
         pass
-    return world, loop.finish()
+    return loop.transport, loop.finish()
 
 
 def test_motor_off_for_a_while_in_the_world_shows_in_the_record_and_the_summary():
@@ -222,19 +225,23 @@ def test_motor_off_for_a_while_in_the_world_shows_in_the_record_and_the_summary(
 
 def test_inject_failure_motor_off_reaches_the_rigid_body_and_is_refused_on_the_point_mass():
     """The FailureRequest the flight software passes on for MAVSDK's inject(SYSTEM_MOTOR, OFF, 2) (unit 101,
-    type 1, instance 2), at tick 20: on mission_6dof rotor 2 spins down from the next tick; on mission_single
-    it is refused ("failure_refused": the point mass has no motors) and nothing is injected."""
-    request = {20: (FailureRequest(101, 1, 2, 0.2),)}
-    _, record = _fly_hover(requests=request, duration_s=0.5)
+    type 1, instance 2, ticket 7), at tick 20: on mission_6dof rotor 2 spins down from the next tick and the
+    answer handed to the flight software with tick 21's inputs accepts ticket 7; on mission_single it is
+    refused ("failure_refused": the point mass has no motors), nothing is injected, and tick 21's answer
+    refuses ticket 7 with that reason (the flight software acks it UNSUPPORTED)."""
+    request = {20: (FailureRequest(101, 1, 2, 0.2, ticket=7),)}
+    transport, record = _fly_hover(requests=request, duration_s=0.5)
+    assert transport.answers == {21: (FailureAnswer(7, True),)}
     (asked,) = record.events_of("failure_requested")
     (injected,) = record.faults_injected
     assert asked.detail == "motor:off:2" and (injected["unit"], injected["type"], injected["instance"]) == \
         ("motor", "off", 2) and injected["t_start_s"] == pytest.approx(0.21)
     rotor = record["rotor_speed_rps"][:, 0]
     assert rotor[-1, 1] < 0.01 * HOVER_RPS and np.allclose(rotor[-1, [0, 2, 3]], HOVER_RPS, rtol=1e-9)
-    _, point_mass = _fly_hover(requests=request, scenario_path=SINGLE, duration_s=0.5)
+    transport, point_mass = _fly_hover(requests=request, scenario_path=SINGLE, duration_s=0.5)
     (refused,) = point_mass.events_of("failure_refused")
     assert "the point_mass plant has no motors" in refused.detail and point_mass.faults_injected == []
+    assert transport.answers == {21: (FailureAnswer(7, False, refused.detail),)}
 
 
 def test_a_world_given_a_motor_fault_without_motors_refuses_it():

@@ -22,6 +22,7 @@ from fsw.control.params import PARAMS as CONTROL_PARAMS
 from fsw.control.quad_actuate import RateLoopDesign
 from fsw.estimation.attitude import AttitudeEstimatorConfig
 from fsw.estimation.attitude_component import AccelCompensation
+from fsw.estimation.mag_check import MagCheckConfig
 from fsw.estimation.navigator import NavigatorConfig
 from fsw.fdir.fault import Fault
 from fsw.fdir.limits import persistence_samples
@@ -80,7 +81,7 @@ LIVE = {
     "FORM_NBR_TOUT": (lambda sw: (sw.neighbors.timeout_s, sw.fdir.heartbeat.jitter_s("radio:v1")),
                       lambda sw, v: (v, v)),
     **{name: _GUIDANCE(name) for name in ("MPC_TKO_SPEED", "MPC_XY_P", "MPC_Z_P")},
-    **{name: _LAND(name) for name in ("LNDMC_Z_VEL_MAX", "LNDMC_XY_VEL_MAX", "LNDMC_TRIG_TIME")},
+    **{name: _LAND(name) for name in ("LNDMC_Z_VEL_MAX", "LNDMC_XY_VEL_MAX", "LNDMC_TRIG_TIME", "LNDMC_ROT_MAX")},
     "LNDMC_THR_FRAC": (lambda sw: sw.actuate.params["LNDMC_THR_FRAC"], lambda sw, v: v),
     "SYS_FAILURE_EN": (lambda sw: sw.params["SYS_FAILURE_EN"], lambda sw, v: v),   # the MAVLink link's store
     # FDIR
@@ -185,8 +186,9 @@ def test_the_walk_covers_the_whole_table():
 
 
 def test_the_estimator_parameters_are_the_launch_only_ones():
-    """The EKF*_ noise, gates, horizon and timeouts and the attitude filter's ATT_* are launch-only (the
-    navigator and the attitude estimator take them when built)."""
+    """The EKF*_ noise, gates, horizon and timeouts (the magnetometer checks' EKF2_MAG_CHK_* among them) and
+    the attitude filter's ATT_* are launch-only (the navigator, the attitude estimator and its field check
+    take them when built)."""
     assert LAUNCH_ONLY == {name for name in PARAM_TABLE if name.startswith(("EKF", "ATT_"))}
 
 
@@ -217,6 +219,10 @@ def test_a_launch_only_parameter_is_stored_but_not_applied(name):
         sw = launched("quad_x")
         config, rebuild = sw.estimate_attitude.compensation, AccelCompensation.from_params
         current = lambda: sw.estimate_attitude.compensation
+    elif name in {"ATT_MAG_STR", "EKF2_MAG_CHK_STR", "EKF2_MAG_CHK_INC"}:   # the magnetometer field check's
+        sw = launched("quad_x")
+        config, rebuild = sw.estimate_attitude.mag_check.config, MagCheckConfig.from_params
+        current = lambda: sw.estimate_attitude.mag_check.config
     elif name.startswith("ATT_"):     # the attitude estimator's, on the quad that has one
         sw = launched("quad_x")
         config, rebuild = sw.estimate_attitude.estimator.config, AttitudeEstimatorConfig.from_params

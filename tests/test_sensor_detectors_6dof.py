@@ -1,5 +1,5 @@
-"""The 6-DOF quad's sensor detectors (issue 9): the frozen-gyro check, the magnetometer's isolation
-handle on the attitude filter, and the mag recovery rule."""
+"""The 6-DOF quad's sensor detectors (issue 9): the frozen-gyro check, the magnetometer field check,
+the magnetometer's isolation handle on the attitude filter, and the mag recovery rule."""
 import math
 
 import numpy as np
@@ -7,6 +7,9 @@ import pytest
 
 from fsw.estimation.attitude_component import EstimateAttitude
 from fsw.estimation.gyro_check import GYRO_FROZEN_FAULT_ID, GYRO_FROZEN_SAMPLES, GyroFreezeCheck
+from fsw.estimation.mag_check import (MAG_CHECK_SAMPLES, MAG_INCLINATION_FAULT_ID, MAG_STRENGTH_FAULT_ID,
+                                      MagCheckConfig, MagFieldCheck)
+from fsw import quaternion as quat
 from fsw.fdir.component import RecoveryDispatch
 from fsw.fdir.fault import Fault
 from fsw.fdir.manager import FdirManager
@@ -194,3 +197,89 @@ def test_after_a_failover_the_attitude_filter_runs_on_the_new_primary_imu():
     assert step(0) == pytest.approx(0.5, abs=1e-6)
     comp.nav.solution = _Solution(2)
     assert step(1) == pytest.approx(0.0, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- the magnetometer field check
+
+WMM_ZURICH_ENU_GAUSS = (0.01334, 0.21523, -0.43290)   # the simulated field (simhost/sensors/mag.py)
+MAG_SIGMA_GAUSS = 0.004                                # its white noise per axis (SIM_MAG_RND)
+
+
+def _field_in_body(q, field_enu=WMM_ZURICH_ENU_GAUSS):
+    return quat.rotate_inverse(q, field_enu)
+
+
+def test_the_earths_field_passes_the_field_check_at_any_attitude():
+    """The WMM field at home with noise and a calibrated hard-iron residual (0.005 gauss per axis), seen at
+    500 random attitudes with the true up: no frame fails, the strength and inclination tests being
+    independent of the attitude (the dip is measured against the world up in body)."""
+    rng = np.random.default_rng(4)
+    check = MagFieldCheck(MagCheckConfig.from_params(ParamStore()))
+    bias = tuple(rng.normal(0.0, 0.005, 3))
+    for k in range(500):
+        q = quat.normalize(tuple(rng.normal(0.0, 1.0, 4)))
+        m = tuple(b + f + n for b, f, n in zip(bias, _field_in_body(q), rng.normal(0.0, MAG_SIGMA_GAUSS, 3)))
+        assert check.failure(m, quat.world_z_in_body(q)) is None
+        assert check.book(k * 0.02, MagSample(1, k * 0.02, k, m), quat.world_z_in_body(q)) is None
+
+
+@pytest.mark.parametrize("field, fault_id", [
+    ((0.9, 0.2, -0.9), MAG_STRENGTH_FAULT_ID),           # 1.3 gauss: a disturbance or garbage
+    ((0.0, 0.0, 0.0), MAG_STRENGTH_FAULT_ID),            # a dead sensor reading zero
+    ((0.48, 0.0, -0.05), MAG_INCLINATION_FAULT_ID),      # the right size, nearly horizontal (6° dip)
+    ((0.0, 0.0, 0.484), MAG_INCLINATION_FAULT_ID),       # the right size, pointing up
+])
+def test_a_field_of_the_wrong_size_or_dip_is_a_fault_at_the_fifth_frame(field, fault_id):
+    """A level quad (up = body z) sees a wrong field: the first MAG_CHECK_SAMPLES − 1 frames raise nothing,
+    the MAG_CHECK_SAMPLES-th raises the fault of the failing test on mag1, under the kalman detector; later
+    frames raise nothing more (one fault per instance)."""
+    check = MagFieldCheck(MagCheckConfig.from_params(ParamStore()))
+    up = (0.0, 0.0, 1.0)
+    faults = [check.book(k * 0.02, MagSample(1, k * 0.02, k, field), up) for k in range(3 * MAG_CHECK_SAMPLES)]
+    assert faults[:MAG_CHECK_SAMPLES - 1] == [None] * (MAG_CHECK_SAMPLES - 1)
+    fault = faults[MAG_CHECK_SAMPLES - 1]
+    assert (fault.fault_id, fault.detector, fault.source) == (fault_id, "kalman", "mag1")
+    assert fault.t_s == pytest.approx((MAG_CHECK_SAMPLES - 1) * 0.02)
+    assert all(f is None for f in faults[MAG_CHECK_SAMPLES:])
+
+
+def test_a_wrong_frame_between_good_ones_is_not_a_fault_and_instances_count_apart():
+    """Four bad frames, a good one, four bad: the run of failures restarts, no fault. mag2's bad frames do
+    not add to mag1's count."""
+    check = MagFieldCheck(MagCheckConfig.from_params(ParamStore()))
+    up, bad, good = (0.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.2, 0.0, -0.44)
+    pattern = [bad] * (MAG_CHECK_SAMPLES - 1) + [good] + [bad] * (MAG_CHECK_SAMPLES - 1)
+    assert all(check.book(k * 0.02, MagSample(1, k * 0.02, k, m), up) is None for k, m in enumerate(pattern))
+    assert all(check.book(k * 0.02, MagSample(2, k * 0.02, k, bad), up) is None
+               for k in range(MAG_CHECK_SAMPLES - 1))
+
+
+def test_the_field_check_takes_its_reference_and_tolerances_from_the_parameter_table():
+    """ATT_MAG_STR, EKF2_MAG_CHK_STR, ATT_MAG_INCL and EKF2_MAG_CHK_INC become the check's settings (SI)."""
+    p = ParamStore()
+    p.set("ATT_MAG_STR", 0.55)
+    p.set("EKF2_MAG_CHK_STR", 0.1)
+    p.set("ATT_MAG_INCL", 60.0)
+    p.set("EKF2_MAG_CHK_INC", 10.0)
+    c = MagCheckConfig.from_params(p)
+    assert (c.strength_gauss, c.strength_tol_gauss) == (0.55, 0.1)
+    assert (c.inclination_rad, c.inclination_tol_rad) == (pytest.approx(math.radians(60.0)),
+                                                          pytest.approx(math.radians(10.0)))
+    assert MagFieldCheck(c).failure((0.0, 0.275, -0.476), (0.0, 0.0, 1.0)) is None    # 0.55 gauss at 60°
+
+
+def test_the_attitude_component_reports_a_garbage_magnetometer_and_fdir_isolates_it():
+    """Through EstimateAttitude and a real FdirManager: mag1's field turns to 1.5 gauss at frame 100; one
+    report, MAG_STRENGTH on mag1 at its fifth bad frame, answered by the mag rule (no other magnetometer):
+    ISOLATE mag."""
+    comp, inputs, reports = _component(ParamStore())
+    for k in range(200):
+        field = FIELD_FLU if k < 100 else (1.0, 1.0, -0.5)
+        frames = SensorFrames(imu=(_imu(1, k, (1e-4 * math.sin(k), 2e-4, -1e-4)),),
+                              mag=(MagSample(1, k * DT_S, k, field),))
+        inputs.latest = FswInputs(k * DT_S, sensors=frames)
+        comp.run(k * DT_S)
+    decisions = [d for r in reports.reports for d in r.decisions]
+    assert [(d.fault.fault_id, d.fault.source) for d in decisions] == [(MAG_STRENGTH_FAULT_ID, "mag1")]
+    assert decisions[0].fault.t_s == pytest.approx((100 + MAG_CHECK_SAMPLES - 1) * DT_S)
+    assert decisions[0].actions == (RecoveryAction(ActionKind.ISOLATE, "mag"),)

@@ -1,7 +1,7 @@
 """Actuate: the ``actuate`` member of rg_100hz, the actuator command and the land detector.
 
 Interface: :class:`Actuate` ``(config, params, nav, phase, guidance, land, out, events, machine_events,
-termination=None, inputs=None)``.
+termination=None, inputs=None, attitude=None)``.
 
 - ``run(t_s)``: once the :class:`~fsw.mode.termination.TerminationLatch` is set (flight termination),
   the motors-off zero command on every tick, whatever the phase; the vehicle is landed (event ``touchdown``,
@@ -16,7 +16,8 @@ termination=None, inputs=None)``.
   so the descent does not land on an obstacle below it (PX4's collision prevention in position
   modes). Outside APF_RHO0 of every obstacle the repulsion is zero and the descent is vertical. ``control == "velocity"`` passes it on as a velocity
   command; otherwise the LQR turns it into a thrust (ENU N). While climbing or descending the
-  land detector runs; its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
+  land detector runs (on the 6-DOF vehicle with the ``attitude`` estimate's body rates:
+  :mod:`fsw.guidance.land`); its touchdown in a descent raises the ``touchdown`` event and TOUCHDOWN.
   Writes the :class:`~fsw.ports.ActuatorPort` and the :class:`~fsw.ports.LandPort`. Every run
   stamps its command with the next freshness sequence (``ActuatorCmd.seq``, 1 on the first run):
   the ESCs take a command whose sequence has stopped advancing for a hung flight software. The
@@ -38,7 +39,8 @@ from fsw.guidance.land import LandDetector
 from fsw.interface import ActuatorCmd, FswEvent, VehicleConfig
 from fsw.mode.termination import RestDetector, TerminationLatch
 from fsw.params import ParamStore
-from fsw.ports import ActuatorPort, EventLog, GuidancePort, InputPort, LandPort, MachineEvents, NavPort, PhasePort
+from fsw.ports import (ActuatorPort, AttitudePort, EventLog, GuidancePort, InputPort, LandPort, MachineEvents, NavPort,
+                       PhasePort)
 
 _DESCENDING_DIRECTIVES = (GuidanceDirective.VERTICAL_DESCENT, GuidanceDirective.SAFE_DESCENT)
 
@@ -54,7 +56,7 @@ class Actuate:
     def __init__(self, config: VehicleConfig, params: ParamStore, nav: NavPort, phase: PhasePort,
                  guidance: GuidancePort, land: LandPort, out: ActuatorPort, events: EventLog,
                  machine_events: MachineEvents, termination: TerminationLatch | None = None,
-                 inputs: InputPort | None = None) -> None:
+                 inputs: InputPort | None = None, attitude: AttitudePort | None = None) -> None:
         self.termination = termination if termination is not None else TerminationLatch()
         self.velocity_control = config.control == "velocity"
         # the known obstacle map as arrays: centres K×3 (ENU, m), radii K (m)
@@ -72,6 +74,7 @@ class Actuate:
         self.detector = LandDetector(params)
         self.seq = 0                    # the freshness sequence of the latest command written
         self.inputs = inputs
+        self.attitude = attitude        # the 6-DOF vehicle's estimate: its body rates for the land detector
         self.rest: RestDetector | None = None     # built at the termination
         self.land.landed = self.detector.landed
         self.reconfigure(params)
@@ -132,7 +135,9 @@ class Actuate:
             pushing_down = thrust_z < self.params["LNDMC_THR_FRAC"] * self.hover_thrust_n
         if directive in _DESCENDING_DIRECTIVES or directive is GuidanceDirective.VERTICAL_CLIMB:
             gps_aided = any(source.startswith("gps") for source in sol.aiding)
-            touchdown = self.detector.update(t_s, sol.vel_mps, pushing_up, pushing_down, gps_aided)
+            estimate = self.attitude.estimate if self.attitude is not None else None
+            rates = estimate.rate_rps if estimate is not None else None
+            touchdown = self.detector.update(t_s, sol.vel_mps, pushing_up, pushing_down, gps_aided, rates)
             if touchdown and directive in _DESCENDING_DIRECTIVES:
                 self.events.add(FswEvent(t_s, "touchdown", ""))
                 self.machine_events.push(Event.TOUCHDOWN, "land detector: on the ground")

@@ -34,9 +34,13 @@ ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
   is booked; a fault goes through ``fdir.report`` to the recovery dispatch (given ``fdir`` and
   ``recovery``; without them the check does not run).
 
-Not done here: feeding the innovations' NIS to FDIR (a stuck gyro is caught by the frozen-value
-check in 0.1 s, or by the heartbeat when its counter freezes too; a garbage magnetometer would
-need the heading innovation as a channel).
+- The magnetometer field check (:class:`~fsw.estimation.mag_check.MagFieldCheck`, PX4's EKF2_MAG_CHECK
+  strength and inclination tests): every fresh frame of every enabled magnetometer is booked against
+  the tick's estimated world up, after the filter's step; a fault goes to FDIR as the gyro check's does.
+
+Not done here: feeding the innovations' NIS to FDIR's Kalman detector. They are not χ² in flight
+(fsw/estimation/mag_check.py has the measurement); a stuck gyro is caught by the frozen-value check
+in 0.1 s or the heartbeat, a garbage or biased magnetometer by the field check, a lost one by its heartbeat.
 """
 from __future__ import annotations
 
@@ -46,10 +50,12 @@ from typing import Mapping, Protocol
 
 from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig
 from fsw.estimation.gyro_check import GyroFreezeCheck
+from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
 from fsw.fdir.manager import FdirManager, FdirReport
 from fsw.interface import ImuSample, MagSample
 from fsw.paramdef import ParamDef
 from fsw.ports import AttitudePort, InputPort, NavPort
+from fsw.quaternion import world_z_in_body
 
 
 class ReportSink(Protocol):
@@ -98,6 +104,8 @@ class EstimateAttitude:
         self.recovery = recovery
         self.gyro_check = GyroFreezeCheck()
         self._check_counter: dict[int, int] = {}
+        self.mag_check = MagFieldCheck(MagCheckConfig.from_params(params))
+        self._mag_check_counter: dict[int, int] = {}
         self._disabled_mag: set[int] = set()
 
     def enable(self, source: str, enabled: bool) -> None:
@@ -121,6 +129,8 @@ class EstimateAttitude:
         mag = self._fresh_mag(frames.mag)
         self.out.estimate = self.estimator.step(imu.gyro_rps, imu.accel_mps2,
                                                 None if mag is None else mag.field_gauss, self.accel_enu_mps2)
+        if self.fdir is not None and self.recovery is not None:
+            self._check_mags(t_s, frames.mag)
 
     def _update_acceleration(self, t_s: float) -> None:
         """The low-passed difference of the (last tick's) navigation velocity, while GPS-aided."""
@@ -167,6 +177,20 @@ class EstimateAttitude:
                 continue
             self._check_counter[s.instance] = s.counter
             fault = self.gyro_check.book(t_s, s)
+            if fault is not None:
+                self.recovery.handle(t_s, self.fdir.report(fault))
+
+    def _check_mags(self, t_s: float, samples: tuple[MagSample, ...]) -> None:
+        """Book every fresh, finite frame of every enabled magnetometer with the field check, against the
+        estimate's world up; its faults to FDIR."""
+        up = world_z_in_body(self.out.estimate.q)
+        for s in samples:
+            if s.instance in self._disabled_mag or self._mag_check_counter.get(s.instance) == s.counter:
+                continue
+            self._mag_check_counter[s.instance] = s.counter
+            if not _finite(s.field_gauss):
+                continue
+            fault = self.mag_check.book(t_s, s, up)
             if fault is not None:
                 self.recovery.handle(t_s, self.fdir.report(fault))
 

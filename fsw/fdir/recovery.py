@@ -41,7 +41,8 @@ heartbeat  any               radio    neighbour silent             NONE (formati
 any        any               gps      heartbeat or NIS             FAILOVER, ISOLATE, EMERGENCY
 any        any               imu      heartbeat, NIS or range      FAILOVER, ISOLATE, EMERGENCY
 any        any               baro     heartbeat or NIS             FAILOVER, ISOLATE (GPS altitude)
-any        any               mag      heartbeat (silent or stuck)  FAILOVER, ISOLATE (gyro heading)
+any        any               mag      heartbeat (silent or stuck), FAILOVER, ISOLATE (gyro heading)
+                                      field check (garbage, wrong)
 any        any               battery  battery monitor silent       FAILOVER, RTL (charge unknown)
 any        any               any      anything else                EMERGENCY
 =========  ================  =======  ==========================  ==================================

@@ -11,8 +11,11 @@ Interface:
   ACCEPTED or DENIED with the reason), its events become STATUSTEXTs (every transition and
   fault), and the streams due at ``t_s`` go out from its telemetry (the 6-DOF vehicle's attitude,
   body rates and motor outputs included).
-- ``take_failure_requests() -> tuple[FailureRequest, ...]``: INJECT_FAILURE requests accepted
-  since the last call, for the simulator host (the flight software owns no sensors to break).
+- ``take_failure_requests() -> tuple[FailureRequest, ...]``: INJECT_FAILURE requests received
+  since the last call, for the simulator host (the flight software owns no sensors to break);
+  ``answer_failures(answers)``: the host's :class:`~fsw.interface.FailureAnswer` s, which ack them
+  (ACCEPTED, or UNSUPPORTED with the host's reason: e.g. a motor failure on the point mass, which has
+  no motors). A request the MAVLink enums do not define is UNSUPPORTED at once.
 - ``start_keepalive()`` / ``close()``: a daemon thread that sends a HEARTBEAT whenever none went
   out for 0.5 wall seconds, so a ground station keeps the link while a tick runs late or the
   simulation is paused. Every endpoint call holds one lock, so the thread and the tick never
@@ -30,8 +33,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import Command, FailureRequest, FswOutputs, Telemetry
-from fsw.mavlink.endpoint import (RESULT_ACCEPTED, RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING,
+from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, Telemetry
+from fsw.mavlink.endpoint import (RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING,
                                   MavlinkEndpoint, Tap, Vec3, VehicleSnapshot)
 from fsw.params import ParamStore
 
@@ -58,6 +61,7 @@ class MavlinkBridge:
         self._next_seq = 1_000_000 * (vehicle_id + 1)   # apart from any scripted command's seq
         self._gcs_heartbeats = 0
         self._failures: list[FailureRequest] = []
+        self._failure_names: dict[int, str] = {}     # ticket -> what was asked for, for the STATUSTEXT
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.endpoint = MavlinkEndpoint(vehicle_id, self, *origin_lla, gcs_host=gcs_host, gcs_port=gcs_port,
@@ -88,6 +92,19 @@ class MavlinkBridge:
         with self._lock:
             requests, self._failures = tuple(self._failures), []
         return requests
+
+    def answer_failures(self, answers: tuple[FailureAnswer, ...]) -> None:
+        """Ack the INJECT_FAILURE commands the simulator host has answered (PX4's words on acceptance)."""
+        if not answers:
+            return
+        with self._lock:
+            for answer in answers:
+                what = self._failure_names.pop(answer.ticket, None)
+                if what is None:
+                    continue
+                text = ((SEV_INFO, f"Failure injected: {what}") if answer.accepted else
+                        (SEV_WARNING, f"Failure injection unsupported: {what}: {answer.reason}"))
+                self.endpoint.resolve(answer.ticket, answer.accepted, answer.reason, RESULT_UNSUPPORTED, text)
 
     # ---- wall-clock keepalive --------------------------------------------------------------------
     def start_keepalive(self, clock: Callable[[], float] = time.monotonic) -> None:
@@ -156,12 +173,16 @@ class MavlinkBridge:
         self._next_seq += 1
         self._queued.append(Command("set_current", self._next_seq, index=waypoint))
 
-    def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]:
+    def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str] | int:
+        """UNSUPPORTED at once for ids the MAVLink enums lack; else a ticket, answered by the host."""
         if unit not in _UNITS or type not in _TYPES or instance < 0:
             return RESULT_UNSUPPORTED, f"failure unit {unit} type {type} instance {instance} is not defined"
-        self._failures.append(FailureRequest(unit, type, instance, self._t_s))
+        self._next_seq += 1
+        ticket = self._next_seq
+        self._failures.append(FailureRequest(unit, type, instance, self._t_s, ticket))
         which = "all instances" if instance == 0 else f"instance {instance}"
-        return RESULT_ACCEPTED, f"Failure injected: {_UNITS[unit][13:]} {_TYPES[type][13:]} ({which})"
+        self._failure_names[ticket] = f"{_UNITS[unit][13:]} {_TYPES[type][13:]} ({which})"
+        return ticket
 
     def gcs_heartbeat(self) -> None:
         self._gcs_heartbeats += 1

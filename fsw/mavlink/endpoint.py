@@ -169,7 +169,8 @@ class VehiclePort(Protocol):
 
     def set_current(self, waypoint: int) -> None: ...
 
-    def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str]: ...
+    def inject_failure(self, unit: int, type: int, instance: int) -> tuple[int, str] | int:
+        """(MAV_RESULT, reason) at once, or a ticket: the answer comes later, through ``resolve``."""
 
     def gcs_heartbeat(self) -> None: ...
 
@@ -320,15 +321,19 @@ class MavlinkEndpoint:
         self._reached_sent = set()
         self._last_mission_seq = None
 
-    def resolve(self, ticket: int, accepted: bool, reason: str) -> None:
-        """Ack a command the port deferred (ACCEPTED, or DENIED with a STATUSTEXT naming why)."""
+    def resolve(self, ticket: int, accepted: bool, reason: str, refused_result: int = RESULT_DENIED,
+                text: tuple[int, str] | None = None) -> None:
+        """Ack a command the port deferred: ACCEPTED, or ``refused_result`` (DENIED unless given) with a
+        STATUSTEXT naming why; ``text`` (severity, text), when given, is the STATUSTEXT instead."""
         pending = self._pending_acks.pop(ticket, None)
         if pending is None:
             return
         command, sys_id, comp_id, name = pending
-        if not accepted:
+        if text is not None:
+            self._pending_texts.append(text)
+        elif not accepted:
             self._pending_texts.append((SEV_CRITICAL, f"{name} denied: {reason}" if reason else f"{name} denied"))
-        self._mav.command_ack_send(command, RESULT_ACCEPTED if accepted else RESULT_DENIED, 0, 0, sys_id, comp_id)
+        self._mav.command_ack_send(command, RESULT_ACCEPTED if accepted else refused_result, 0, 0, sys_id, comp_id)
         self._flush_texts()
 
     def keepalive(self, wall_s: float) -> bool:
@@ -750,13 +755,16 @@ class MavlinkEndpoint:
         stream.next_due_s = self._now_s
         return RESULT_ACCEPTED, None
 
-    def _cmd_inject_failure(self, p: tuple[float, ...]) -> tuple[int, None]:
+    def _cmd_inject_failure(self, p: tuple[float, ...]) -> tuple[Any, None]:
         if not all(map(math.isfinite, p[:3])):
             return RESULT_DENIED, None
         if self._param("SYS_FAILURE_EN", 0.0) < 0.5:
             self._pending_texts.append((SEV_WARNING, "Failure injection disabled (SYS_FAILURE_EN = 0)"))
             return RESULT_DENIED, None
-        result, reason = self.port.inject_failure(round(p[0]), round(p[1]), round(p[2]))
+        answer = self.port.inject_failure(round(p[0]), round(p[1]), round(p[2]))
+        if isinstance(answer, int) and not isinstance(answer, bool):
+            return _Deferred(answer, "Failure injection"), None     # the simulator host answers
+        result, reason = answer
         if reason:
             self._pending_texts.append((SEV_INFO if result == RESULT_ACCEPTED else SEV_WARNING, reason))
         return int(result), None

@@ -25,7 +25,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from fsw.interface import Command, FailureRequest, FswOutputs, NeighborMsg, SensorFrames
+from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, NeighborMsg, SensorFrames
 
 Hangs = tuple[tuple[float, bool], ...]      # (rate_hz, hung) per rate-group hang due this tick
 
@@ -33,12 +33,17 @@ Hangs = tuple[tuple[float, bool], ...]      # (rate_hz, hung) per rate-group han
 @dataclass(frozen=True, slots=True)
 class TickInputs:
     """One tick's inputs, per vehicle in order: the sensor frames (filtered by its fault injector),
-    the radio frames delivered, the operator's commands and the rate-group hangs due."""
+    the radio frames delivered, the operator's commands, the rate-group hangs due, and the answers
+    to the INJECT_FAILURE requests of the last tick (empty: none, or a run without MAVLink)."""
 
     frames: Sequence[SensorFrames]
     radio_rx: Sequence[tuple[NeighborMsg, ...]]
     commands: Sequence[tuple[Command, ...]]
     hangs: Sequence[Hangs]
+    failure_answers: Sequence[tuple[FailureAnswer, ...]] = ()
+
+    def answers_for(self, i: int) -> tuple[FailureAnswer, ...]:
+        return tuple(self.failure_answers[i]) if self.failure_answers else ()
 
 
 @dataclass(slots=True)

@@ -43,7 +43,7 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from fsw.interface import (Command, Corridor, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
+from fsw.interface import (Command, Corridor, FailureAnswer, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
                            SensorFrames, SphereObstacle, Telemetry, VehicleConfig)
 from fsw.launch import BASE_RATE_HZ
 from fsw.params import ParamStore
@@ -237,6 +237,8 @@ class World:
         self.record.faults_injected = [d for inj in self.injectors for d in inj.injected]
         self.k = 0
         self.radio_rx: list[tuple[NeighborMsg, ...]] = [() for _ in ids]
+        # the answers to the INJECT_FAILURE requests of the last tick, handed over with the next tick's inputs
+        self.failure_answers: list[list[FailureAnswer]] = [[] for _ in ids]
         self.command = np.zeros((len(ids), layout.size))       # the actuator commands held
         self.escs = [Esc(dt_s=self.dt_s) for _ in ids]
         self.wind_now = self.wind.step()
@@ -304,6 +306,11 @@ class World:
     def tick_inputs(self, sensed: Sensed) -> TickInputs:
         """What the flight software is handed this tick: the sensed frames, commands and hangs, and
         the radio frames delivered."""
+        answers = self.failure_answers
+        if any(answers):
+            self.failure_answers = [[] for _ in answers]
+            return TickInputs(sensed.frames, self.radio_rx, sensed.commands, sensed.hangs,
+                              [tuple(a) for a in answers])
         return TickInputs(sensed.frames, self.radio_rx, sensed.commands, sensed.hangs)
 
     def take(self, t: float, answer: FleetTick) -> None:
@@ -429,7 +436,9 @@ class World:
         data = {"unit": request.unit, "type": request.type, "instance": request.instance}
         if isinstance(spec, Px4Unsupported):
             record.event(t, vid, "harness", "failure_refused", spec.reason, data)
+            self.failure_answers[i].append(FailureAnswer(request.ticket, False, spec.reason))
             return
+        self.failure_answers[i].append(FailureAnswer(request.ticket, True))
         self.injectors[i].add(spec)
         record.faults_injected.append(spec.to_dict())
         record.event(t, vid, "harness", "failure_requested", f"{spec.unit}:{spec.type}:{spec.instance}", data)
