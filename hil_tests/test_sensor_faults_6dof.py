@@ -20,10 +20,12 @@ and a biased magnetometer, and a frozen gyro with a live counter, at seed 1 (see
   rule isolates it: the mission is flown on the gyro's heading.
 - ``mag:garbage:1@30`` (each axis uniform over ±4 gauss) and ``mag:wrong:1@30`` (+0.2 gauss on every
   axis, a hard-iron disturbance of 40 % of the field): the frames keep coming, so the heartbeat cannot
-  see them; the field check (fsw/estimation/mag_check.py, PX4's strength and inclination tests) raises
-  MAG_STRENGTH or MAG_INCLINATION at the fifth bad frame, and the mag rule isolates the magnetometer.
-  Bound: five 50 Hz frames, the first at most one period after the injection, seen at once (the check
-  runs in the 100 Hz attitude step): 0.10 s. Seed 1 in make test, 2 and 3 in the campaign tier.
+  see them. Two detectors look: the heading test (fsw/estimation/attitude.py, NIS_MAG_HDG: a garbage or
+  40 %-biased field is tens of standard deviations off in heading, so its first test after the injection
+  fails, one in five frames, 0.10 s at most) and the field check (fsw/estimation/mag_check.py, PX4's strength
+  and inclination tests: MAG_STRENGTH or MAG_INCLINATION at the fifth bad frame, 0.10 s at most); whichever
+  fires first, the mag rule isolates the magnetometer and the other stops looking (measured at seed 1: the
+  heading test, 0.04 s after). Seed 1 in make test, 2 and 3 in the campaign tier.
 
 Latency bound, both: the heartbeat timeout is the period plus the jitter allowance max(1.5 periods,
 50 ms) — 0.06 s for the 100 Hz IMU, 0.07 s for the 50 Hz magnetometer — counted from the last fresh
@@ -142,14 +144,17 @@ def test_a_lost_magnetometer_is_isolated_and_the_mission_flown_on_gyro_heading(f
 
 @pytest.mark.parametrize("case", sorted(FIELD_CASES))
 @pytest.mark.parametrize("seed", [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]])
-def test_a_garbage_or_biased_magnetometer_is_caught_by_the_field_check_and_isolated(flights, case, seed):
-    """mag:garbage raises MAG_STRENGTH, mag:wrong MAG_INCLINATION, on mag1 within 0.10 s, the one fault of
-    the flight; the mag rule's ISOLATE and nothing else; the mission is flown on the gyro's heading and the
-    quad lands softly near home."""
+def test_a_garbage_or_biased_magnetometer_is_caught_within_its_bound_and_isolated(flights, case, seed):
+    """mag:garbage and mag:wrong: one fault, on mag1, from the heading test (NIS_MAG_HDG) or the field check
+    (MAG_STRENGTH for garbage, MAG_INCLINATION for the bias), within 0.10 s; the mag rule's ISOLATE and nothing
+    else (the isolation stops both tests); the mission is flown on the gyro's heading and the quad lands softly
+    near home."""
     r = flights[(case, seed)]
-    assert [(f["detector"], f["fault_id"], f["source"]) for f in r["faults"]] == [("kalman", FIELD_CASES[case], "mag1")]
-    assert FAULT_AT_S < r["faults"][0]["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["field"] + 1e-9
-    assert r["recoveries"] == [{"action": "isolate", "target": "mag", "fault_id": FIELD_CASES[case]}]
+    (fault,) = r["faults"]
+    assert (fault["detector"], fault["source"]) == ("kalman", "mag1")
+    assert fault["fault_id"] in ("NIS_MAG_HDG", FIELD_CASES[case])
+    assert FAULT_AT_S < fault["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["field"] + 1e-9
+    assert r["recoveries"] == [{"action": "isolate", "target": "mag", "fault_id": fault["fault_id"]}]
     assert r["waypoints"] == (4, 4) and r["final"] == "IDLE" and "EMERGENCY" not in r["states"]
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
 

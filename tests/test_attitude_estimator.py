@@ -164,6 +164,69 @@ def test_a_stuck_gyro_shows_in_the_innovations():
     assert fired is not None and 20.0 <= fired <= 21.0
 
 
+def _heading_test_run(seed: int, seconds: float, hard_iron_gauss=(0.0, 0.0, 0.0),
+                      field_turn_after_s: float | None = None, field_turn_rad: float = 0.0):
+    """The slowly rotating vehicle of ``_noisy_run`` with a body-fixed hard-iron offset, and optionally the
+    field turned about world up (same strength and dip) from ``field_turn_after_s``: the estimates."""
+    rng = np.random.default_rng(seed)
+    sigma_f = CONFIG.acc_noise_density / math.sqrt(DT)
+    sigma_g = CONFIG.gyro_noise_density / math.sqrt(DT)
+    sigma_m = CONFIG.mag_noise_rel * FIELD
+    w = (0.05, -0.03, 0.1)
+    step = quat.from_rotation_vector(*(c * DT for c in w))
+    turned = quat.from_axis_angle((0.0, 0.0, 1.0), field_turn_rad)
+    q, est, outs = Q_TRUE, AttitudeEstimator(NOISE_CONFIG, Q_TRUE), []
+    for k in range(round(seconds / DT)):
+        q = quat.normalize(quat.mul(q, step))
+        n = rng.normal(size=9)
+        gyro = tuple(w[i] + sigma_g * n[i] for i in range(3))
+        f = tuple(a + sigma_f * n[3 + i] for i, a in enumerate(_accel(q)))
+        field_q = quat.mul(quat.conj(turned), q) if field_turn_after_s is not None and k * DT >= field_turn_after_s else q
+        m = tuple(b + h + sigma_m * n[6 + i] for i, (b, h) in enumerate(zip(_mag(field_q), hard_iron_gauss)))
+        outs.append(est.step(gyro, f, m))
+    return outs
+
+
+def _heading_test_fault_time(outs) -> float | None:
+    """The heading tests at 10 Hz (one in five 100 Hz frames here, as FDIR takes one in five 50 Hz
+    magnetometer frames: HEADING_TEST_EVERY) through the KalmanDetector: the first fault's time, or None."""
+    detector = KalmanDetector(KalmanConfig())
+    for k, o in enumerate(outs):
+        if k % 10 == 0 and detector.update("mag1:hdg", k * DT, o.heading_test.nis, o.heading_test.dof) is not None:
+            return k * DT
+    return None
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_heading_test_holds_a_calibrated_hard_iron_residual(seed):
+    """With the simulated magnetometer's calibrated hard-iron residual (0.005 gauss per axis, fixed in the body,
+    on a 0.48 gauss field) on a vehicle turning at 0.1 rad/s, the heading test's NIS averages below 1 (the
+    ATT_HDG_INN_SD floor covers the offset as it turns with the body) and the KalmanDetector raises nothing in
+    two minutes."""
+    outs = _heading_test_run(seed, 120.0, hard_iron_gauss=(0.005, -0.005, 0.005))[1000:]
+    nis = np.array([o.heading_test.nis for o in outs])
+    assert 0.1 < nis.mean() < 1.0
+    assert _heading_test_fault_time(outs) is None
+
+
+def test_a_turned_field_fails_the_heading_test_and_passes_the_field_check():
+    """The field turned 15° about world up at 20 s (a disturbance that keeps its strength and dip): the
+    field check (strength, inclination) passes every frame, and the heading test fires within 2 s (the
+    20-sample window at 10 Hz; a 15° step, ten standard deviations, fires on its first test), before the
+    filter has followed the magnetometer round."""
+    from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
+
+    outs = _heading_test_run(3, 30.0, field_turn_after_s=20.0, field_turn_rad=math.radians(15.0))
+    fired = _heading_test_fault_time(outs)
+    assert fired is not None and 20.0 <= fired <= 22.0
+    check = MagFieldCheck(MagCheckConfig(strength_gauss=FIELD, inclination_rad=CONFIG.mag_incl_rad))
+    rng_q = Q_TRUE
+    for k in range(3000):
+        field_q = quat.mul(quat.conj(quat.from_axis_angle((0.0, 0.0, 1.0), math.radians(15.0))), rng_q)
+        assert check.failure(_mag(field_q), quat.world_z_in_body(rng_q)) is None
+        rng_q = quat.normalize(quat.mul(rng_q, quat.from_rotation_vector(5e-4, -3e-4, 1e-3)))
+
+
 def test_rotation_into_enu_for_the_navigation_filter():
     """The estimate's body-to-ENU rotation turns the accelerometer's specific force at rest into
     (0, 0, g), and its matrix is orthonormal and agrees with rotating vectors one by one."""

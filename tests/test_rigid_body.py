@@ -227,6 +227,31 @@ def test_drop_from_one_metre_lands_at_free_fall_speed_and_rests():
     assert plant.specific_force_body()[0] == pytest.approx([0.0, 0.0, GRAVITY_MPS2], abs=1e-12)
 
 
+def test_the_gyro_sees_the_settle_of_a_tilted_touchdown_once():
+    """Dropped from 0.1 m rolled 5° and yawed 40°, the vehicle is levelled at touchdown (the legs settle) with
+    its ω zeroed; the IMU's body rate on that tick, times the tick, is the rotation from the attitude the step
+    began with to the level one (5° about body x, back to level: −5°·x̂ in body, here exactly since the roll
+    was about body x), so a strapdown integration of the gyro ends level; on the next tick it reads zero."""
+    tilted = np.array(_axis_angle_quat([0.0, 0.0, 1.0], 0.7))
+    roll = np.array(_axis_angle_quat([1.0, 0.0, 0.0], math.radians(5.0)))
+    w0, v0, w1, v1 = tilted[0], tilted[1:], roll[0], roll[1:]
+    q0 = [w0 * w1 - v0 @ v1, *(w0 * v1 + w1 * v0 + np.cross(v0, v1))]      # yaw, then roll about body x
+    p = dataclasses.replace(QuadParams(), drag_nspm=0.0)
+    plant = RigidBodyPlant([[0.0, 0.0, 0.1]], [[0.0, 0.0, 0.0]], p, quat0=[q0])
+    command, wind = _stopped()
+    for _ in range(200):
+        before = plant.quat[0].copy()
+        report = plant.step(DT_S, command, wind)
+        rates = plant.imu_truth(DT_S).body_rate_rps[0]
+        if report.touchdown.any():
+            break
+    assert not report.crashed[0] and plant.quat[0] == pytest.approx(tilted, abs=1e-12)
+    assert before == pytest.approx(q0, abs=1e-9)          # no torque in the fall: the attitude held
+    assert rates * DT_S == pytest.approx([-math.radians(5.0), 0.0, 0.0], abs=1e-9)
+    plant.step(DT_S, command, wind)
+    assert not plant.imu_truth(DT_S).body_rate_rps.any()
+
+
 def test_touchdown_too_fast_or_too_tilted_is_a_crash():
     """A touchdown faster than crash_speed_mps (here from 2 m: 6.3 m/s) or tilted beyond
     crash_tilt_deg (here 70° from 0.3 m) is reported as a crash; the wreck stays where it lies."""

@@ -269,8 +269,8 @@ def test_the_field_check_takes_its_reference_and_tolerances_from_the_parameter_t
 
 
 def test_the_attitude_component_reports_a_garbage_magnetometer_and_fdir_isolates_it():
-    """Through EstimateAttitude and a real FdirManager: mag1's field turns to 1.5 gauss at frame 100; one
-    report, MAG_STRENGTH on mag1 at its fifth bad frame, answered by the mag rule (no other magnetometer):
+    """Through EstimateAttitude and a real FdirManager: mag1's field turns to 1.5 gauss at frame 100; the first
+    report is MAG_STRENGTH on mag1 at its fifth bad frame, answered by the mag rule (no other magnetometer):
     ISOLATE mag."""
     comp, inputs, reports = _component(ParamStore())
     for k in range(200):
@@ -280,6 +280,9 @@ def test_the_attitude_component_reports_a_garbage_magnetometer_and_fdir_isolates
         inputs.latest = FswInputs(k * DT_S, sensors=frames)
         comp.run(k * DT_S)
     decisions = [d for r in reports.reports for d in r.decisions]
-    assert [(d.fault.fault_id, d.fault.source) for d in decisions] == [(MAG_STRENGTH_FAULT_ID, "mag1")]
+    assert (decisions[0].fault.fault_id, decisions[0].fault.source) == (MAG_STRENGTH_FAULT_ID, "mag1")
     assert decisions[0].fault.t_s == pytest.approx((100 + MAG_CHECK_SAMPLES - 1) * DT_S)
     assert decisions[0].actions == (RecoveryAction(ActionKind.ISOLATE, "mag"),)
+    # This sink records and does not isolate, so the garbage goes on being fused: the heading test fails too,
+    # later, and is the only other fault (on the flight, the isolation stops both).
+    assert [(d.fault.fault_id, d.fault.source) for d in decisions[1:]] == [("NIS_MAG_HDG", "mag1")]

@@ -52,6 +52,26 @@ accelerations and magnetic disturbances are outside this model and show as a rai
 FDIR should take the NIS only of innovations that were fused (``fused``): a refused accelerometer
 frame is one the gate judged to be a manoeuvre, not noise.
 
+Heading test (``AttitudeEstimate.heading_test``, what FDIR's Kalman detector takes). The innovations above
+are what the filter corrects with, and they are not χ² in flight: the accelerometer's direction carries
+the GPS-aided acceleration compensation's error (a difference of the navigation velocity, which steps at
+each 10 Hz GPS fusion), and the heading innovation inherits it through the measured up (measured on
+mission_6dof seeds 1–3: mean NIS 25–160 per degree of freedom in 5-s bins). The heading test is the same
+heading comparison with the *predicted* up (the propagated q̂, which has seen the gyro up to now and the
+other sensors only up to the last tick): its error is the prediction's heading error, the prediction's
+tilt error times the field's vertical-to-horizontal ratio, the field's noise, and the magnetometer's
+calibration residual, which no white-noise model has (a hard-iron offset fixed in the body, turning with
+the heading: the simulated σ_b 0.005 gauss over the 0.2155 gauss horizontal field is 0.023 rad), so
+
+    S_test = σ_mag²·|m|²/|m_h|² + P_heading + P_tilt·(|m|²/|m_h|² − 1) + ATT_HDG_INN_SD²
+
+with the covariances of the prediction (before this tick's corrections). The test pauses while the
+body turns faster than ``HEADING_TEST_MAX_RATE_RPS`` (1 rad/s), where that model does not hold. Measured on mission_6dof at
+10 Hz (one test in five magnetometer frames), the mean NIS before touchdown is 1.0–1.1 with a 0.015 rad
+floor and 0.5–0.6 with the default 0.025 rad; over seeds 1–20 the largest windowed sum is 0.68 of the
+detector's threshold (seed 16, in the take-off's first seconds), beside 0.52–0.66 on the navigation
+channels. The accelerometer's tilt has no such test: its direction is only known to the compensation's error.
+
 Initial state: given (``q0`` with its 1-σ tilt and heading errors), or, by default, from the
 first accelerometer and magnetometer frames (TRIAD: up from f, east from m × up).
 
@@ -73,6 +93,12 @@ from fsw.paramdef import ParamDef
 from fsw.quaternion import Quat, Vec3
 
 
+# The heading test pauses while the body turns faster than this (rad/s, about 57°/s): its error model is the
+# filter's linear small-error dynamics with white gyro noise, while a fast, changing rotation adds the
+# strapdown integration's own error (the rate is held over each tick: ½·|ω̇|·dt² a tick; measured on a quad
+# wobbling at 250°/s on a half-thrust propeller, a 6° heading prediction error with a healthy magnetometer).
+HEADING_TEST_MAX_RATE_RPS = 1.0
+
 _PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_W_ACC", 0.4, "1/s", 0.0, 1.0, "Complementary filter accelerometer weight (PX4)"),
     ParamDef("ATT_W_MAG", 0.4, "1/s", 0.0, 1.0, "Complementary filter magnetometer heading weight (PX4)"),
@@ -90,6 +116,8 @@ _PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_BIAS_GATE", 10.0, "deg", 0.1, 90.0,
              "Tilt or heading innovation beyond which the gyro bias is not learnt"),
     ParamDef("ATT_BIAS_SD0", 0.003, "rad/s", 0.0, 1.0, "Initial 1-sigma of the gyro bias, per axis"),
+    ParamDef("ATT_HDG_INN_SD", 0.025, "rad", 0.0, 1.0,
+             "Heading test: 1-sigma of the magnetometer's calibration residual (hard iron over the horizontal field)"),
 )
 # The estimator takes its settings when it is built (its error covariances and the gate check are
 # derived from them then), as the navigator does: each is launch-only (PX4's reboot_required).
@@ -112,6 +140,7 @@ class AttitudeEstimatorConfig:
     acc_gate_mps2: float = 2.0
     bias_gate_rad: float = math.radians(10.0)
     bias_sd0_rps: float = 0.003
+    heading_test_floor_rad: float = 0.025
     dt_s: float = 0.01
 
     @classmethod
@@ -124,7 +153,8 @@ class AttitudeEstimatorConfig:
                    gyro_noise_density=float(params["ATT_GYR_NOISE"]),
                    mag_noise_rel=float(params["ATT_MAG_NOISE"]), acc_gate_mps2=float(params["ATT_ACC_GATE"]),
                    bias_gate_rad=math.radians(float(params["ATT_BIAS_GATE"])),
-                   bias_sd0_rps=float(params["ATT_BIAS_SD0"]), dt_s=dt_s)
+                   bias_sd0_rps=float(params["ATT_BIAS_SD0"]),
+                   heading_test_floor_rad=float(params["ATT_HDG_INN_SD"]), dt_s=dt_s)
 
     @property
     def mag_field_enu(self) -> Vec3:
@@ -175,7 +205,9 @@ class HeadingInnovation:
 class AttitudeEstimate:
     """``q``: attitude (FLU → ENU); ``rate_rps``: bias-corrected body rates (FLU); ``gyro_bias_rps``;
     ``tilt_sd_rad``/``heading_sd_rad``: 1-σ of the estimate's tilt (per axis) and heading errors;
-    ``accel``/``mag``: this tick's innovations (None when the sensor gave no frame)."""
+    ``accel``/``mag``: this tick's innovations (None when the sensor gave no frame); ``heading_test``:
+    the magnetometer's heading against the prediction, tilt-compensated with the *predicted* up, for
+    FDIR (module docstring, "Heading test"; None without a usable magnetometer frame)."""
 
     q: Quat
     rate_rps: Vec3
@@ -184,6 +216,7 @@ class AttitudeEstimate:
     heading_sd_rad: float
     accel: AccelInnovation | None
     mag: HeadingInnovation | None
+    heading_test: HeadingInnovation | None = None
 
     @property
     def rotation_body_to_enu(self) -> tuple[Vec3, Vec3, Vec3]:
@@ -261,6 +294,8 @@ class AttitudeEstimator:
             q = self._q
         else:
             q = quat.mul(self._q, quat.from_rotation_vector(rate[0] * dt, rate[1] * dt, rate[2] * dt))
+        spinning = rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2] > HEADING_TEST_MAX_RATE_RPS ** 2
+        test = None if mag is None or spinning else self._heading_test(q, mag)   # before the covariances move on
         acc = self._accel_innovation(q, accel_mps2, accel_enu_mps2)
         hdg = None
         if mag is None:
@@ -285,7 +320,7 @@ class AttitudeEstimator:
                 (hdg is None or abs(hdg.residual_rad) <= c.bias_gate_rad):
             self._update_bias(cx, cy, cz)
         return AttitudeEstimate(q, rate, tuple(self._bias), math.sqrt(self._tilt.ee),
-                                math.sqrt(self._heading.ee), acc, hdg)
+                                math.sqrt(self._heading.ee), acc, hdg, test)
 
     # ------------------------------------------------------------------ innovations
 
@@ -342,6 +377,27 @@ class AttitudeEstimator:
         noise_var = rel * rel * ratio2 + acc_var * (ratio2 - 1.0)
         variance = noise_var + self._heading.ee
         self._heading.propagate(self.config.w_mag, noise_var)
+        return HeadingInnovation(residual, variance)
+
+    def _heading_test(self, q: Quat, mag: Vec3) -> HeadingInnovation | None:
+        """The heading test for FDIR (module docstring): the magnetic east m × up with the *predicted* up,
+        rotated into ENU with q̂, against the reference east; its variance the field's noise, the predicted
+        heading's and tilt's (the tilt error turns the field's vertical part into heading) and the
+        calibration floor. None for a zero or (nearly) vertical field."""
+        up = quat.world_z_in_body(q)
+        mx, my, mz = mag
+        ex, ey, ez = my * up[2] - mz * up[1], mz * up[0] - mx * up[2], mx * up[1] - my * up[0]
+        total = math.sqrt(mx * mx + my * my + mz * mz)
+        horizontal = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if total == 0.0 or horizontal < 0.05 * total:
+            return None
+        wx, wy, _ = quat.rotate(q, (ex, ey, ez))
+        rx, ry = self._mag_east
+        residual = math.atan2(wx * ry - wy * rx, wx * rx + wy * ry)
+        ratio2 = (total * total) / (horizontal * horizontal)
+        c = self.config
+        variance = (c.mag_noise_rel * c.mag_noise_rel * ratio2 + self._heading.ee + self._tilt.ee * (ratio2 - 1.0)
+                    + c.heading_test_floor_rad * c.heading_test_floor_rad)
         return HeadingInnovation(residual, variance)
 
     def _update_bias(self, cx: float, cy: float, cz: float) -> None:

@@ -38,9 +38,13 @@ ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
   strength and inclination tests): every fresh frame of every enabled magnetometer is booked against
   the tick's estimated world up, after the filter's step; a fault goes to FDIR as the gyro check's does.
 
-Not done here: feeding the innovations' NIS to FDIR's Kalman detector. They are not χ² in flight
-(fsw/estimation/mag_check.py has the measurement); a stuck gyro is caught by the frozen-value check
-in 0.1 s or the heartbeat, a garbage or biased magnetometer by the field check, a lost one by its heartbeat.
+- The heading test (:mod:`fsw.estimation.attitude`, "Heading test"): every ``HEADING_TEST_EVERY``-th test
+  of an enabled magnetometer (10 Hz) goes to FDIR's Kalman detector as channel ``mag<i>:hdg`` (1 dof;
+  NIS_MAG_HDG on mag<i>, the mag rule). It catches what leaves the field's size and dip alone but turns
+  its heading: a heading disturbance, and a gyro yaw bias beyond ATT_BIAS_MAX, which holds a heading
+  error of (bias − ATT_BIAS_MAX)/ATT_W_MAG against the magnetometer. The filter's own accelerometer and
+  heading innovations are not fed: they carry the acceleration compensation's error and are not χ² in
+  flight (the module docstring of :mod:`fsw.estimation.attitude`).
 """
 from __future__ import annotations
 
@@ -48,7 +52,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Protocol
 
-from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig
+from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig, HeadingInnovation
 from fsw.estimation.gyro_check import GyroFreezeCheck
 from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
 from fsw.fdir.manager import FdirManager, FdirReport
@@ -56,6 +60,12 @@ from fsw.interface import ImuSample, MagSample
 from fsw.paramdef import ParamDef
 from fsw.ports import AttitudePort, InputPort, NavPort
 from fsw.quaternion import world_z_in_body
+
+
+# One heading test in five to FDIR: 10 Hz from the 50 Hz magnetometer. Successive tests share the
+# prediction's slowly varying error (the filter's time constant is 2.5 s), so the 50 Hz series is far
+# from independent; at 10 Hz the detector's 20-sample window spans 2 s, as the GPS channels' does.
+HEADING_TEST_EVERY = 5
 
 
 class ReportSink(Protocol):
@@ -106,6 +116,7 @@ class EstimateAttitude:
         self._check_counter: dict[int, int] = {}
         self.mag_check = MagFieldCheck(MagCheckConfig.from_params(params))
         self._mag_check_counter: dict[int, int] = {}
+        self._heading_tests: dict[int, int] = {}     # per magnetometer instance: heading tests so far
         self._disabled_mag: set[int] = set()
 
     def enable(self, source: str, enabled: bool) -> None:
@@ -131,6 +142,8 @@ class EstimateAttitude:
                                                 None if mag is None else mag.field_gauss, self.accel_enu_mps2)
         if self.fdir is not None and self.recovery is not None:
             self._check_mags(t_s, frames.mag)
+            if mag is not None and self.out.estimate.heading_test is not None:
+                self._test_heading(t_s, mag.instance, self.out.estimate.heading_test)
 
     def _update_acceleration(self, t_s: float) -> None:
         """The low-passed difference of the (last tick's) navigation velocity, while GPS-aided."""
@@ -179,6 +192,14 @@ class EstimateAttitude:
             fault = self.gyro_check.book(t_s, s)
             if fault is not None:
                 self.recovery.handle(t_s, self.fdir.report(fault))
+
+    def _test_heading(self, t_s: float, instance: int, test: HeadingInnovation) -> None:
+        """Every HEADING_TEST_EVERY-th heading test of the magnetometer to the Kalman detector, channel
+        ``mag<i>:hdg`` (1 dof; fault NIS_MAG_HDG on mag<i>)."""
+        n = self._heading_tests.get(instance, 0) + 1
+        self._heading_tests[instance] = n
+        if n % HEADING_TEST_EVERY == 0:
+            self.recovery.handle(t_s, self.fdir.nis(f"mag{instance}:hdg", t_s, test.nis, test.dof))
 
     def _check_mags(self, t_s: float, samples: tuple[MagSample, ...]) -> None:
         """Book every fresh, finite frame of every enabled magnetometer with the field check, against the

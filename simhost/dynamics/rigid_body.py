@@ -57,7 +57,10 @@ that ends it at or below z = 0 (v and ω are zeroed, z set to 0):
 IMU outputs, consistent with the last ``step`` (see :meth:`RigidBodyPlant.specific_force_body`):
 the specific force is the step's mean acceleration Δv/Δt (the point mass's delta-velocity)
 minus gravity, rotated into the body with the end-of-step attitude; the body rates are the
-end-of-step ω.
+end-of-step ω, and, in ``imu_truth``, once after a step in which the ground stopped a vehicle, plus
+that step's rotation (from the attitude it began with to the levelled one) over the tick, so a
+strapdown integration of the gyro follows the legs' settle at a touchdown instead of keeping the
+tilt the vehicle came down with.
 """
 from __future__ import annotations
 
@@ -221,6 +224,10 @@ class RigidBodyPlant:
         self._no_contact = _no_contact_report(n, params)
         self._before = self._x[:, 0:10].copy()  # the pose and velocity the last step began with
         self._last_dt_s = 0.0
+        # The rotation the ground gave the vehicles it stopped (body FLU rotation vector, rad), not yet
+        # read by an IMU: the legs' settle at a touchdown turns the body, and a gyro sees that turn.
+        self._contact_rotation = np.zeros((n, 3))
+        self._contact_rotation_pending = False
         self._cos_crash_tilt = math.cos(math.radians(params.crash_tilt_deg))
         self._mean_accel = MeanAcceleration(self.vel)   # over each base tick, for imu_truth
         # Motor faults (set_motor_health): per rotor, running and the fraction of its thrust; the
@@ -373,7 +380,18 @@ class RigidBodyPlant:
         x[down, 10:13] = 0.0
         upright = down[~report.crashed[down]]
         x[upright, 6:10] = _level(x[upright, 6:10])
+        self._book_contact_rotation(down)
         return report
+
+    def _book_contact_rotation(self, down: np.ndarray) -> None:
+        """The body rotation over the step of each vehicle the ground stopped (its ω is zeroed), from the
+        attitude the step began with to the one it ends with, for the next IMU reading: levelling at a
+        touchdown is a turn of a few degrees in one step, which a real gyro measures."""
+        rotation = _rotation_vectors(self._before[down, 6:10], self._x[down, 6:10])
+        if not rotation.any():
+            return
+        self._contact_rotation[down] += rotation
+        self._contact_rotation_pending = True
 
     def _touch_down(self, touch: np.ndarray, dt_s: float, report: ContactReport) -> None:
         """Impact speed and tilt of the vehicles that came down this step; the crashed are wrecked."""
@@ -425,7 +443,12 @@ class RigidBodyPlant:
         accel = self._mean_accel.over(self.vel, dt_s)
         accel[:, 2] += GRAVITY_MPS2
         specific_force = np.einsum("nji,nj->ni", self.rotation_matrices(), accel)   # Rᵀ·a per vehicle
-        return ImuTruth(specific_force, self.omega.copy())
+        rates = self.omega.copy()
+        if self._contact_rotation_pending:      # the ground's turn, read once, as a rate over this tick
+            rates += self._contact_rotation / dt_s
+            self._contact_rotation[:] = 0.0
+            self._contact_rotation_pending = False
+        return ImuTruth(specific_force, rates)
 
     def rotor_thrust_n(self, motor_command: np.ndarray) -> np.ndarray:
         """The total thrust of the four rotors at their present speeds (N): Σ k_f·Ω_i². The rotors
@@ -444,6 +467,20 @@ def _to_body(q: Sequence, a: Sequence) -> list:
     return [(1.0 - 2.0 * (y * y + z * z)) * ax + 2.0 * (x * y + w * z) * ay + 2.0 * (x * z - w * y) * az,
             2.0 * (x * y - w * z) * ax + (1.0 - 2.0 * (x * x + z * z)) * ay + 2.0 * (y * z + w * x) * az,
             2.0 * (x * z + w * y) * ax + 2.0 * (y * z - w * x) * ay + (1.0 - 2.0 * (x * x + y * y)) * az]
+
+
+def _rotation_vectors(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """M×3 body-frame rotation vectors (rad) taking attitudes q0 to q1 (M×4, w x y z): of q0* ⊗ q1."""
+    w0, v0 = q0[:, 0], q0[:, 1:4]
+    w1, v1 = q1[:, 0], q1[:, 1:4]
+    w = w0 * w1 + np.einsum("ij,ij->i", v0, v1)
+    v = w0[:, None] * v1 - w1[:, None] * v0 - np.cross(v0, v1)
+    sign = np.where(w < 0.0, -1.0, 1.0)          # the short way round
+    w, v = w * sign, v * sign[:, None]
+    norm = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(norm, w)
+    scale = np.where(norm > 1e-12, angle / np.where(norm > 1e-12, norm, 1.0), 2.0)
+    return v * scale[:, None]
 
 
 def _level(quat: np.ndarray) -> np.ndarray:
