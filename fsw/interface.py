@@ -346,6 +346,10 @@ class Telemetry:
     attitude_q: tuple[float, float, float, float] | None = None   # estimate, (w, x, y, z) body FLU → world ENU
     body_rates_rps: Vec3 | None = None                             # estimated body rates (FLU, rad/s, bias removed)
     motor_outputs: tuple[float, ...] = ()                          # the mixer's four commands in [0, 1] (quad-X order)
+    # The innovation test and the scheduler, per tick (for inspection; the summary reads the final figures):
+    nis_ratios: tuple[tuple[str, float], ...] = ()   # per channel ("gps1:pos", ...): latest windowed NIS sum / its χ² threshold
+    scheduler_slips: int = 0                        # cycle slips of all rate groups so far
+    cycle_time_max_s: float = 0.0                   # longest rate-group cycle so far (s, host-timed: wall clock)
 
 
 @dataclass(frozen=True, slots=True)

@@ -156,6 +156,7 @@ class FlightSoftware:
             members_1hz=[],
             on_cycle_complete=self.fdir.stroke)
         self.driver = RateGroupDriver(BASE_RATE_HZ, groups)
+        self.telemetry.scheduler = self.driver
         for group in groups:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
         for instance, period_s in self.sensor_periods_s.items():

@@ -21,6 +21,13 @@ def _finite_min(values: np.ndarray) -> float | None:
 def kabsch_rms(points: np.ndarray, nominal: np.ndarray) -> np.ndarray:
     """Per-sample RMS residual (m) of positions T×N×3 against a nominal shape N×3, after the best
     rotation and translation for each sample (Kabsch): the formation's shape error, whatever its heading."""
+    residual = kabsch_residual(points, nominal)
+    return np.sqrt(np.mean(np.sum(residual ** 2, axis=2), axis=1))
+
+
+def kabsch_residual(points: np.ndarray, nominal: np.ndarray) -> np.ndarray:
+    """Each vehicle's offset (T×N×3, m) from its slot in the nominal shape N×3 fitted to the sample by the
+    best rotation and translation (Kabsch): ``points − residual`` are the fitted slots."""
     p = points - points.mean(axis=1, keepdims=True)
     q = nominal - nominal.mean(axis=0)
     H = np.einsum("ni,tnj->tij", q, p)             # T×3×3 cross-covariance
@@ -29,8 +36,7 @@ def kabsch_rms(points: np.ndarray, nominal: np.ndarray) -> np.ndarray:
     D = np.zeros_like(H)
     D[:, 0, 0] = 1.0; D[:, 1, 1] = 1.0; D[:, 2, 2] = d
     Rt = np.einsum("tij,tjk,tkl->til", U, D, Vt)   # maps nominal (row vectors) onto points
-    residual = p - np.einsum("nj,tjk->tnk", q, Rt)
-    return np.sqrt(np.mean(np.sum(residual ** 2, axis=2), axis=1))
+    return p - np.einsum("nj,tjk->tnk", q, Rt)
 
 
 def vehicle_rows(rec: FlightRecord) -> list[dict[str, Any]]:

@@ -15,6 +15,14 @@ A plant with more than position and velocity adds a T×N×width channel per fiel
 frames in ``plant_layout["channels"]``). The rigid body's: ``attitude_q`` (T×N×4, the true
 attitude quaternion w, x, y, z, body FLU → world ENU), ``body_rate_rps`` (T×N×3, rad/s, body
 FLU) and ``rotor_speed_rps`` (T×N×4, rad/s, PX4 quad-X order). The point mass adds none.
+
+From the flight software's telemetry, besides its estimate and guidance velocities: ``battery_remaining``
+(0..1), ``scheduler_slips`` (T×N, cycle slips of all its rate groups so far), ``cycle_time_max_s`` (T×N,
+its longest rate-group cycle so far, s, timed on the host: a wall-clock figure, as the summary's
+``rate_group_max_time_s``) and one ``nis_ratio:CHANNEL`` channel (T×N) per innovation channel any vehicle
+reported (``nis_ratio:gps1:pos``, ``nis_ratio:baro1``, ...; :data:`NIS_PREFIX`, names in ``nis_channels``):
+the latest windowed NIS sum over its χ² threshold (1 is where the Kalman detector fires; NaN for a
+vehicle without that channel, and before the channel first reported).
 """
 from __future__ import annotations
 
@@ -28,7 +36,9 @@ from simhost.scenario.model import Scenario
 VECTOR_CHANNELS = ("pos_m", "vel_mps", "wind_mps", "v_des_mps", "v_cons_mps", "v_cmd_mps",
                    "nav_pos_m", "nav_vel_mps")
 SCALAR_CHANNELS = ("obstacle_clearance_m", "wall_clearance_m", "separation_m", "battery_remaining")
-INT_CHANNELS = ("fsw_wp_index", "neighbor_count", "fsw_state", "armed")
+INT_CHANNELS = ("fsw_wp_index", "neighbor_count", "fsw_state", "armed", "scheduler_slips")
+NAN_CHANNELS = ("cycle_time_max_s",)
+NIS_PREFIX = "nis_ratio:"
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +117,8 @@ class FlightRecord:
             self.channels[name] = np.full((self.capacity, n_veh), np.inf)
         for name in INT_CHANNELS:
             self.channels[name] = np.zeros((self.capacity, n_veh), dtype=int)
+        for name in NAN_CHANNELS:
+            self.channels[name] = np.full((self.capacity, n_veh), np.nan)
         for name, width in self.plant_channels.items():
             if name in self.channels:
                 raise ValueError(f"plant channel {name!r} would overwrite the record's own channel")
@@ -123,6 +135,18 @@ class FlightRecord:
     @property
     def sim_time_s(self) -> float:
         return self.n * self.dt_s
+
+    @property
+    def nis_channels(self) -> list[str]:
+        """The innovation channels recorded (``"gps1:pos"``, ...), in the order they first reported."""
+        return [name[len(NIS_PREFIX):] for name in self.channels if name.startswith(NIS_PREFIX)]
+
+    def add_nis_channel(self, channel: str) -> str:
+        """Open the T×N channel of an innovation channel seen for the first time (NaN); its record name."""
+        name = NIS_PREFIX + channel
+        if name not in self.channels:
+            self.channels[name] = np.full((self.capacity, len(self.vehicle_ids)), np.nan)
+        return name
 
     def append(self, t_s: float, **values: np.ndarray) -> None:
         k = self.n

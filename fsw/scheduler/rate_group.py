@@ -116,6 +116,16 @@ class RateGroup:
     def is_hung(self) -> bool:
         return self._hung
 
+    @property
+    def cycle_slips(self) -> int:
+        """RgCycleSlips so far (the per-tick read of the telemetry port, without building the report)."""
+        return self._slips
+
+    @property
+    def max_time_s(self) -> float:
+        """RgMaxTime so far: the longest cycle execution time (s, cost timer)."""
+        return self._max_time_s
+
     # -- the cycle ---------------------------------------------------------------------------
     def cycle(self, t_s: float, lateness_s: float | None = None) -> bool:
         """One cycle tick at simulated time ``t_s`` (s). True if the cycle completed.

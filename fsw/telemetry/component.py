@@ -8,7 +8,9 @@ m/s, waypoint index, neighbours), the battery monitor (remaining 0..1, voltage V
 primary fault, the largest windowed NIS ratio, the sensor heartbeats), the hold latch, home
 (ENU m) and the mission (waypoint count and those reached), and the aiding GPS's latest fix;
 for the 6-DOF quad, the attitude estimate (``attitude_q``, ``body_rates_rps``) and the motor commands
-(``motor_outputs``, the final :class:`~fsw.ports.ActuatorPort`). It writes nothing.
+(``motor_outputs``, the final :class:`~fsw.ports.ActuatorPort`); each innovation channel's latest
+windowed NIS sum over its χ² threshold (``nis_ratios``) and, once the topology hands it the rate-group
+driver (``scheduler``), the slips and longest cycle so far. It writes nothing.
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ class TelemetryAssembly:
         self.mission = mission
         self.attitude = attitude
         self.motors = motors
+        self.scheduler = None       # the RateGroupDriver, set once the topology has built it
 
     def assemble(self) -> Telemetry:
         telemetry = self._assemble()
@@ -77,7 +80,20 @@ class TelemetryAssembly:
             battery_v=self.battery.voltage_v,
             gps_fix_type=fix.fix_type if fix is not None else 0,
             gps_satellites=fix.satellites if fix is not None else 0,
-            sensors_healthy=self._sensors_healthy())
+            sensors_healthy=self._sensors_healthy(),
+            nis_ratios=self._nis_ratios(), **self._scheduler())
+
+    def _nis_ratios(self) -> tuple[tuple[str, float], ...]:
+        """Each channel's latest windowed NIS sum / threshold (0 until its window first fills)."""
+        kalman = self.fdir.kalman
+        return tuple((name, kalman.window_sum(name) / kalman.threshold(name)) for name in kalman.max_ratios())
+
+    def _scheduler(self) -> dict:
+        if self.scheduler is None:
+            return {}
+        groups = self.scheduler.groups
+        return {"scheduler_slips": sum(g.cycle_slips for g in groups),
+                "cycle_time_max_s": max((g.max_time_s for g in groups), default=0.0)}
 
     def _sensors_healthy(self) -> tuple[tuple[str, bool], ...]:
         """Per sensor kind: some instance heard and not in a heartbeat outage (GPS: and aiding)."""

@@ -58,7 +58,7 @@ from simhost.faults.injectors import FaultInjector
 from simhost.faults.spec import FaultSpec, Px4Unsupported, from_px4
 from simhost.loop.transport import FleetTick, Hangs, TickInputs
 from simhost.radio import RadioLink
-from simhost.record import FlightRecord
+from simhost.record import NIS_PREFIX, FlightRecord
 from simhost.scenario.model import OperatorCommand, Scenario
 from simhost.sensors.gps import GpsAtmosphere
 from simhost.sensors.suite import SensorSuite, SensorSuiteConfig
@@ -457,7 +457,24 @@ class World:
             "neighbor_count": np.array([tm.neighbor_count for tm in telemetry]),
             "fsw_state": np.array([record.state_code(tm.state) for tm in telemetry]),
             "armed": np.array([int(tm.armed) for tm in telemetry]),
+            "scheduler_slips": np.array([tm.scheduler_slips for tm in telemetry]),
+            "cycle_time_max_s": np.array([tm.cycle_time_max_s for tm in telemetry]),
+            **self._nis_channels(),
         }
+
+    def _nis_channels(self) -> dict[str, np.ndarray]:
+        """One N-vector per innovation channel any vehicle reported this tick (NaN where one did not)."""
+        record, telemetry = self.record, self.telemetry
+        rows: dict[str, np.ndarray] = {}
+        for i, tm in enumerate(telemetry):
+            for channel, ratio in tm.nis_ratios:
+                name = NIS_PREFIX + channel
+                row = rows.get(name)
+                if row is None:
+                    record.add_nis_channel(channel)
+                    row = rows[name] = np.full(len(telemetry), np.nan)
+                row[i] = ratio
+        return rows
 
     # -- the end ---------------------------------------------------------------------------------------
     def finish(self, rate_groups: list[list[dict]]) -> FlightRecord:
