@@ -1,7 +1,8 @@
 """The ``fsil`` command.
 
 ``fsil run SCENARIO [--seed N] [--fault SPEC]... [--param NAME=VALUE]... [--bus direct|virtual] [--fsw-process]
-[--clock lockstep|wall] [--json PATH] [--plot PATH.png] [--candump PATH] [--quiet]`` flies a scenario in lockstep
+[--clock lockstep|wall] [--json PATH] [--plot PATH.png] [--candump PATH] [--rerun PATH.rrd|spawn|connect[=URL]]
+[--quiet]`` flies a scenario in lockstep
 and prints its summary. ``--fault`` takes ``[vN/]UNIT:TYPE[:INSTANCE]@T[+D]`` (see simhost.faults.spec) and may be
 repeated. ``--param`` sets one of the flight software's parameters at launch, over the scenario's
 ``[fsw.params]`` (e.g. the wider timing allowances a free-running flight on a general-purpose host needs:
@@ -14,13 +15,20 @@ interrupted (Ctrl-C: the flight-software processes are stopped first).
 
 ``fsil serve SCENARIO [--speed X] [--gcs-port BASE] [--bind-port BASE] [--fsw-process [--can TEMPLATE]]
 [--clock lockstep|wall] [--param NAME=VALUE]... [--duration S] [--seed N] [--json PATH] [--tlog DIR]
-[--candump PATH]`` flies the scenario paced to the wall clock with every vehicle's MAVLink endpoint open
-(vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0 on a clean stop.
+[--candump PATH] [--rerun PATH.rrd|spawn|connect[=URL]]`` flies the scenario paced to the wall clock with every
+vehicle's MAVLink endpoint open (vehicle N: 127.0.0.1:14580+N -> BASE+N), until SIGINT or SIGTERM. Exit status 0
+on a clean stop. Its rerun recording is live: sent batch by batch as it flies, with a wall_time timeline.
+
+``fsil inspect PATH.rrd [--json]`` prints what a recording holds (timelines, entities, the flight-phase and
+FDIR event log in time order; simhost.rrd_inspect), headless. Exit status 0, 2 on bad input.
+
+``--rerun`` (simhost.sinks.rerun_sink): PATH.rrd saves a recording, ``spawn`` starts a viewer, ``connect``
+streams to one already running (default rerun+http://127.0.0.1:9876/proxy). Without it rerun is not imported.
 
 Both build what they fly as one :class:`~simhost.case.Case` (scenario, ``--seed``, ``--fault``, ``--param``)
 and their outputs as a list of sinks (simhost.sinks) from their flags: the summary always (``--json`` writes
 it), then ``run``'s ``--plot`` and ``--candump`` and its table unless ``--quiet``, or ``serve``'s ``--tlog``
-and ``--candump``; each file written is named on one line ``label: path`` at the end.
+and ``--candump``, and either's ``--rerun``; each file written is named on one line ``label: path`` at the end.
 """
 from __future__ import annotations
 
@@ -80,6 +88,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--json", metavar="PATH", help="write the JSON summary here")
     run.add_argument("--plot", metavar="PATH.png", help="write a figure of the run here")
     run.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (needs a bus)")
+    _add_rerun_option(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
 
     srv = sub.add_parser("serve", help="fly a scenario paced to the wall clock for MAVLink ground stations")
@@ -98,7 +107,30 @@ def _parser() -> argparse.ArgumentParser:
     srv.add_argument("--json", metavar="PATH", help="write the JSON summary here when stopped")
     srv.add_argument("--tlog", metavar="DIR", help="write each vehicle's MAVLink traffic to DIR/vehicleN.tlog")
     srv.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (--fsw-process)")
+    _add_rerun_option(srv)
+
+    ins = sub.add_parser("inspect", help="print what a rerun recording holds: timelines, entities, event log")
+    ins.add_argument("recording", help="a .rrd file (fsil run/serve --rerun PATH.rrd)")
+    ins.add_argument("--json", action="store_true", help="print the report as JSON")
     return p
+
+
+def _add_rerun_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--rerun", metavar="PATH.rrd|spawn|connect[=URL]",
+                        help="a rerun.io recording of the run: save it (PATH.rrd), open a viewer (spawn) or "
+                             "stream to a running one (connect, default rerun+http://127.0.0.1:9876/proxy)")
+
+
+def _rerun_sinks(command: str, text: str | None, live: bool) -> list[Sink]:
+    """The rerun sink ``--rerun`` asks for (none without it: rerun is then never imported)."""
+    if text is None:
+        return []
+    from simhost.sinks.rerun_sink import RerunSink, RerunTarget
+    try:
+        target = RerunTarget.parse(text)
+    except ValueError as exc:
+        raise _UsageError(f"fsil {command}: --rerun {exc}") from None
+    return [RerunSink(target, wall_time=live)]
 
 
 def _add_can_option(parser: argparse.ArgumentParser) -> None:
@@ -133,6 +165,7 @@ def _run_sinks(args: argparse.Namespace, summary: SummarySink) -> SinkSet:
         from simhost.sinks.plot import PlotSink     # matplotlib only when asked for
         sinks.append(PlotSink(args.plot))
     sinks += _bus_sinks(None, args.candump)
+    sinks += _rerun_sinks("run", args.rerun, live=False)
     if not args.quiet:
         sinks.append(TableSink(summary))
     return SinkSet(sinks)
@@ -171,16 +204,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise _UsageError(f"fsil run: {over}: {scenario.path} flies the {scenario.plant} plant, {refusal}; "
                           "fly it --bus direct")
     show_progress = not args.quiet and sys.stderr.isatty()
+    summary = SummarySink(args.json)
+    sinks = _run_sinks(args, summary)          # before anything flies: a bad --rerun is refused first
+    # A recording shows the CAN bus load: keep the bus log when there is a bus.
+    capture = bool(args.candump) or (args.rerun is not None and (args.bus != "direct" or args.fsw_process))
     if args.clock == "wall":
         from simhost.freerun import FreeRunner, FreeRunOptions     # the free-running loop, only when asked for
         runner = FreeRunner(scenario, seed=case.seed, extra_faults=case.extra_faults,
-                            capture_buses=bool(args.candump), options=FreeRunOptions(can_bus=args.can))
+                            capture_buses=capture, options=FreeRunOptions(can_bus=args.can))
     else:
         runner = LockstepRunner(scenario, seed=case.seed, extra_faults=case.extra_faults, bus=args.bus,
-                                fsw_process=args.fsw_process, capture_buses=bool(args.candump),
+                                fsw_process=args.fsw_process, capture_buses=capture,
                                 process_options=FswProcessOptions(can_bus=args.can))
-    summary = SummarySink(args.json)
-    sinks = _run_sinks(args, summary)
     record = runner.run(_progress_bar(sys.stderr) if show_progress else None, sinks)
     if show_progress:
         sys.stderr.write("\n")
@@ -218,9 +253,11 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise _UsageError(f"fsil serve: --duration {duration} is outside (0, 36000] s")
     options = ServeOptions(speed=args.speed, gcs_port_base=args.gcs_port, bind_port_base=args.bind_port,
                            fsw_process=args.fsw_process, clock=args.clock, can_bus=args.can,
-                           duration_s=duration, capture_buses=bool(args.tlog or args.candump))
+                           duration_s=duration,
+                           capture_buses=bool(args.tlog or args.candump or (args.rerun and args.fsw_process)))
     summary = SummarySink(args.json)
-    sinks = SinkSet([summary, *_bus_sinks(args.tlog, args.candump)], batch_ticks=SERVE_BATCH_TICKS)
+    sinks = SinkSet([summary, *_bus_sinks(args.tlog, args.candump), *_rerun_sinks("serve", args.rerun, live=True)],
+                    batch_ticks=SERVE_BATCH_TICKS)
     result = serve(case, options, announce=lambda line: print(line, flush=True), sinks=sinks)
     summary.add_section("serve", {"stopped_by": result.stopped_by, "ticks": result.ticks,
                                   "late_ticks": result.late_ticks, "max_lateness_s": result.max_lateness_s,
@@ -233,10 +270,26 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    import json
+
+    from simhost.rrd_inspect import InspectError, format_report, read_recording
+    try:
+        report = read_recording(args.recording)
+    except InspectError as exc:
+        raise _UsageError(f"fsil inspect: {exc}") from None
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    return EXIT_PASS
+
+
+COMMANDS = {"run": lambda args: _cmd_run(args), "serve": lambda args: _cmd_serve(args),
+            "inspect": lambda args: _cmd_inspect(args)}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
-        return _cmd_serve(args) if args.command == "serve" else _cmd_run(args)
+        return COMMANDS[args.command](args)
     except (ScenarioError, FaultSpecError, CaseError, _UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

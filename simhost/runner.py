@@ -7,11 +7,17 @@ default, the :class:`~simhost.loop.clock.Lockstep` clock policy (``fsil serve`` 
 tests can wait on states and events in simulated time. The tick itself is described in
 :mod:`simhost.loop.world`.
 
+:func:`fly_case` ``(case, *, bus="direct", rerun=None, sinks=()) -> FlightRecord`` flies one
+:class:`~simhost.case.Case` to its end in lockstep, with ``rerun`` a ``.rrd`` path to keep the run's
+rerun recording there (the campaign's per-run recording; :mod:`simhost.sinks.rerun_sink`), and
+``sinks`` any other outputs (ended before it returns).
+
 Nothing here reads the wall clock except to report the run's real-time factor.
 """
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING, Sequence
 
 from fsw.launch import launch
 from simhost.can.plants import bus_refusal
@@ -24,9 +30,14 @@ from simhost.loop.transport import Transport
 from simhost.loop.world import Operator, Sensed, World, build_geometry, start_positions, vehicle_configs
 from simhost.record import FlightRecord
 from simhost.scenario.model import Scenario
-from simhost.sinks.base import SinkSet
+from simhost.sinks.base import Sink, SinkSet
 
-__all__ = ["LockstepRunner", "Operator", "ProgressFn", "Sensed", "build_geometry", "start_positions",
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from simhost.case import Case
+
+__all__ = ["LockstepRunner", "Operator", "fly_case", "ProgressFn", "Sensed", "build_geometry", "start_positions",
            "vehicle_configs"]
 
 
@@ -141,3 +152,21 @@ class LockstepRunner:
 
     def run(self, progress: ProgressFn | None = None, sinks: SinkSet | None = None) -> FlightRecord:
         return self.loop.run(progress, sinks)
+
+
+def fly_case(case: Case, *, bus: str = "direct", rerun: str | Path | None = None,
+             sinks: Sequence[Sink] = (), recording_id: str | None = None) -> FlightRecord:
+    """Fly ``case`` to its end in lockstep (``bus`` "direct" or "virtual") and return its record; with
+    ``rerun`` (a ``.rrd`` path) the run's recording is written there (``recording_id``: the recording's
+    id, default ``SCENARIO-seedN``). ``sinks`` are fed and ended too. rerun is imported only when a
+    recording is asked for."""
+    outputs = list(sinks)
+    if rerun is not None:
+        from simhost.sinks.rerun_sink import RerunSink, RerunTarget       # rerun only when asked for
+        outputs.append(RerunSink(RerunTarget("file", path=str(rerun)), recording_id=recording_id))
+    runner = LockstepRunner(case.scenario, seed=case.seed, extra_faults=case.extra_faults, bus=bus,
+                            capture_buses=rerun is not None and bus != "direct")
+    sink_set = SinkSet(outputs)
+    record = runner.run(sinks=sink_set)
+    sink_set.end(record)
+    return record

@@ -8,6 +8,9 @@
   (import it from there: matplotlib loads only when a plot is asked for).
 - :mod:`~simhost.sinks.tlog`: each vehicle's MAVLink traffic as a ``.tlog``, ``TlogSink``.
 - :mod:`~simhost.sinks.candump`: every CAN frame as a candump log, ``CandumpSink``.
+- :mod:`~simhost.sinks.rerun_sink`: a rerun.io recording (file, spawned or connected viewer), ``RerunSink``,
+  live batch by batch; its default layout in :mod:`~simhost.sinks.rerun_blueprint` (rerun is imported
+  only when a recording starts).
 """
 from simhost.sinks.base import Output, RecordSink, Sink, SinkSet
 
