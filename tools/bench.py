@@ -1,21 +1,30 @@
 """Real-time factors of the shipped scenarios and of the three ways to reach the flight software,
 measured side by side in one run.
 
-    .venv/bin/python tools/bench.py [--repeat N]
+    .venv/bin/python tools/bench.py [--repeat N] [--only-rerun]
 
 Prints, per scenario and transport, the simulated seconds flown, the best wall time of N runs,
 the real-time factor, and its ratio to debris3d flown in memory. Transports: ``direct`` (in
 memory), ``virtual`` (the CAN lockstep over python-can virtual buses in one process) and
 ``process`` (one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1). Figures
 vary ±15 % between identical runs on shared machines: compare the ratios, not the times.
+
+Then debris3d in memory with its rerun recording off and on, side by side (runs alternated, best of N
+each): the wall time of the run and of the sinks' end (the recording is sent and written there), the
+ratio on/off, and the one-time cost of importing rerun in a process (not in the ratio: the first
+recording of a process pays it once). ``--only-rerun`` measures that alone.
 """
 from __future__ import annotations
 
 import argparse
 import time
 
+import tempfile
+from pathlib import Path
+
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
+from simhost.sinks.base import SinkSet
 
 RUNS = (
     ("scenarios/debris3d.toml", "direct"), ("scenarios/mission_single.toml", "direct"),
@@ -39,16 +48,56 @@ def best_wall(path: str, transport: str, repeat: int) -> tuple[float, float]:
     return sim, best
 
 
+def rerun_overhead(path: str, repeat: int) -> None:
+    """Print the wall time of ``path`` flown with its rerun recording off and on, and the ratio."""
+    started = time.perf_counter()
+    import rerun  # noqa: F401  (timed: the one-time import a process pays for its first recording)
+    import_s = time.perf_counter() - started
+    from simhost.sinks.rerun_sink import RerunSink
+    scenario = load_scenario(path)
+    best = {"off": float("inf"), "on": float("inf"), "end": float("inf")}
+    cpu = {"off": float("inf"), "on": float("inf")}      # this process's CPU s (all threads: rerun's too)
+    size_mb = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            for mode in ("off", "on"):
+                target = Path(tmp) / f"run{k}.rrd"
+                sinks = SinkSet([RerunSink(target)] if mode == "on" else [])
+                runner = LockstepRunner(scenario)
+                start, start_cpu = time.perf_counter(), time.process_time()
+                record = runner.run(sinks=sinks)
+                ending = time.perf_counter()
+                sinks.end(record)
+                best[mode] = min(best[mode], time.perf_counter() - start)
+                cpu[mode] = min(cpu[mode], time.process_time() - start_cpu)
+                if mode == "on":
+                    best["end"] = min(best["end"], time.perf_counter() - ending)
+                if mode == "on":
+                    size_mb = target.stat().st_size / 1e6
+    ratio = best["on"] / best["off"]
+    print(f"\n{path} rerun recording: off {best['off']:.2f} s, on {best['on']:.2f} s wall "
+          f"({record.sim_time_s:.1f} s simulated, {size_mb:.1f} MB): on/off {ratio:.3f} "
+          f"(+{100 * (ratio - 1):.1f} %); the recording's own time (sent and written at the end) "
+          f"{best['end']:.2f} s = {100 * best['end'] / best['off']:.1f} % of the run off; CPU off "
+          f"{cpu['off']:.2f} s, on {cpu['on']:.2f} s: on/off {cpu['on'] / cpu['off']:.3f}; "
+          f"importing rerun once per process {import_s:.2f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--only-rerun", action="store_true", help="only debris3d with the recording off and on")
     args = parser.parse_args()
+    if args.only_rerun:
+        rerun_overhead("scenarios/debris3d.toml", args.repeat)
+        return
     rows = [(path, transport, *best_wall(path, transport, args.repeat)) for path, transport in RUNS]
     reference = rows[0][2] / rows[0][3]
     print(f"{'scenario':<30}{'transport':>10}{'sim s':>8}{'wall s':>9}{'x real time':>13}{'vs debris3d':>13}")
     for path, transport, sim, wall in rows:
         factor = sim / wall
         print(f"{path:<30}{transport:>10}{sim:>8.1f}{wall:>9.2f}{factor:>13.1f}{factor / reference:>13.2f}")
+    rerun_overhead("scenarios/debris3d.toml", args.repeat)
 
 
 if __name__ == "__main__":

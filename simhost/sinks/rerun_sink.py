@@ -54,7 +54,8 @@ HEADING_MIN_SPEED_MPS = 0.5   # the point mass faces its horizontal velocity abo
 
 # What a recording holds: entity paths ({v} = vehicle id); docs/rerun.md explains each.
 ENTITY_TREE = {
-    "world": ["/world/obstacles", "/world/corridor", "/world/waypoints", "/world/home", "/world/wind",
+    "world": ["/world/obstacles", "/world/corridor", "/world/waypoints", "/world/waypoints/path", "/world/home",
+              "/world/wind",
               "/world/formation/edges"],
     "vehicle": ["/world/v{v}/body", "/world/v{v}/body/airframe", "/world/v{v}/body/arms",
                 "/world/v{v}/position", "/world/v{v}/trail", "/world/v{v}/velocity",
