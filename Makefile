@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test corridor bench golden campaign clean
+.PHONY: run test corridor bench golden campaign clean rerun-screenshot rerun-screenshot-standin
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -43,3 +43,22 @@ campaign: $(STAMP)
 # Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
 golden: $(STAMP)
 	$(PY) tests/golden/golden.py
+
+# A screenshot of the default blueprint, rendered by rerun's web viewer in headless Chromium (software WebGL,
+# everything on 127.0.0.1, no host names resolved): docs/rerun-blueprint.png. Needs `fsil run --rerun` and
+# Debian's chromium (installed here with apt-get if missing, as root). About a minute on two cores.
+rerun-screenshot: $(STAMP) chromium
+	@mkdir -p runs/rerun
+	$(VENV)/bin/fsil run scenarios/mission_single.toml --fault gps:off:0@26.5 --rerun runs/rerun/mission_single.rrd --quiet
+	$(PY) tools/rerun_screenshot.py runs/rerun/mission_single.rrd docs/rerun-blueprint.png
+
+# The same from a stand-in recording (tools/rerun_standin.py: no flight), to check the viewer route alone
+rerun-screenshot-standin: $(STAMP) chromium
+	@mkdir -p runs/rerun
+	$(PY) tools/rerun_standin.py runs/rerun/standin.rrd
+	$(PY) tools/rerun_screenshot.py runs/rerun/standin.rrd runs/rerun/standin.png
+
+.PHONY: chromium
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { test "$$(id -u)" = 0 || { echo "needs Debian's chromium: sudo apt-get install chromium" >&2; exit 1; }; \
+		apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
