@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test corridor bench golden campaign clean rerun-screenshot rerun-screenshot-standin
+.PHONY: run test corridor bench golden campaign clean rerun-screenshot
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,18 +45,13 @@ golden: $(STAMP)
 	$(PY) tests/golden/golden.py
 
 # A screenshot of the default blueprint, rendered by rerun's web viewer in headless Chromium (software WebGL,
-# everything on 127.0.0.1, no host names resolved): docs/rerun-blueprint.png. Needs `fsil run --rerun` and
-# Debian's chromium (installed here with apt-get if missing, as root). About a minute on two cores.
+# everything on 127.0.0.1, no host names resolved): docs/rerun-blueprint.png. Needs
+# Debian's chromium (installed here with apt-get if missing, as root). About 30 s on two cores.
 rerun-screenshot: $(STAMP) chromium
 	@mkdir -p runs/rerun
-	$(VENV)/bin/fsil run scenarios/mission_single.toml --fault gps:off:0@26.5 --rerun runs/rerun/mission_single.rrd --quiet
+	@# exit status 1 is expected: with GPS lost the mission's checks fail (SAFE_MODE), which is the point
+	$(VENV)/bin/fsil run scenarios/mission_single.toml --fault gps:off:0@26.5 --rerun runs/rerun/mission_single.rrd --quiet || test $$? -eq 1
 	$(PY) tools/rerun_screenshot.py runs/rerun/mission_single.rrd docs/rerun-blueprint.png
-
-# The same from a stand-in recording (tools/rerun_standin.py: no flight), to check the viewer route alone
-rerun-screenshot-standin: $(STAMP) chromium
-	@mkdir -p runs/rerun
-	$(PY) tools/rerun_standin.py runs/rerun/standin.rrd
-	$(PY) tools/rerun_screenshot.py runs/rerun/standin.rrd runs/rerun/standin.png
 
 .PHONY: chromium
 chromium:

@@ -8,7 +8,8 @@ Layout (docs/rerun.md): on the left the 3-D world (ENU) above the event logs, in
 lines), then every flight-phase and FDIR event, then the MAVLink acks; on the right one time-series panel
 per concern: position error (estimate − truth), formation error (three vehicles or more), thrust or motor
 commands, their saturation, battery, NIS over its χ² threshold, and the rig (scheduler slips, longest
-cycle, CAN bus load) in tabs. The time panel opens on the ``sim_time`` timeline.
+cycle, CAN bus load) in tabs. The time panel opens on the ``sim_time`` timeline; the blueprint and
+selection panels start collapsed.
 """
 from __future__ import annotations
 
@@ -43,5 +44,8 @@ def default_blueprint(rrb: Any, record: FlightRecord) -> Any:
         rrb.TimeSeriesView(origin="/plots/rig/cycle_time_max_ms", name="Longest cycle (ms, wall)"),
         rrb.TimeSeriesView(origin="/plots/rig/can_load", name="CAN bus load (of 1 Mbit/s)"),
     ))
+    # The blueprint tree and the selection panel start collapsed (the views get the width); the time panel
+    # stays open on sim_time, where a run is scrubbed.
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Vertical(*plots), column_shares=[3, 2]),
-                         rrb.TimePanel(timeline="sim_time"), collapse_panels=False)
+                         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(timeline="sim_time", state="expanded"))
