@@ -106,14 +106,19 @@ def test_estimates_a_constant_gyro_bias():
 NOISE_CONFIG = AttitudeEstimatorConfig(bias_sd0_rps=0.0)
 
 
-def _noisy_run(seed: int, seconds: float, gyro_stuck_after_s: float | None = None):
-    """Slowly rotating vehicle with white sensor noise exactly as the config assumes."""
+def _noisy_run(seed: int, seconds: float, gyro_stuck_after_s: float | None = None,
+               hard_iron_gauss=(0.0, 0.0, 0.0), field_turn_after_s: float | None = None,
+               field_turn_rad: float = 0.0):
+    """Slowly rotating vehicle with white sensor noise exactly as the config assumes; optionally the gyro
+    stuck at zero, a body-fixed hard-iron offset on the magnetometer, and the field turned about world up
+    (same strength and dip) from ``field_turn_after_s``."""
     rng = np.random.default_rng(seed)
     sigma_f = CONFIG.acc_noise_density / math.sqrt(DT)
     sigma_g = CONFIG.gyro_noise_density / math.sqrt(DT)
     sigma_m = CONFIG.mag_noise_rel * FIELD
     w = (0.05, -0.03, 0.1)
     step = quat.from_rotation_vector(*(c * DT for c in w))
+    turned = quat.conj(quat.from_axis_angle((0.0, 0.0, 1.0), field_turn_rad))
     q = Q_TRUE
     est = AttitudeEstimator(NOISE_CONFIG, q)
     outs = []
@@ -124,7 +129,8 @@ def _noisy_run(seed: int, seconds: float, gyro_stuck_after_s: float | None = Non
         if gyro_stuck_after_s is not None and k * DT >= gyro_stuck_after_s:
             gyro = (0.0, 0.0, 0.0)
         f = tuple(a + sigma_f * n[3 + i] for i, a in enumerate(_accel(q)))
-        m = tuple(b + sigma_m * n[6 + i] for i, b in enumerate(_mag(q)))
+        field_q = quat.mul(turned, q) if field_turn_after_s is not None and k * DT >= field_turn_after_s else q
+        m = tuple(b + h + sigma_m * n[6 + i] for i, (b, h) in enumerate(zip(_mag(field_q), hard_iron_gauss)))
         outs.append(est.step(gyro, f, m))
     return outs
 
@@ -164,29 +170,6 @@ def test_a_stuck_gyro_shows_in_the_innovations():
     assert fired is not None and 20.0 <= fired <= 21.0
 
 
-def _heading_test_run(seed: int, seconds: float, hard_iron_gauss=(0.0, 0.0, 0.0),
-                      field_turn_after_s: float | None = None, field_turn_rad: float = 0.0):
-    """The slowly rotating vehicle of ``_noisy_run`` with a body-fixed hard-iron offset, and optionally the
-    field turned about world up (same strength and dip) from ``field_turn_after_s``: the estimates."""
-    rng = np.random.default_rng(seed)
-    sigma_f = CONFIG.acc_noise_density / math.sqrt(DT)
-    sigma_g = CONFIG.gyro_noise_density / math.sqrt(DT)
-    sigma_m = CONFIG.mag_noise_rel * FIELD
-    w = (0.05, -0.03, 0.1)
-    step = quat.from_rotation_vector(*(c * DT for c in w))
-    turned = quat.from_axis_angle((0.0, 0.0, 1.0), field_turn_rad)
-    q, est, outs = Q_TRUE, AttitudeEstimator(NOISE_CONFIG, Q_TRUE), []
-    for k in range(round(seconds / DT)):
-        q = quat.normalize(quat.mul(q, step))
-        n = rng.normal(size=9)
-        gyro = tuple(w[i] + sigma_g * n[i] for i in range(3))
-        f = tuple(a + sigma_f * n[3 + i] for i, a in enumerate(_accel(q)))
-        field_q = quat.mul(quat.conj(turned), q) if field_turn_after_s is not None and k * DT >= field_turn_after_s else q
-        m = tuple(b + h + sigma_m * n[6 + i] for i, (b, h) in enumerate(zip(_mag(field_q), hard_iron_gauss)))
-        outs.append(est.step(gyro, f, m))
-    return outs
-
-
 def _heading_test_fault_time(outs) -> float | None:
     """The heading tests at 10 Hz (one in five 100 Hz frames here, as FDIR takes one in five 50 Hz
     magnetometer frames: HEADING_TEST_EVERY) through the KalmanDetector: the first fault's time, or None."""
@@ -203,7 +186,7 @@ def test_the_heading_test_holds_a_calibrated_hard_iron_residual(seed):
     on a 0.48 gauss field) on a vehicle turning at 0.1 rad/s, the heading test's NIS averages below 1 (the
     ATT_HDG_INN_SD floor covers the offset as it turns with the body) and the KalmanDetector raises nothing in
     two minutes."""
-    outs = _heading_test_run(seed, 120.0, hard_iron_gauss=(0.005, -0.005, 0.005))[1000:]
+    outs = _noisy_run(seed, 120.0, hard_iron_gauss=(0.005, -0.005, 0.005))[1000:]
     nis = np.array([o.heading_test.nis for o in outs])
     assert 0.1 < nis.mean() < 1.0
     assert _heading_test_fault_time(outs) is None
@@ -216,7 +199,7 @@ def test_a_turned_field_fails_the_heading_test_and_passes_the_field_check():
     filter has followed the magnetometer round."""
     from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
 
-    outs = _heading_test_run(3, 30.0, field_turn_after_s=20.0, field_turn_rad=math.radians(15.0))
+    outs = _noisy_run(3, 30.0, field_turn_after_s=20.0, field_turn_rad=math.radians(15.0))
     fired = _heading_test_fault_time(outs)
     assert fired is not None and 20.0 <= fired <= 22.0
     check = MagFieldCheck(MagCheckConfig(strength_gauss=FIELD, inclination_rad=CONFIG.mag_incl_rad))
