@@ -226,6 +226,29 @@ def test_failure_injection_is_denied_unless_enabled_then_gps_off_ends_in_safe_mo
         flight.close()
 
 
+def test_a_failure_the_host_cannot_carry_out_is_acked_unsupported_with_its_reason(link):
+    """With SYS_FAILURE_EN = 1, on the point mass: INJECT_FAILURE SYSTEM_MOTOR OFF (101, 1, 1) is acked
+    UNSUPPORTED with a STATUSTEXT giving simhost's reason (the point mass has no motors), and so is
+    SENSOR_AIRSPEED OFF (8, 1, 0), a unit simhost does not simulate; nothing is injected and the vehicle
+    stays healthy on the ground. GPS OFF (4, 1, 1), which it can carry out, is ACCEPTED."""
+    flight, gcs = link
+    gcs.await_message("HOME_POSITION", within_s=3)
+    gcs.send(gcs.mav.param_set_encode(1, 1, b"SYS_FAILURE_EN", 1.0, 9))
+    gcs.await_message("PARAM_VALUE", within_s=0.5, where=lambda m: m.param_id == "SYS_FAILURE_EN")
+    gcs.texts()
+    assert gcs.command(420, 101, 1, 1).result == UNSUPPORTED
+    flight.await_time(flight.t_s + 0.05)
+    text = "".join(gcs.texts())          # one STATUSTEXT in 50-character chunks
+    assert text.startswith("Failure injection unsupported: SYSTEM_MOTOR OFF (instance 1)") and "no motors" in text
+    assert gcs.command(420, 8, 1, 0).result == UNSUPPORTED
+    flight.await_time(flight.t_s + 0.05)
+    text = "".join(gcs.texts())
+    assert text.startswith("Failure injection unsupported: SENSOR_AIRSPEED OFF") and "not simulated" in text
+    assert flight.record.faults_injected == [] and flight.faults() == []
+    assert gcs.command(420, 4, 1, 1).result == ACCEPTED
+    assert [f["unit"] for f in flight.record.faults_injected] == ["gps"]
+
+
 def test_reposition_flies_to_the_point_and_holds(link):
     """DO_REPOSITION (COMMAND_INT, degE7, altitude AMSL) to 10 m east, 6 m north, 7 m above the origin: the
     vehicle arrives within 1 m and stays there, reported as AUTO.LOITER."""

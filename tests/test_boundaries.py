@@ -4,7 +4,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PUBLISHED = {"fsw.interface", "fsw.params", "fsw.paramdef", "fsw.launch", "fsw.icd", "fsw.icd.codec",
-             "fsw.rig"}  # the ICD and the rig link are published
+             "fsw.icd.busload", "fsw.rig"}  # the ICD (its frames, codec and bus-load arithmetic) and the rig link
 
 
 def imports(package: str) -> dict[str, set[str]]:

@@ -15,7 +15,7 @@ from simhost.case import Case
 from simhost.cli import main
 from simhost.rrd_inspect import read_recording
 from simhost.runner import fly_case
-from simhost.sinks.rerun_sink import ENTITY_TREE, RerunTarget
+from simhost.sinks.rerun_sink import ENTITY_TREE, RerunTarget, line_strip_arrow_type
 from simhost.sinks.summary import build_summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -184,6 +184,17 @@ def test_fsil_inspect_json_and_bad_input(single, tmp_path, capsys):
     junk.write_bytes(b"not a recording")
     assert main(["inspect", str(junk)]) == 2
     assert str(junk) in capsys.readouterr().err
+
+
+def test_the_trail_strips_have_reruns_own_arrow_type():
+    """The trail's line strips, built as one arrow array (fast), carry the type rerun's own LineStrip3D
+    conversion gives, so the viewer reads them as line strips."""
+    import pyarrow as pa
+    import rerun as rr
+
+    ours = line_strip_arrow_type(pa)
+    theirs = rr.components.LineStrip3DBatch([[[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]]]).as_arrow_array().type
+    assert ours == theirs
 
 
 def test_rerun_targets_parse_and_refuse():

@@ -489,11 +489,19 @@ def _send_trails(rr, rec, record: FlightRecord, rows: slice, layout: _Layout, wa
                          columns=rr.LineStrips3D.columns(strips=_strips(rr, pos[flat, i], offsets)))
 
 
+def line_strip_arrow_type(pa):
+    """rerun's LineStrip3D component as arrow lays it out: a list of non-null float32 [3] points (the
+    type ``rr.components.LineStrip3DBatch(...).as_arrow_array()`` carries; tests/test_rerun_recording.py
+    checks the two agree)."""
+    point = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+    return pa.list_(pa.field("item", point, nullable=False))
+
+
 def _strips(rr, points: np.ndarray, offsets: np.ndarray):
     """Line strips as one arrow array (strip j: ``points[offsets[j]:offsets[j + 1]]``, M×3): rerun's own
     conversion goes strip by strip in Python, 30 µs each."""
     import pyarrow as pa
-    dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
+    dtype = line_strip_arrow_type(pa)
     values = pa.FixedSizeListArray.from_arrays(pa.array(np.asarray(points, dtype=np.float32).ravel()),
                                                type=dtype.value_type)
     return pa.ListArray.from_arrays(pa.array(np.asarray(offsets, dtype=np.int32)), values, type=dtype)
