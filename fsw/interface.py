@@ -363,6 +363,20 @@ class Telemetry:
     nis_ratios: tuple[tuple[str, float], ...] = ()   # per channel ("gps1:pos", ...): latest windowed NIS sum / its χ² threshold
     scheduler_slips: int = 0                        # cycle slips of all rate groups so far
     cycle_time_max_s: float = 0.0                   # longest rate-group cycle so far (s, host-timed: wall clock)
+    # What the ground station's raw-sensor and estimator streams report (HIGHRES_IMU, SCALED_PRESSURE,
+    # ESTIMATOR_STATUS, ODOMETRY, GPS_RAW_INT): the latest frames the flight software received, and its
+    # estimate's uncertainty; None before the first.
+    imu_accel_mps2: Vec3 | None = None        # the primary IMU's specific force (body FLU, m/s²)
+    imu_gyro_rps: Vec3 | None = None          # its body rates as measured (FLU, rad/s; bias not removed)
+    baro_alt_m: float | None = None           # the baro in use: altitude above home (m)
+    mag_gauss: Vec3 | None = None             # the magnetometer's field (body FLU, gauss; the quad only)
+    gps_accuracy: tuple[float, float, float] | None = None   # the aiding fix's 1-σ: horizontal, vertical (m), speed (m/s)
+    nav_pos_var_m2: Vec3 | None = None        # the estimate's position variance (ENU, m²)
+    nav_vel_var_m2ps2: Vec3 | None = None     # its velocity variance (ENU, m²/s²)
+    # The 6-DOF vehicle's attitude set-point (ATTITUDE_TARGET): None for the point mass and with the motors off.
+    attitude_target_q: tuple[float, float, float, float] | None = None   # (w, x, y, z) body FLU → world ENU
+    body_rate_target_rps: Vec3 | None = None  # the attitude loop's rate set-point (FLU, rad/s)
+    thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
 
 
 @dataclass(frozen=True, slots=True)

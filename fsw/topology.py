@@ -134,7 +134,8 @@ class FlightSoftware:
         # -- after the groups: the tick's telemetry -------------------------------------------------
         self.telemetry = TelemetryAssembly(SENSORS_BY_KIND, self.nav_port, self.phase, self.land, self.guide,
                                            self.gps_fixes, self.battery, self.fdir, self.hold, self.home,
-                                           self.mission_flight, self.attitude, self.actuator if self.quad else None)
+                                           self.mission_flight, self.attitude, self.actuator if self.quad else None,
+                                           self.inputs, self.quad_actuate if self.quad else None)
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
                                          self.guidance.on_transition)

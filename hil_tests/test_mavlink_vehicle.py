@@ -217,7 +217,7 @@ def test_failure_injection_is_denied_unless_enabled_then_gps_off_ends_in_safe_mo
         gcs.await_message("PARAM_VALUE", within_s=0.5, where=lambda m: m.param_id == "SYS_FAILURE_EN")
         assert gcs.command(420, 4, 1, 0).result == ACCEPTED
         flight.await_state("SAFE_MODE", within_s=3)
-        gcs.await_message("STATUSTEXT", within_s=1, where=lambda m: m.text.startswith("SAFE_MODE"))
+        gcs.await_message("STATUSTEXT", within_s=1, where=lambda m: m.text.startswith("Failsafe activated"))
         gcs.await_message("EXTENDED_SYS_STATE", within_s=30, where=lambda m: m.landed_state == 1, fresh=True)
         gcs.await_message("HEARTBEAT", within_s=5, where=lambda m: not m.base_mode & 128, fresh=True)
         assert flight.runner.plant.pos[0, 2] < 0.05

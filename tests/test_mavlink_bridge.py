@@ -97,9 +97,24 @@ def test_a_command_is_acked_after_the_tick_that_decides_it(rig):
     assert any("on the ground" in m.text for m in msgs if m.get_type() == "STATUSTEXT")
 
 
+def _texts(station: Station, seconds: float = 0.2) -> list[tuple[int, str]]:
+    """(severity, text) of every STATUSTEXT read, MAVLink 2 chunks (same ``id``) joined in order."""
+    texts, chunks = [], {}
+    for m in station.read(seconds):
+        if m.get_type() != "STATUSTEXT":
+            continue
+        if m.id == 0:
+            texts.append((m.severity, m.text))
+            continue
+        chunks.setdefault(m.id, (m.severity, []))[1].append(m.text)
+        if len(m.text) < 50:
+            texts.append((m.severity, "".join(chunks.pop(m.id)[1])))
+    return texts
+
+
 def test_transitions_and_faults_become_status_texts(rig):
     """An accepted transition sends "STATE: reason"; a fault "Fault ID (source): reason" (CRITICAL); entering
-    SAFE_MODE names the primary fault."""
+    EMERGENCY or SAFE_MODE says PX4's "Failsafe activated" first (CRITICAL), SAFE_MODE naming the primary fault."""
     station, bridge = rig
     events = [
         FswEvent(1.0, "fault", "HB_TIMEOUT", {"fault_id": "HB_TIMEOUT", "source": "gps1", "reason": "gps1 silent"}),
@@ -110,11 +125,35 @@ def test_transitions_and_faults_become_status_texts(rig):
         FswEvent(1.0, "transition", "CRUISE", {"src": "CRUISE", "dst": "CRUISE", "accepted": False, "reason": "x"}),
     ]
     bridge.after_tick(1.0, _outputs(_telemetry("SAFE_MODE", "HB_TIMEOUT"), events))
-    texts = [(m.severity, m.text) for m in station.read(0.2) if m.get_type() == "STATUSTEXT"]
+    texts = _texts(station)
     assert (2, "Fault HB_TIMEOUT (gps1): gps1 silent") in texts
-    assert (2, "EMERGENCY: HB_TIMEOUT: gps1 silent") in texts
-    assert (2, "SAFE_MODE: HB_TIMEOUT, controlled descent") in texts
+    assert (2, "Failsafe activated: EMERGENCY, HB_TIMEOUT: gps1 silent") in texts
+    assert (2, "Failsafe activated: SAFE_MODE, HB_TIMEOUT, controlled descent") in texts
     assert len(texts) == 3
+
+
+def test_landing_and_disarming_use_px4s_words(rig):
+    """A touchdown event says "Landing detected"; the tick the vehicle goes from armed to disarmed on the
+    ground says "Disarmed by landing" (both INFO, as PX4's commander)."""
+    station, bridge = rig
+    armed = replace(_telemetry("LAND"), armed=True, landed=False)
+    bridge.after_tick(1.0, _outputs(armed))
+    station.read(0.1)
+    bridge.after_tick(1.01, _outputs(replace(armed, landed=True), [FswEvent(1.01, "touchdown", "")]))
+    bridge.after_tick(1.02, _outputs(replace(_telemetry("IDLE"), armed=False, landed=True)))
+    assert _texts(station) == [(6, "Landing detected"), (6, "Disarmed by landing")]
+
+
+def test_a_mavlink_takeoff_says_it_holds_not_that_it_transits(rig):
+    """TAKEOFF -> CRUISE while the vehicle holds (a MAVLink takeoff: it stays at the takeoff altitude) says
+    so; the same transition on a mission says the phase's reason (the transit)."""
+    station, bridge = rig
+    done = FswEvent(5.0, "transition", "CRUISE", {"src": "TAKEOFF", "dst": "CRUISE", "accepted": True,
+                                                  "reason": "MIS_TAKEOFF_ALT reached: transit to the mission"})
+    bridge.after_tick(5.0, _outputs(replace(_telemetry("CRUISE"), holding=True), [done]))
+    assert _texts(station) == [(6, "Takeoff complete: holding at the takeoff altitude")]
+    bridge.after_tick(5.01, _outputs(_telemetry("CRUISE"), [done]))
+    assert _texts(station) == [(6, "CRUISE: MIS_TAKEOFF_ALT reached: transit to the mission")]
 
 
 def test_failure_requests_are_checked_against_mavlinks_enums(rig):

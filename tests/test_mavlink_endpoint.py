@@ -206,14 +206,15 @@ def test_mode_table_covers_every_state_and_packs_px4_custom_mode():
 
 
 # ---- streams ----------------------------------------------------------------------------------
-EXPECTED_MODE = {"IDLE": (4, 1), "PRE_ARM": (4, 1), "ARMED": (4, 1), "TAKEOFF": (4, 2), "CRUISE": (4, 4),
+EXPECTED_MODE = {"IDLE": (4, 3), "PRE_ARM": (4, 3), "ARMED": (4, 3), "TAKEOFF": (4, 2), "CRUISE": (4, 4),
                  "WAYPOINT_TRACK": (4, 4), "RETURN_TO_HOME": (4, 5), "LAND": (4, 6), "EMERGENCY": (4, 6),
                  "SAFE_MODE": (4, 6)}
 
 
 def test_heartbeat_fields_and_custom_mode_for_each_state(rig):
-    """HEARTBEAT is PX4 quadrotor from sysid 1 comp 1, custom mode enabled, armed bit, and the
-    table's custom mode and system status for every phase."""
+    """HEARTBEAT is PX4 quadrotor from sysid 1 comp 1, base_mode PX4's 29 in its auto modes (custom mode,
+    auto, guided, stabilize) plus 128 when armed, on the ground AUTO.LOITER as PX4 (4.3), and the table's
+    custom mode and system status for every phase."""
     client, port, endpoint = rig
     for i, state in enumerate(STATES):
         armed = state not in ("IDLE", "PRE_ARM")
@@ -223,7 +224,7 @@ def test_heartbeat_fields_and_custom_mode_for_each_state(rig):
         main, sub = EXPECTED_MODE[state]
         assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
         assert (hb.type, hb.autopilot) == (mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4)
-        assert hb.base_mode & 1 and bool(hb.base_mode & 128) == armed
+        assert hb.base_mode == 29 | (128 if armed else 0)
         assert hb.custom_mode == (main << 16) | (sub << 24)
         expected_status = {"EMERGENCY": 6, "SAFE_MODE": 5}.get(state, 4 if armed else 3)
         assert hb.system_status == expected_status
@@ -240,14 +241,35 @@ def _message_counts_over_2_s(client, endpoint) -> dict[str, int]:
     return counts
 
 
-def test_stream_rates_follow_the_contract(rig):
-    """Over 2 s of 100 Hz updates: HEARTBEAT 2 Hz, SYS_STATUS 5 Hz, ATTITUDE 50 Hz,
-    GLOBAL_POSITION_INT 10 Hz, HOME_POSITION 0.5 Hz, BATTERY_STATUS 1 Hz."""
-    client, _port, endpoint = rig
+# PX4 SITL 1.18's streams on the MAVSDK link, measured (shared reference "Real PX4, measured here"), Hz.
+PX4_STREAM_HZ = {"ATTITUDE": 100, "HIGHRES_IMU": 50, "ATTITUDE_QUATERNION": 50, "GLOBAL_POSITION_INT": 50,
+                 "LOCAL_POSITION_NED": 30, "ODOMETRY": 30, "GPS_RAW_INT": 8, "SYS_STATUS": 5,
+                 "ESTIMATOR_STATUS": 1, "SYSTEM_TIME": 1, "MISSION_CURRENT": 1, "HOME_POSITION": 0.5, "VFR_HUD": 10,
+                 "SERVO_OUTPUT_RAW": 10, "POSITION_TARGET_LOCAL_NED": 10, "ATTITUDE_TARGET": 10, "ALTITUDE": 10,
+                 "EXTENDED_SYS_STATE": 5, "SCALED_PRESSURE": 1, "HEARTBEAT": 1, "BATTERY_STATUS": 0.5}
+FSIL_ONLY_HZ = {"ACTUATOR_OUTPUT_STATUS": 10}   # MAVSDK's actuator_output_status() reads it; PX4 streams none
+QUAD_ONLY = {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ATTITUDE_TARGET", "ACTUATOR_OUTPUT_STATUS"}
+
+
+def _flying(snap: VehicleSnapshot) -> VehicleSnapshot:
+    """A vehicle in flight with every quantity the streams report: its IMU, baro and GPS frames, the
+    estimate's variances and the guidance's velocity set-point."""
+    return replace(snap, state="WAYPOINT_TRACK", armed=True, landed=False, pos_enu_m=(10.0, 20.0, 15.0),
+                   vel_enu_mps=(1.0, 2.0, -0.5), imu_accel_mps2=(0.1, -0.2, 9.8), imu_gyro_rps=(0.01, 0.02, -0.03),
+                   baro_alt_m=15.2, gps_accuracy=(0.5, 0.8, 0.1), nav_pos_var_m2=(0.04, 0.09, 0.16),
+                   nav_vel_var_m2ps2=(0.01, 0.01, 0.02), v_cmd_enu_mps=(1.0, 2.0, 0.0), thrust_enu_n=(0.5, 0.2, 11.8),
+                   nis_ratios=(("gps1:pos", 0.2), ("gps1:vel", 0.3), ("baro1", 0.1)))
+
+
+def test_every_stream_goes_at_px4s_rate(rig):
+    """Over 2 s of 100 Hz updates of a point mass in flight, each message goes at PX4's measured rate (rate ·
+    2 s of them), HOME_POSITION once; the quad-only messages not at all."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
     counts = _message_counts_over_2_s(client, endpoint)
-    assert counts["HEARTBEAT"] == 4 and counts["SYS_STATUS"] == 10 and counts["ATTITUDE"] == 100
-    assert counts["GLOBAL_POSITION_INT"] == 20 and counts["HOME_POSITION"] == 1
-    assert counts["BATTERY_STATUS"] == 2 and counts["GPS_RAW_INT"] == 10 and counts["EXTENDED_SYS_STATE"] == 10
+    expected = {name: round(2 * hz) for name, hz in PX4_STREAM_HZ.items() if name not in QUAD_ONLY}
+    assert {name: counts.get(name, 0) for name in expected} == expected
+    assert not QUAD_ONLY & set(counts)
 
 
 def test_position_sys_status_and_landed_state_content(rig):
@@ -948,18 +970,19 @@ def test_out_of_range_motor_commands_are_clamped_to_the_pwm_range(rig):
 
 
 def test_6dof_stream_rates_are_px4s(rig):
-    """Over 2 s of 100 Hz updates of the 6-DOF vehicle: ATTITUDE 50 Hz, ATTITUDE_QUATERNION 50 Hz (PX4's
-    onboard default), SERVO_OUTPUT_RAW 10 Hz (PX4's), ACTUATOR_OUTPUT_STATUS 10 Hz."""
+    """Over 2 s of 100 Hz updates of the 6-DOF vehicle in flight (with its attitude set-point and
+    magnetometer), every message of PX4's table goes at PX4's rate, and ACTUATOR_OUTPUT_STATUS at 10 Hz."""
     client, port, endpoint = rig
-    port.snap = _quad(port.snap)
+    port.snap = _quad(_flying(port.snap), mag_gauss=(0.2, 0.0, -0.43), attitude_target_q=QUAD_Q,
+                      body_rate_target_rps=(0.0, 0.0, 0.1), thrust_target=0.45)
     counts = _message_counts_over_2_s(client, endpoint)
-    assert counts["ATTITUDE"] == 100 and counts["ATTITUDE_QUATERNION"] == 100
-    assert counts["SERVO_OUTPUT_RAW"] == 20 and counts["ACTUATOR_OUTPUT_STATUS"] == 20
+    expected = {name: round(2 * hz) for name, hz in {**PX4_STREAM_HZ, **FSIL_ONLY_HZ}.items()}
+    assert {name: counts.get(name, 0) for name in expected} == expected
 
 
 def test_the_point_mass_sends_no_quaternion_and_no_motor_outputs(rig):
     """The point mass (no attitude_q, no motors): over 2 s no ATTITUDE_QUATERNION, SERVO_OUTPUT_RAW or
-    ACTUATOR_OUTPUT_STATUS, while ATTITUDE still goes out at 50 Hz with zero rates."""
+    ACTUATOR_OUTPUT_STATUS, while ATTITUDE still goes out at PX4's 100 Hz with zero rates."""
     client, port, endpoint = rig
     port.snap = replace(port.snap, thrust_enu_n=(0.0, 0.0, 11.8))
     kinds: list[str] = []
@@ -971,7 +994,7 @@ def test_the_point_mass_sends_no_quaternion_and_no_motor_outputs(rig):
             kinds += [m.get_type() for m in msgs]
             rates |= {(m.rollspeed, m.pitchspeed, m.yawspeed) for m in of_type(msgs, "ATTITUDE")}
     assert not {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ACTUATOR_OUTPUT_STATUS"} & set(kinds)
-    assert kinds.count("ATTITUDE") == 100 and rates == {(0.0, 0.0, 0.0)}
+    assert kinds.count("ATTITUDE") == 200 and rates == {(0.0, 0.0, 0.0)}
 
 
 def test_an_unusable_attitude_estimate_sends_no_attitude(rig):
@@ -1046,3 +1069,112 @@ def test_request_message_of_a_6dof_message_is_denied_for_the_point_mass(rig):
     port.snap = _quad(port.snap)
     msgs = exchange(client, endpoint, command(client, 512, 31))
     assert acks(msgs)[0].result == mavlink2.MAV_RESULT_ACCEPTED and len(of_type(msgs, "ATTITUDE_QUATERNION")) == 1
+
+
+# ---- the rest of PX4's streams: content ------------------------------------------------------------
+def _one(client: Client, endpoint: MavlinkEndpoint, kind: str, t_s: float = 0.0) -> Any:
+    endpoint.update(t_s)
+    (msg,) = of_type(client.drain(), kind)
+    return msg
+
+
+def test_local_position_and_odometry_are_the_estimate_in_ned(rig):
+    """LOCAL_POSITION_NED is the estimate in NED (ENU (10, 20, 15) m is N 20, E 10, D −15; ENU velocity (1, 2,
+    −0.5) is NED (2, 1, 0.5)); ODOMETRY gives the same pose in LOCAL_NED, the velocity in the body (FRD, child
+    frame) and the position and velocity variances on their covariances' diagonals (x north, y east, z down)."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
+    lp = _one(client, endpoint, "LOCAL_POSITION_NED")
+    assert (lp.x, lp.y, lp.z, lp.vx, lp.vy, lp.vz) == pytest.approx((20.0, 10.0, -15.0, 2.0, 1.0, 0.5))
+    od = _one(client, endpoint, "ODOMETRY", 1.0)
+    assert (od.frame_id, od.child_frame_id) == (mavlink2.MAV_FRAME_LOCAL_NED, mavlink2.MAV_FRAME_BODY_FRD)
+    assert (od.x, od.y, od.z) == pytest.approx((20.0, 10.0, -15.0))
+    speed = math.sqrt(od.vx ** 2 + od.vy ** 2 + od.vz ** 2)
+    assert speed == pytest.approx(math.sqrt(1 + 4 + 0.25), rel=1e-6)      # a rotation keeps the length
+    assert (od.pose_covariance[0], od.pose_covariance[6], od.pose_covariance[11]) == pytest.approx((0.09, 0.04, 0.16))
+    assert (od.velocity_covariance[0], od.velocity_covariance[11]) == pytest.approx((0.01, 0.02))
+
+
+def test_highres_imu_is_the_raw_frame_in_frd_with_isa_pressure(rig):
+    """HIGHRES_IMU: the primary IMU's specific force and rates turned FLU -> FRD (y and z negated: at rest
+    level the accelerometer reads −g on z), the magnetometer's field likewise (the quad), and the baro's 15.2 m
+    above the 488 m origin as ISA pressure (954.24 hPa at 503.2 m: the ISA table has 954.61 at 500 m and
+    −0.113 hPa/m there) and temperature (11.7 °C); fields_updated
+    says which were filled; without a magnetometer its bits are clear."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
+    imu = _one(client, endpoint, "HIGHRES_IMU")
+    assert (imu.xacc, imu.yacc, imu.zacc) == pytest.approx((0.1, 0.2, -9.8))
+    assert (imu.xgyro, imu.ygyro, imu.zgyro) == pytest.approx((0.01, -0.02, 0.03))
+    assert imu.pressure_alt == pytest.approx(503.2) and imu.abs_pressure == pytest.approx(954.24, abs=0.02)
+    assert imu.temperature == pytest.approx(15.0 - 6.5 * 0.5032, abs=1e-3)
+    assert imu.fields_updated == 0x3F | 0x1A00
+    port.snap = replace(port.snap, mag_gauss=(0.2, 0.01, -0.43))
+    imu = _one(client, endpoint, "HIGHRES_IMU", 1.0)
+    assert (imu.xmag, imu.ymag, imu.zmag) == pytest.approx((0.2, -0.01, 0.43)) and imu.fields_updated == 0x1BFF
+
+
+def test_pressure_altitude_and_hud(rig):
+    """SCALED_PRESSURE is the same ISA pressure (hPa) and temperature (c°C); ALTITUDE has the baro's AMSL
+    altitude as monotonic, the estimate's AMSL, local and relative altitude and its height as the ground
+    clearance; VFR_HUD the ground speed (as airspeed too), the heading, the AMSL altitude and the climb rate."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
+    endpoint.update(0.0)
+    msgs = client.drain()
+    (sp,) = of_type(msgs, "SCALED_PRESSURE")
+    assert sp.press_abs == pytest.approx(954.24, abs=0.02) and sp.temperature == round(100 * (15.0 - 6.5 * 0.5032))
+    (alt,) = of_type(msgs, "ALTITUDE")
+    assert (alt.altitude_monotonic, alt.altitude_amsl, alt.altitude_local, alt.altitude_relative,
+            alt.bottom_clearance) == pytest.approx((503.2, 503.0, 15.0, 15.0, 15.0))
+    (hud,) = of_type(msgs, "VFR_HUD")
+    assert hud.groundspeed == pytest.approx(math.sqrt(5.0)) and hud.airspeed == hud.groundspeed
+    assert hud.alt == pytest.approx(503.0) and hud.climb == pytest.approx(-0.5)
+    assert hud.heading == round(math.degrees(math.atan2(1.0, 2.0))) and 0 < hud.throttle <= 100
+
+
+def test_estimator_status_and_gps_accuracies(rig):
+    """ESTIMATOR_STATUS: the solution's flags, the largest windowed NIS ratio per kind as PX4's test ratios
+    (velocity 0.3, horizontal position 0.2, vertical position from the baro 0.1) and the 1-σ accuracies
+    (√(0.04 + 0.09) horizontal, √0.16 vertical); GPS_RAW_INT the fix's 1-σ accuracies in mm and mm/s."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
+    endpoint.update(0.0)
+    msgs = client.drain()
+    (es,) = of_type(msgs, "ESTIMATOR_STATUS")
+    assert es.flags & 0x3F == 0x3F and not es.flags & 0x8000
+    assert (es.vel_ratio, es.pos_horiz_ratio, es.pos_vert_ratio) == pytest.approx((0.3, 0.2, 0.1))
+    assert (es.pos_horiz_accuracy, es.pos_vert_accuracy) == pytest.approx((math.sqrt(0.13), 0.4))
+    (gps,) = of_type(msgs, "GPS_RAW_INT")
+    assert (gps.h_acc, gps.v_acc, gps.vel_acc) == (500, 800, 100)
+
+
+def test_position_and_attitude_targets(rig):
+    """POSITION_TARGET_LOCAL_NED: the guidance's velocity set-point in NED with the type_mask saying only the
+    velocity counts; ATTITUDE_TARGET (the quad): the attitude set-point in NED/FRD, its rate set-point in FRD
+    and the collective thrust."""
+    client, port, endpoint = rig
+    port.snap = _quad(_flying(port.snap), attitude_target_q=QUAD_Q, body_rate_target_rps=(0.0, 0.1, 0.2),
+                      thrust_target=0.45)
+    endpoint.update(0.0)
+    msgs = client.drain()
+    (pt,) = of_type(msgs, "POSITION_TARGET_LOCAL_NED")
+    assert (pt.vx, pt.vy, pt.vz) == pytest.approx((2.0, 1.0, 0.0)) and pt.coordinate_frame == 1
+    assert pt.type_mask == 0b1101_1100_0111
+    (at,) = of_type(msgs, "ATTITUDE_TARGET")
+    assert tuple(at.q) == pytest.approx(frames.quat_ned_frd(QUAD_Q), abs=1e-6)
+    assert (at.body_roll_rate, at.body_pitch_rate, at.body_yaw_rate) == pytest.approx((0.0, -0.1, -0.2))
+    assert at.thrust == pytest.approx(0.45)
+
+
+def test_timesync_requests_are_answered_with_the_simulated_time(rig):
+    """A TIMESYNC request (tc1 0, ts1 the sender's time) is answered with tc1 = the endpoint's simulated time in
+    ns and ts1 echoed; an answer (tc1 non-zero) is not answered; SYSTEM_TIME has the boot time and no UTC."""
+    client, port, endpoint = rig
+    msgs = exchange(client, endpoint, client.mav.timesync_encode(0, 123_456_789), t_s=2.5)
+    (ts,) = of_type(msgs, "TIMESYNC")
+    assert (ts.tc1, ts.ts1) == (2_500_000_000, 123_456_789)
+    assert not of_type(exchange(client, endpoint, client.mav.timesync_encode(5, 6), t_s=2.6), "TIMESYNC")
+    port.snap = replace(port.snap, t_s=3.0)
+    st = _one(client, endpoint, "SYSTEM_TIME", 3.0)
+    assert (st.time_unix_usec, st.time_boot_ms) == (0, 3000)

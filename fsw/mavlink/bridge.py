@@ -41,7 +41,6 @@ from fsw.params import ParamStore
 KEEPALIVE_PERIOD_S = 0.2      # wall seconds between keepalive checks
 _UNITS = {v: k for k, v in vars(mavlink2).items() if k.startswith("FAILURE_UNIT_") and not k.endswith("ENUM_END")}
 _TYPES = {v: k for k, v in vars(mavlink2).items() if k.startswith("FAILURE_TYPE_") and not k.endswith("ENUM_END")}
-_CRITICAL_STATES = ("EMERGENCY", "SAFE_MODE")
 
 
 class MavlinkBridge:
@@ -53,6 +52,7 @@ class MavlinkBridge:
         self.params = params
         self._lock = threading.Lock()
         self._telemetry: Telemetry | None = None
+        self._telemetry_before: Telemetry | None = None   # the last tick's, for what changed in this one
         self._thrust: Vec3 | None = None
         self._t_s = 0.0
         self._texts: list[tuple[int, str]] = []
@@ -81,7 +81,8 @@ class MavlinkBridge:
             self._t_s = t_s
             self._telemetry = outputs.telemetry
             self._thrust = (_vec(outputs.actuator.value) if outputs.actuator.mode == "thrust" else None)
-            self._texts.extend(_event_texts(outputs))
+            self._texts.extend(_event_texts(outputs, self._telemetry_before))
+            self._telemetry_before = outputs.telemetry
             for ack in outputs.acks:
                 ticket = self._tickets.pop(ack.seq, None)
                 if ticket is not None:
@@ -143,7 +144,13 @@ class MavlinkBridge:
             mission_items_reached=tm.waypoints_reached, sensors_healthy=dict(tm.sensors_healthy),
             statustexts=texts, holding=tm.holding, thrust_enu_n=self._thrust,
             attitude_q=_quat(tm.attitude_q), body_rates_rps=_vec(tm.body_rates_rps),
-            motor_outputs=tuple(float(u) for u in tm.motor_outputs))
+            motor_outputs=tuple(float(u) for u in tm.motor_outputs),
+            imu_accel_mps2=_vec(tm.imu_accel_mps2), imu_gyro_rps=_vec(tm.imu_gyro_rps),
+            baro_alt_m=tm.baro_alt_m, mag_gauss=_vec(tm.mag_gauss), gps_accuracy=tm.gps_accuracy,
+            nav_pos_var_m2=_vec(tm.nav_pos_var_m2), nav_vel_var_m2ps2=_vec(tm.nav_vel_var_m2ps2),
+            nis_ratios=tm.nis_ratios, v_cmd_enu_mps=_vec(tm.v_cmd_mps),
+            attitude_target_q=_quat(tm.attitude_target_q), body_rate_target_rps=_vec(tm.body_rate_target_rps),
+            thrust_target=tm.thrust_target)
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -196,26 +203,41 @@ def _quat(value) -> tuple[float, float, float, float] | None:
     return None if value is None else (float(value[0]), float(value[1]), float(value[2]), float(value[3]))
 
 
-def _event_texts(outputs: FswOutputs) -> list[tuple[int, str]]:
-    """The STATUSTEXTs of one tick: every accepted transition, every fault and recovery action, and a flight
-    termination (MAV_SEVERITY, text)."""
+def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[tuple[int, str]]:
+    """The STATUSTEXTs of one tick (MAV_SEVERITY, text): every accepted transition, every fault and
+    recovery action, a flight termination, and PX4's own words where a script may wait for them:
+    "Failsafe activated" (CRITICAL) on entering EMERGENCY or SAFE_MODE, fsil's detail after it; "Landing
+    detected" at a touchdown; "Disarmed by landing" when the vehicle disarms on the ground (``before``: the
+    last tick's telemetry). A takeoff by MAVLink ends in a hold at the takeoff altitude, which is what the
+    text then says, not the transit to a mission that the phase would otherwise begin."""
     texts: list[tuple[int, str]] = []
-    primary = outputs.telemetry.primary_fault
+    tm = outputs.telemetry
+    primary = tm.primary_fault
     terminated = any(ev.kind == "termination" for ev in outputs.events)
     for ev in outputs.events:
         if ev.kind == "termination":
             texts.append((SEV_CRITICAL, f"Flight termination: motors cut after {ev.data.get('cause', '')}"))
+        elif ev.kind == "touchdown":
+            texts.append((SEV_INFO, "Landing detected"))
         elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
-            dst = ev.data["dst"]
-            if dst == "SAFE_MODE":
-                texts.append((SEV_CRITICAL, f"SAFE_MODE: {primary or 'fault'}, "
-                                            + ("motors cut (flight termination)" if terminated else "controlled descent")))
-            else:
-                severity = SEV_CRITICAL if dst in _CRITICAL_STATES else SEV_INFO
-                texts.append((severity, f"{dst}: {ev.data.get('reason', '')}"))
+            texts.append(_transition_text(ev.data, primary, terminated, tm.holding))
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
             texts.append((SEV_WARNING, f"Failsafe {ev.data['action']} after {ev.data.get('fault_id')}"))
+    if before is not None and before.armed and not tm.armed and tm.landed:
+        texts.append((SEV_INFO, "Disarmed by landing"))
     return texts
+
+
+def _transition_text(data: dict, primary: str | None, terminated: bool, holding: bool) -> tuple[int, str]:
+    dst = data["dst"]
+    if dst == "SAFE_MODE":
+        return SEV_CRITICAL, (f"Failsafe activated: SAFE_MODE, {primary or 'fault'}, "
+                              + ("motors cut (flight termination)" if terminated else "controlled descent"))
+    if dst == "EMERGENCY":
+        return SEV_CRITICAL, f"Failsafe activated: EMERGENCY, {data.get('reason', '')}"
+    if dst == "CRUISE" and data.get("src") == "TAKEOFF" and holding:
+        return SEV_INFO, "Takeoff complete: holding at the takeoff altitude"
+    return SEV_INFO, f"{dst}: {data.get('reason', '')}"

@@ -57,7 +57,8 @@ class MavlinkEndpoint:
         self.commands = Commands(self.link, self.streams)
         self.parameters = Parameters(self.link)
         self._handlers: dict[str, Callable[[Any], None]] = {
-            **self.commands.handlers(), **self.mission.handlers(), **self.parameters.handlers()}
+            **self.commands.handlers(), **self.mission.handlers(), **self.parameters.handlers(),
+            **self.streams.handlers()}
 
     # ---- public ------------------------------------------------------------------------------
     @property

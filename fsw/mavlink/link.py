@@ -75,6 +75,19 @@ class VehicleSnapshot:
     attitude_q: tuple[float, float, float, float] | None = None   # (w, x, y, z) body FLU -> world ENU
     body_rates_rps: Vec3 | None = None                             # body FLU, rad/s
     motor_outputs: tuple[float, ...] = ()                          # [0, 1], PX4 quad-X order
+    # The raw-sensor and estimator streams (fsw.interface.Telemetry's fields of the same names):
+    imu_accel_mps2: Vec3 | None = None        # body FLU, m/s²
+    imu_gyro_rps: Vec3 | None = None          # body FLU, rad/s
+    baro_alt_m: float | None = None           # above home, m
+    mag_gauss: Vec3 | None = None             # body FLU, gauss
+    gps_accuracy: tuple[float, float, float] | None = None   # 1-σ horizontal, vertical (m), speed (m/s)
+    nav_pos_var_m2: Vec3 | None = None        # ENU, m²
+    nav_vel_var_m2ps2: Vec3 | None = None     # ENU, m²/s²
+    nis_ratios: tuple[tuple[str, float], ...] = ()   # per innovation channel: windowed NIS / threshold
+    v_cmd_enu_mps: Vec3 | None = None         # the guidance's velocity set-point (ENU, m/s)
+    attitude_target_q: tuple[float, float, float, float] | None = None   # body FLU -> ENU (the quad)
+    body_rate_target_rps: Vec3 | None = None  # FLU, rad/s (the quad)
+    thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
 
 
 class VehiclePort(Protocol):

@@ -7,8 +7,9 @@ Interface:
 - :data:`SET_MODE_COMMANDS`: (main, sub) from DO_SET_MODE -> port command name.
 
 Choices (documented because PX4 has no exact equivalent):
-- IDLE, PRE_ARM, ARMED -> AUTO.READY (4.1): on the ground, in auto, waiting for a
-  takeoff or mission start (MAVSDK shows READY). Only the armed bit tells them apart.
+- IDLE, PRE_ARM, ARMED -> AUTO.LOITER (4.3), what PX4 reports on the ground waiting for a takeoff
+  or mission start (measured on PX4 SITL 1.18: MAVSDK shows HOLD, MAVProxy "LOITER"). Only the armed
+  bit tells them apart.
 - CRUISE (transit to the mission) and WAYPOINT_TRACK -> AUTO.MISSION (4.4).
 - EMERGENCY and SAFE_MODE -> AUTO.LAND (4.6), what the vehicle does in them; the
   difference shows in system_status: EMERGENCY -> MAV_STATE_EMERGENCY (6),
@@ -45,9 +46,9 @@ class ModeRow:
 
 _A = PX4_MAIN_AUTO
 MODE_TABLE: Mapping[str, ModeRow] = MappingProxyType({
-    "IDLE":           ModeRow(_A, PX4_SUB_READY, MAV_STATE_STANDBY, LANDED_IN_AIR),
-    "PRE_ARM":        ModeRow(_A, PX4_SUB_READY, MAV_STATE_STANDBY, LANDED_IN_AIR),
-    "ARMED":          ModeRow(_A, PX4_SUB_READY, MAV_STATE_ACTIVE, LANDED_IN_AIR),
+    "IDLE":           ModeRow(_A, PX4_SUB_LOITER, MAV_STATE_STANDBY, LANDED_IN_AIR),
+    "PRE_ARM":        ModeRow(_A, PX4_SUB_LOITER, MAV_STATE_STANDBY, LANDED_IN_AIR),
+    "ARMED":          ModeRow(_A, PX4_SUB_LOITER, MAV_STATE_ACTIVE, LANDED_IN_AIR),
     "TAKEOFF":        ModeRow(_A, PX4_SUB_TAKEOFF, MAV_STATE_ACTIVE, LANDED_TAKEOFF),
     "CRUISE":         ModeRow(_A, PX4_SUB_MISSION, MAV_STATE_ACTIVE, LANDED_IN_AIR),
     "WAYPOINT_TRACK": ModeRow(_A, PX4_SUB_MISSION, MAV_STATE_ACTIVE, LANDED_IN_AIR),
@@ -69,6 +70,11 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_RTL): "rtl",
     (_A, PX4_SUB_LAND): "land",
 })
+
+
+# HEARTBEAT base_mode as PX4 sets it in its auto modes (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
+# | GUIDED_ENABLED | STABILIZE_ENABLED = 29; SAFETY_ARMED (128) is added while armed.
+BASE_MODE_AUTO = 1 | 4 | 8 | 16
 
 
 def custom_mode(main: int, sub: int) -> int:

@@ -1,7 +1,7 @@
 """Telemetry assembly: the :class:`~fsw.interface.Telemetry` of each tick, from the ports.
 
 Interface: :class:`TelemetryAssembly` ``(nav, phase, land, guidance, gps_fixes, battery, fdir, hold,
-home, mission, attitude=None, motors=None)``; ``assemble()`` is called once per tick after the rate groups ran. It reads:
+home, mission, attitude=None, motors=None, inputs=None, quad_actuate=None)``; ``assemble()`` is called once per tick after the rate groups ran. It reads:
 the phase and the land detector (state, armed, landed), the solution (position ENU m, velocity
 ENU m/s; None before the estimate is initialised), the guidance port (v_des, v_cons, v_cmd ENU
 m/s, waypoint index, neighbours), the battery monitor (remaining 0..1, voltage V), FDIR (the
@@ -10,7 +10,11 @@ primary fault, the largest windowed NIS ratio, the sensor heartbeats), the hold 
 for the 6-DOF quad, the attitude estimate (``attitude_q``, ``body_rates_rps``) and the motor commands
 (``motor_outputs``, the final :class:`~fsw.ports.ActuatorPort`); each innovation channel's latest
 windowed NIS sum over its χ² threshold (``nis_ratios``) and, once the topology hands it the rate-group
-driver (``scheduler``), the slips and longest cycle so far. It writes nothing.
+driver (``scheduler``), the slips and longest cycle so far. For the ground station's raw-sensor and
+estimator streams: the latest frame of the primary IMU, of the baro in use and of the magnetometer
+(``inputs``, held until the next), the aiding fix's accuracies and the solution's variances; for the quad,
+the attitude set-point, the rate set-point and the collective thrust of the last control step
+(``quad_actuate``; None with the motors off). It writes nothing.
 """
 from __future__ import annotations
 
@@ -23,7 +27,7 @@ from fsw.interface import Telemetry
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.power.battery import BatteryMonitor
-from fsw.ports import ActuatorPort, AttitudePort, GpsFixPort, GuidancePort, LandPort, NavPort, PhasePort
+from fsw.ports import ActuatorPort, AttitudePort, GpsFixPort, GuidancePort, InputPort, LandPort, NavPort, PhasePort
 
 
 class TelemetryAssembly:
@@ -32,7 +36,8 @@ class TelemetryAssembly:
     def __init__(self, sensors_by_kind: dict[str, tuple[str, ...]], nav: NavPort, phase: PhasePort,
                  land: LandPort, guidance: GuidancePort, gps_fixes: GpsFixPort, battery: BatteryMonitor,
                  fdir: FdirManager, hold: HoldLatch, home: Home, mission: MissionFlight,
-                 attitude: AttitudePort | None = None, motors: ActuatorPort | None = None) -> None:
+                 attitude: AttitudePort | None = None, motors: ActuatorPort | None = None,
+                 inputs: InputPort | None = None, quad_actuate=None) -> None:
         self.sensors_by_kind = sensors_by_kind
         self.nav = nav
         self.phase = phase
@@ -46,16 +51,49 @@ class TelemetryAssembly:
         self.mission = mission
         self.attitude = attitude
         self.motors = motors
+        self.inputs = inputs
+        self.quad_actuate = quad_actuate    # fsw.control.quad_actuate.QuadActuate (its ``last`` step)
+        self._imu = self._baro = self._mag = None    # the latest frames seen (ImuSample, BaroSample, MagSample)
         self.scheduler = None       # the RateGroupDriver, set once the topology has built it
 
     def assemble(self) -> Telemetry:
-        telemetry = self._assemble()
+        telemetry = replace(self._assemble(), **self._sensor_fields())
         if self.attitude is None:
             return telemetry
         est = self.attitude.estimate
         return replace(telemetry, attitude_q=est.q if est is not None else None,
                        body_rates_rps=est.rate_rps if est is not None else None,
-                       motor_outputs=tuple(float(u) for u in self.motors.cmd.value) if self.motors else ())
+                       motor_outputs=tuple(float(u) for u in self.motors.cmd.value) if self.motors else (),
+                       **self._attitude_target())
+
+    def _sensor_fields(self) -> dict:
+        """The latest raw frames (held from tick to tick), the aiding fix's accuracies and the variances."""
+        sol = self.nav.solution
+        if self.inputs is not None:
+            frames = self.inputs.latest.sensors
+            primary = sol.primary_imu if sol is not None else None
+            self._imu = next((s for s in reversed(frames.imu) if primary is None or s.instance == primary), self._imu)
+            baro = sol.baro if sol is not None else None
+            self._baro = next((s for s in reversed(frames.baro) if baro is None or s.instance == baro), self._baro)
+            self._mag = frames.mag[-1] if frames.mag else self._mag
+        fix = self.gps_fixes.latest.get(sol.gps) if sol is not None and sol.gps is not None else None
+        ready = sol is not None and sol.initialised
+        return {"imu_accel_mps2": self._imu.accel_mps2 if self._imu is not None else None,
+                "imu_gyro_rps": self._imu.gyro_rps if self._imu is not None else None,
+                "baro_alt_m": self._baro.alt_m if self._baro is not None else None,
+                "mag_gauss": self._mag.field_gauss if self._mag is not None else None,
+                "gps_accuracy": (fix.h_acc_m, fix.v_acc_m, fix.s_acc_mps) if fix is not None else None,
+                "nav_pos_var_m2": tuple(float(v) for v in sol.pos_var_m2) if ready else None,
+                "nav_vel_var_m2ps2": tuple(float(v) for v in sol.vel_var_m2ps2) if ready else None}
+
+    def _attitude_target(self) -> dict:
+        """The quad's last control step: attitude and rate set-points, collective thrust over the rotors' maximum."""
+        last = self.quad_actuate.last if self.quad_actuate is not None else None
+        if last is None:
+            return {}
+        sp = last.thrust_setpoint
+        return {"attitude_target_q": sp.q_desired, "body_rate_target_rps": last.attitude.rate_sp_rps,
+                "thrust_target": sp.collective_n / (4.0 * self.quad_actuate.chain.mixer.geometry.thrust_max_n)}
 
     def _assemble(self) -> Telemetry:
         sol = self.nav.solution

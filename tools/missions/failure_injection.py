@@ -11,7 +11,8 @@ refused (FailureError DENIED, or DISABLED when MAVSDK knows the parameter is 0 a
 send the command); set SYS_FAILURE_EN = 1; reconnect (MAVSDK's Failure plugin reads the
 parameter when it connects); arm, take off to MIS_TAKEOFF_ALT; inject GPS OFF on
 every instance (instance 0); then print every status text and flight-mode change until a status
-text names SAFE_MODE and the vehicle has landed and disarmed.
+text says "Failsafe activated" (PX4's words; fsil's detail names SAFE_MODE) and the vehicle has
+landed and disarmed.
 
 Uses the classic gRPC API of ``mavsdk>=3.17,<4`` (``from mavsdk import System``). Exits 0 when
 all of that was seen, 1 on a failure or time-out (wall seconds). The vehicle is left in its
@@ -31,7 +32,7 @@ from mavsdk import System
 from mavsdk.failure import FailureError, FailureResult, FailureType, FailureUnit
 from mavsdk.param import ParamError, ParamResult
 
-FAILSAFE_TEXT = "SAFE_MODE"
+FAILSAFE_TEXT = "Failsafe activated"   # PX4's words (commander), which fsil uses too
 TEXT_GRACE_S = 0.3               # wall seconds to wait for the status text explaining a refusal
 # MAVSDK answers DISABLED when it read SYS_FAILURE_EN = 0 (an INT32, on PX4 SITL as on fsil) and
 # never sent the command, DENIED when the vehicle refused it (a vehicle sending the parameter as a
