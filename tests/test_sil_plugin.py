@@ -83,6 +83,16 @@ def test_a_user_suite_flies_a_fault_and_asserts_on_its_detection(pytester, monke
     result.stdout.fnmatch_lines(["*FAULT gps1 26.* SAFE_MODE 2*"])
 
 
+def test_the_readmes_example_passes(pytester):
+    """The README's example suite (section "Your own tests with fsil's pytest plugin") passes as written."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Your own tests with fsil's pytest plugin", 1)[1]
+    example = section.split("```python\n", 1)[1].split("```", 1)[0]
+    _user_dir(pytester, example)
+    result = pytester.runpytest(*PLUGIN, "-p", "no:cacheprovider", "suite")
+    result.assert_outcomes(passed=2)
+
+
 def test_a_missed_fault_fails_with_the_faults_seen(pytester):
     """assert_fault for a detector that never fires fails saying what it waited for, until when, and
     every fault the vehicle latched; the report adds the flight's story (states, faults); the failed
