@@ -75,11 +75,12 @@ def _flight_lines(flight: "Flight") -> list[str]:
     return lines
 
 
-@pytest.hookimpl(hookwrapper=True)
+@pytest.hookimpl(wrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Any:
-    """A failed test that flew gets a report section with each flight's story so far."""
-    outcome = yield
-    report = outcome.get_result()
+    """A failed test that flew gets a report section with each flight's story so far (made before the
+    teardown closes the flights)."""
+    report = yield
     flights = item.stash.get(_FLIGHTS, None)
     if report.when == "call" and report.failed and flights:
         report.sections.append(("fsil flights", "\n".join(line for f in flights for line in _flight_lines(f))))
+    return report
