@@ -4,7 +4,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PUBLISHED = {"fsw.interface", "fsw.params", "fsw.paramdef", "fsw.launch", "fsw.icd", "fsw.icd.codec",
-             "fsw.icd.busload", "fsw.rig"}  # the ICD (its frames, codec and bus-load arithmetic) and the rig link
+             "fsw.icd.busload", "fsw.rig",  # the ICD (its frames, codec and bus-load arithmetic) and the rig link
+             # the default recovery policy as data and its evaluation: a harness predicts a fault's recovery
+             # from the same rows the flight software flies (simhost.faults.expectations), not a copy
+             "fsw.recovery_policy"}
 
 
 def imports(package: str) -> dict[str, set[str]]:

@@ -20,6 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from fsw.recovery_policy import source_instance, source_kind   # published: the harness names sources alike
+
+__all__ = ["DETECTORS", "Detector", "Fault", "instance_number", "source_instance", "source_kind"]
+
 Detector = Literal["watchdog", "heartbeat", "limit", "kalman", "motor"]
 DETECTORS: tuple[Detector, ...] = ("watchdog", "heartbeat", "limit", "kalman", "motor")
 
@@ -33,19 +37,6 @@ class Fault:
     source: str
     t_s: float
     reason: str
-
-
-def source_instance(source: str) -> str:
-    """The instance a source belongs to: ``"gps1:pos"`` → ``"gps1"``; names whose head carries
-    no instance number are their own instance (``"radio:v3"``, ``"gcs"``)."""
-    head = source.split(":", 1)[0]
-    return head if head[-1:].isdigit() else source
-
-
-def source_kind(source: str) -> str:
-    """The kind of a source: ``"gps1:pos"`` → ``"gps"``, ``"radio:v3"`` → ``"radio"``, ``"rg_50hz"`` (no instance number) stays ``"rg_50hz"``."""
-    head = source.split(":", 1)[0]
-    return head.rstrip("0123456789") or head
 
 
 def instance_number(instance: str) -> int:

@@ -20,7 +20,8 @@ the escalation, an ordered tuple of :class:`ActionKind` steps that :func:`plan` 
 The hierarchy is the seed's: sensor failover → subsystem isolation → EMERGENCY → SAFE_MODE;
 the flight-phase machine itself goes from EMERGENCY to SAFE_MODE, so no rule names SAFE_MODE.
 
-The default policy (:func:`default_policy`), its triggers and steps, first match wins:
+The default policy (:func:`default_policy`; its rows are published as data in
+:mod:`fsw.recovery_policy`, with the evaluation :func:`plan` uses), its triggers and steps, first match wins:
 
 =========  ================  =======  ==========================  ==================================
 detector   fault_id          kind     trigger                      escalation
@@ -74,8 +75,9 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Mapping, Sequence
 
-from fsw.fdir.fault import Fault, instance_number, source_instance, source_kind
+from fsw.fdir.fault import Fault, instance_number, source_kind
 from fsw.interface import RecoveryRuleSpec
+from fsw.recovery_policy import DEFAULT_RULE_NOTES, DLL_ACTIONS, default_rule_specs, plan_steps, rule_matches
 
 
 class ActionKind(Enum):
@@ -107,9 +109,8 @@ class RecoveryRule:
     note: str = ""
 
     def matches(self, fault: Fault) -> bool:
-        return ((self.detector is None or self.detector == fault.detector)
-                and (self.fault_id is None or self.fault_id == fault.fault_id)
-                and (self.source_kind is None or self.source_kind == source_kind(fault.source)))
+        return rule_matches(RecoveryRuleSpec(self.detector, self.fault_id, self.source_kind, ()),
+                            fault.detector, fault.fault_id, fault.source)
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,7 +124,7 @@ class RecoveryPolicy:
 
 # PX4's NAV_DLL_ACT values this flight software implements (1 Hold, 5 Terminate and
 # 6 Lockdown have no counterpart in its flight phases).
-_DLL_ACTIONS = {0: ActionKind.NONE, 2: ActionKind.RTL, 3: ActionKind.LAND}
+_DLL_ACTIONS = {code: ActionKind(step) for code, step in DLL_ACTIONS.items()}
 
 
 @dataclass(frozen=True, slots=True)
@@ -141,25 +142,14 @@ class RecoveryConfig:
 
 
 def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
-    """The default rules; the module docstring tabulates them."""
-    A = ActionKind
-    return RecoveryPolicy((
-        RecoveryRule("limit", "LIMIT_BAT_CRIT", None, (A.LAND,), "battery critical: land"),
-        RecoveryRule("limit", "LIMIT_BAT_LOW", None, (A.RTL,), "battery low: return"),
-        RecoveryRule("motor", "MOTOR_FAILURE", None, (A.TERMINATE,), "motor lost: flight termination"),
-        RecoveryRule("heartbeat", None, "esc", (A.EMERGENCY,), "ESC telemetry lost: the motor may still run"),
-        RecoveryRule("limit", "LIMIT_TILT", None, (A.EMERGENCY,), "loss of attitude control"),
-        RecoveryRule("limit", None, None, (A.RTL,), "envelope or fence breach: return"),
-        RecoveryRule("watchdog", None, None, (A.EMERGENCY,), "software hang"),
-        RecoveryRule("heartbeat", None, "gcs", (config.dll_action,), "GCS link lost: NAV_DLL_ACT"),
-        RecoveryRule("heartbeat", None, "radio", (A.NONE,), "neighbour silent: formation drops it"),
-        RecoveryRule(None, None, "gps", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "GPS lost"),
-        RecoveryRule(None, None, "imu", (A.FAILOVER, A.ISOLATE, A.EMERGENCY), "IMU lost: coast on GPS and baro"),
-        RecoveryRule(None, None, "baro", (A.FAILOVER, A.ISOLATE), "baro lost: GPS altitude"),
-        RecoveryRule(None, None, "mag", (A.FAILOVER, A.ISOLATE), "mag lost: heading on the gyro, fly on"),
-        RecoveryRule(None, None, "battery", (A.FAILOVER, A.RTL), "battery monitor lost"),
-        RecoveryRule(None, None, None, (A.EMERGENCY,), "unforeseen fault"),
-    ))
+    """The default rules (the published rows of :func:`fsw.recovery_policy.default_rule_specs`, the one
+    source); the module docstring tabulates them."""
+    code = next((c for c, kind in _DLL_ACTIONS.items() if kind is config.dll_action), None)
+    if code is None:
+        raise ValueError(f"dll_action {config.dll_action} is not one of NAV_DLL_ACT's {sorted(DLL_ACTIONS)}")
+    return RecoveryPolicy(tuple(RecoveryRule(r.detector, r.fault_id, r.source_kind,
+                                             tuple(ActionKind(step) for step in r.escalation), note)
+                                for r, note in zip(default_rule_specs(code), DEFAULT_RULE_NOTES)))
 
 
 def policy_from_specs(specs: Sequence[RecoveryRuleSpec] | None) -> RecoveryPolicy | None:
@@ -230,20 +220,7 @@ class SensorHealth:
 
 def plan(escalation: tuple[ActionKind, ...], fault: Fault,
          health: SensorHealth) -> tuple[RecoveryAction, ...]:
-    """The actions ``escalation`` gives for ``fault`` in the current ``health`` (not changed)."""
-    instance, kind = source_instance(fault.source), source_kind(fault.source)
-    actions: list[RecoveryAction] = []
-    for step in escalation:
-        if step is ActionKind.FAILOVER:
-            if not health.is_healthy(instance):
-                return ()
-            if health.active(kind) != instance:
-                return (RecoveryAction(ActionKind.ISOLATE, instance),)
-            alternate = health.alternate(kind, excluding=instance)
-            if alternate is not None:
-                return (RecoveryAction(ActionKind.FAILOVER, alternate),)
-        elif step is ActionKind.ISOLATE:
-            actions.append(RecoveryAction(ActionKind.ISOLATE, kind))
-        else:
-            actions.append(RecoveryAction(step))
-    return tuple(actions)
+    """The actions ``escalation`` gives for ``fault`` in the current ``health`` (not changed); the
+    semantics are :func:`fsw.recovery_policy.plan_steps`'s, the one evaluation."""
+    steps = plan_steps(tuple(step.value for step in escalation), fault.source, health)
+    return tuple(RecoveryAction(ActionKind(step), target) for step, target in steps)
