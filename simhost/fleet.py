@@ -108,6 +108,7 @@ class DirectFleet:
             for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
             gcs_commands, heartbeats = self._links.before(i, t, inputs.answers_for(i))
+            heartbeats += inputs.heartbeats_for(i)
             out = sw.tick(FswInputs(t, inputs.frames[i], inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands,
                                     heartbeats))
             requests, tap = self._links.after(i, t, out)
@@ -154,6 +155,7 @@ class VirtualBusFleet:
             for rate_hz, hung in inputs.hangs[i]:
                 sw.hang_rate_group(rate_hz, hung)
             gcs_commands, heartbeats = self._links.before(i, t, inputs.answers_for(i))
+            heartbeats += inputs.heartbeats_for(i)
             node.serve_once(1.0, inputs.radio_rx[i], tuple(inputs.commands[i]) + gcs_commands, heartbeats)
             requests, tap = self._links.after(i, t, node.last_outputs)
             failures.append(requests)

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Sequence
 
 from fsw.launch import launch
 from simhost.can.plants import bus_refusal
-from simhost.faults.spec import FaultSpec
+from simhost.faults.spec import FaultSpec, FaultSpecError
 from simhost.fleet import DirectFleet, MavlinkOptions, ProcessFleet, VirtualBusFleet
 from simhost.fsw_process import FswProcesses, FswProcessOptions
 from simhost.loop.clock import ClockPolicy, Lockstep
@@ -39,6 +39,15 @@ if TYPE_CHECKING:
 
 __all__ = ["LockstepRunner", "Operator", "fly_case", "ProgressFn", "Sensed", "build_geometry", "start_positions",
            "vehicle_configs"]
+
+
+def _refuse_transport_faults(faults: tuple[FaultSpec, ...], bus: str, fsw_process: bool, path: str) -> None:
+    """Refuse (FaultSpecError, ``fsil run`` exits 2) a fault the transport cannot carry out: simhost's ground
+    station (``gcs`` faults) reaches in-process flight software only, not a ``python -m fsw`` process."""
+    for spec in faults:
+        if spec.unit == "gcs" and fsw_process:
+            raise FaultSpecError(spec.describe(), f"{path}: gcs faults act on simhost's ground station, which "
+                                                  "reaches in-process flight software only: fly without --fsw-process")
 
 
 class LockstepRunner:
@@ -67,6 +76,7 @@ class LockstepRunner:
             raise ValueError(f"bus {bus!r}: {scenario.path} flies the {scenario.plant} plant, {refusal}; "
                              "it flies direct only")
         self.bus = bus
+        _refuse_transport_faults(tuple(scenario.faults) + tuple(extra_faults), bus, fsw_process, str(scenario.path))
         self.world = World(scenario, seed, extra_faults, capture_buses)
         self.vehicles = [] if fsw_process else [launch(cfg, scenario.params) for cfg in vehicle_configs(scenario)]
         self.fleet = self._transport(fsw_process, mavlink, process_options)

@@ -110,8 +110,8 @@ BAD_SPECS = [
     ("GPS:off@1", "unknown unit 'GPS'"),
     ("gps@1", "expected UNIT:TYPE"),
     ("gps:off:1:2@1", "too many ':'"),
-    ("battery:stuck@1", "battery:stuck is unsupported: battery supports off, wrong, ok"),
-    ("battery:garbage@1", "battery supports off, wrong, ok"),
+    ("battery:stuck@1", "battery:stuck is unsupported: battery supports off, wrong, sag, ok"),
+    ("battery:garbage@1", "battery supports off, wrong, sag, ok"),
     ("gps:hang@1", "gps:hang is unsupported"),
     ("task:off:50@1", "task:off is unsupported: task supports hang"),
     ("task:hang@1", "needs the rate group's rate"),
@@ -156,11 +156,11 @@ def test_constructing_an_invalid_spec_directly_is_refused():
 
 
 def test_supported_table_matches_the_brief():
-    """Sensors (the magnetometer too) take every PX4 failure type; battery off/wrong/ok; task hang only."""
+    """Sensors (the magnetometer too) take every PX4 failure type; battery off/wrong/sag/ok; task hang only."""
     sensor = {"off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent", "ok"}
     for unit in ("gps", "accel", "gyro", "baro", "mag"):
         assert set(SUPPORTED[unit]) == sensor
-    assert SUPPORTED["battery"] == ("off", "wrong", "ok")
+    assert SUPPORTED["battery"] == ("off", "wrong", "sag", "ok")
     assert SUPPORTED["task"] == ("hang",)
 
 
@@ -188,7 +188,7 @@ def test_table_entry_defaults():
 
 
 @pytest.mark.parametrize("entry, key, fragment", [
-    ({"unit": "battery", "type": "stuck", "at_s": 1}, "faults[2].type", "battery supports off, wrong, ok"),
+    ({"unit": "battery", "type": "stuck", "at_s": 1}, "faults[2].type", "battery supports off, wrong, sag, ok"),
     ({"unit": "gps", "type": "off", "at_s": 1, "when": 3}, "faults[2].when", "unknown key"),
     ({"unit": "gps", "type": "off"}, "faults[2].at_s", "is required"),
     ({"type": "off", "at_s": 1}, "faults[2].unit", "is required"),
@@ -233,11 +233,15 @@ def test_px4_ids_are_mavlinks():
 
 @pytest.mark.parametrize("unit", ["gps", "accel", "gyro", "baro", "battery", "mag"])
 def test_px4_mapping_round_trips(unit):
-    """Every supported sensor fault maps to PX4 ids and back to the same spec."""
+    """Every supported sensor fault PX4 has a type for maps to PX4 ids and back to the same spec (battery
+    sag, which PX4's FAILURE_TYPE lacks, has none)."""
     for type_ in SUPPORTED[unit]:
         for instance in (0, 2):
             spec = FaultSpec(3, unit, type_, instance, 4.5)
             ids = to_px4(spec)
+            if type_ == "sag":
+                assert ids is None
+                continue
             assert ids is not None and from_px4(*ids, t_s=4.5, vehicle=3) == spec
 
 

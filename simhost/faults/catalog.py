@@ -14,6 +14,11 @@ from __future__ import annotations
 
 from simhost.faults.effects import (
     AccelBias,
+    BatterySag,
+    LinkIntermittent,
+    LinkOff,
+    Turbulence,
+    WindGust,
     AccelGarbage,
     BaroDrift,
     BaroGarbage,
@@ -56,6 +61,11 @@ CATALOG.add_unit(Unit("mag", Px4FailureUnit.SENSOR_MAG, frame_kind="mag"))
 CATALOG.add_unit(Unit("motor", Px4FailureUnit.SYSTEM_MOTOR, instances=MotorInstances(MOTOR_COUNT),
                       plants=("rigid_body",), part="motors"))
 CATALOG.add_unit(Unit("task", None, instances=RateGroupInstances(TASK_RATES_HZ)))   # PX4 has no id for it
+# The links: the ground station's (PX4's MAVLINK_SIGNAL unit; simhost's ground station, see the world) and
+# the swarm's radio (PX4 has no unit for it). The air: gusts and turbulence on one vehicle (no PX4 unit).
+CATALOG.add_unit(Unit("gcs", Px4FailureUnit.SYSTEM_MAVLINK_SIGNAL, part="gcs link"))
+CATALOG.add_unit(Unit("radio", None, part="radio link"))
+CATALOG.add_unit(Unit("wind", None, part="air"))
 
 # -- effects: the sensor faults, PX4's types in PX4's order, then ok ------------------------------
 SENSORS = ("gps", "accel", "gyro", "baro", "mag")
@@ -72,6 +82,7 @@ CATALOG.register(GyroBias, "gyro", magnitude=0.05)        # rad/s per axis
 CATALOG.register(BaroDrift, "baro", magnitude=0.2)        # m/s up
 CATALOG.register(MagBias, "mag", magnitude=0.2)           # gauss per axis (≈ 40 % of the field)
 CATALOG.register(CellFailure, "battery", magnitude=0.8)   # fraction of the remaining capacity
+CATALOG.register(BatterySag, "battery", magnitude=2.4)    # V off the 4S pack (0.6 V a cell): below 5 % charge
 CATALOG.register(Slow, *SENSORS)
 CATALOG.register(Delayed, *SENSORS)
 CATALOG.register(Intermittent, *SENSORS)
@@ -85,3 +96,13 @@ CATALOG.register(Clear, "motor")
 
 # -- the flight software's rate groups -----------------------------------------------------------
 CATALOG.register(RateGroupHang, "task")
+
+# -- the links: lost (off) or in bursts (intermittent), and cleared (ok) ---------------------------
+CATALOG.register(LinkOff, "gcs", "radio")
+CATALOG.register(LinkIntermittent, "gcs", "radio")
+CATALOG.register(Clear, "gcs", "radio")
+
+# -- the air ----------------------------------------------------------------------------------------
+CATALOG.register(WindGust, "wind", magnitude=5.0)          # m/s toward +x
+CATALOG.register(Turbulence, "wind", magnitude=2.0)        # m/s σ per axis, τ 1 s
+CATALOG.register(Clear, "wind")

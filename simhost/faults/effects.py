@@ -179,6 +179,9 @@ class Effect:
     magnitude_meaning: ClassVar[str] = ""
     magnitude_range: ClassVar[MagnitudeRange] = ANY_FINITE
     instant: ClassVar[str | None] = None
+    # How the fault shows to the flight software's detectors (simhost.faults.expectations turns it, with
+    # the unit and the detectors' parameters, into the detector, fault ids and latency bound expected).
+    shows_as: ClassVar[str] = "unseen"
 
     def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
         """``index``: the spec's place in its vehicle's list; with the start it orders effects."""
@@ -287,6 +290,7 @@ class Stuck(FrameEffect):
     that field and the counter freeze."""
 
     type = "stuck"
+    shows_as = "repeat"
     order = 10
 
     def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
@@ -316,6 +320,7 @@ GARBAGE_STREAM = "fault-garbage"     # one stream per vehicle, drawn by every ga
 
 class _ImuFieldGarbage(_ImuFieldEffect):
     type = "garbage"
+    shows_as = "gross"
     order = 20
     full_scale: ClassVar[float]
 
@@ -342,6 +347,7 @@ class GpsGarbage(FrameEffect):
     0..3, satellites 0..32, accuracies h/v 0..100 m and speed 0..20 m/s; the counter stays live."""
 
     type = "garbage"
+    shows_as = "gross"
     order = 20
 
     def on_frame(self, flight: InFlight) -> bool:
@@ -358,6 +364,7 @@ class BaroGarbage(FrameEffect):
     """``garbage`` on the barometer: altitude uniform in [-1000, 10000] m; the counter stays live."""
 
     type = "garbage"
+    shows_as = "gross"
     order = 20
 
     def on_frame(self, flight: InFlight) -> bool:
@@ -371,6 +378,7 @@ class MagGarbage(FrameEffect):
     counter stays live."""
 
     type = "garbage"
+    shows_as = "gross"
     order = 20
 
     def on_frame(self, flight: InFlight) -> bool:
@@ -381,6 +389,7 @@ class MagGarbage(FrameEffect):
 
 class _ImuFieldBias(_ImuFieldEffect):
     type = "wrong"
+    shows_as = "bias"
     order = 30
 
     def on_frame(self, flight: InFlight) -> bool:
@@ -409,6 +418,7 @@ class MagBias(FrameEffect):
     as a magnetised part or a current-carrying wire near the sensor adds (hard-iron interference)."""
 
     type = "wrong"
+    shows_as = "bias"
     order = 30
     magnitude_unit = "gauss"
     magnitude_meaning = "the offset on every axis"
@@ -423,6 +433,7 @@ class _Drift(FrameEffect):
     """A bias growing as ``magnitude`` × (t − t_start), t the frame's time of validity."""
 
     type = "wrong"
+    shows_as = "bias"
     order = 30
     magnitude_unit = "m/s"
 
@@ -459,18 +470,24 @@ class Off(FrameEffect):
     """``off``: no frames of the unit are delivered (on a shared frame, the whole IMU frame)."""
 
     type = "off"
+    shows_as = "silence"
     order = 40
 
     def on_frame(self, flight: InFlight) -> bool:
         return False
 
 
-class _Bursts:
+class Bursts:
     """Drop/pass periods from t0 on, alternating and each uniform in [lo, hi] s, first a drop."""
 
     def __init__(self, t0_s: float, rng: np.random.Generator, lo_s: float, hi_s: float) -> None:
         self._edges = [t0_s]
         self._rng, self._lo_s, self._hi_s = rng, lo_s, hi_s
+
+    def edges_until(self, t_s: float) -> tuple[float, ...]:
+        """The burst edges (s) drawn up to past ``t_s``: drops are [e0, e1), [e2, e3), ..."""
+        self.dropping(t_s)
+        return tuple(self._edges)
 
     def dropping(self, t_s: float) -> bool:
         while self._edges[-1] <= t_s:
@@ -485,18 +502,19 @@ class Intermittent(FrameEffect):
     pattern is seeded per spec and instance (by the spec's text, so other specs change nothing)."""
 
     type = "intermittent"
+    shows_as = "intermittent"
     order = 50
 
     def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
         super().__init__(spec, unit, context, index)
-        self._bursts: dict[int, _Bursts] = {}
+        self._bursts: dict[int, Bursts] = {}
 
     def on_frame(self, flight: InFlight) -> bool:
         instance = flight.frame.instance
         if instance not in self._bursts:
             config = self.context.config
             purpose = f"fault-intermittent:{self.spec.describe()}:{self.unit.frame_kind}{instance}"
-            self._bursts[instance] = _Bursts(self.spec.t_start_s, self.context.own_stream(purpose),
+            self._bursts[instance] = Bursts(self.spec.t_start_s, self.context.own_stream(purpose),
                                              config.burst_min_s, config.burst_max_s)
         return not self._bursts[instance].dropping(flight.frame.t_s)
 
@@ -505,6 +523,7 @@ class Slow(FrameEffect):
     """``slow``: one frame in ``slow_divisor`` (5) reaching it is delivered, the first included."""
 
     type = "slow"
+    shows_as = "slow"
     order = 60
 
     def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
@@ -523,6 +542,7 @@ class Delayed(FrameEffect):
     never reorders: once the delay ends, newer frames queue behind the held ones."""
 
     type = "delayed"
+    shows_as = "delayed"
     order = 70
 
     def on_frame(self, flight: InFlight) -> bool:
@@ -538,6 +558,7 @@ class Clear(ClearEffect):
     listed before) of its unit on the instances it names; later faults are untouched."""
 
     type = "ok"
+    shows_as = "clear"
     instant = "clears faults at an instant"
 
     def _covers(self, effect: Effect, instance: int) -> bool:
@@ -555,6 +576,7 @@ class CellFailure(PlantEffect):
     (0, 1]) of the capacity that remains, of pack ``instance`` (0 = every pack), for good."""
 
     type = "wrong"
+    shows_as = "capacity"
     magnitude_unit = "fraction"
     magnitude_meaning = "the fraction of capacity lost"
     magnitude_range = MagnitudeRange(0.0, 1.0, "(0, 1]")
@@ -577,6 +599,7 @@ class RateGroupHang(TaskEffect):
     ``FlightSoftware.hang_rate_group``. Overlapping hangs of one group merge (:meth:`changes`)."""
 
     type = "hang"
+    shows_as = "hang"
 
     @classmethod
     def serves(cls, unit: Unit) -> str | None:
@@ -608,6 +631,7 @@ class MotorOff(MotorEffect):
     (τ_m, QuadParams.tau_motor_s) and gives thrust k_f·Ω² as it slows, not an instant stop."""
 
     type = "off"
+    shows_as = "motor_stop"
 
     def on_motor(self, health: MotorHealth) -> MotorHealth:
         return replace(health, running=False)
@@ -621,9 +645,135 @@ class MotorThrustLoss(MotorEffect):
     multiply."""
 
     type = "wrong"
+    shows_as = "thrust_loss"
     magnitude_unit = "fraction"
     magnitude_meaning = "the fraction of its thrust the motor still gives"
     magnitude_range = MagnitudeRange(0.0, 1.0, "(0, 1]")
 
     def on_motor(self, health: MotorHealth) -> MotorHealth:
         return replace(health, thrust_fraction=health.thrust_fraction * float(self.spec.magnitude or 0.0))
+
+
+class BatterySag(FrameEffect):
+    """``sag`` on the battery: the pack's terminal voltage reads ``magnitude`` V low (a weak or damaged
+    cell whose internal resistance has grown sags under load); current and the fuel gauge's coulomb
+    count are untouched, so only a monitor that reads the voltage (fsw.power's load-compensated cell
+    voltage) sees the charge it implies fall."""
+
+    type = "sag"
+    shows_as = "sag"
+    order = 30
+    magnitude_unit = "V"
+    magnitude_meaning = "the drop of the pack's terminal voltage"
+    magnitude_range = MagnitudeRange(0.0, 100.0, "(0, 100]")
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.frame_kind == "battery" else f"{unit.name} is not a battery"
+
+    def on_frame(self, flight: InFlight) -> bool:
+        flight.frame = replace(flight.frame, voltage_v=flight.frame.voltage_v - float(self.spec.magnitude or 0.0))
+        return True
+
+
+# -- links: the ground-station link and the swarm's radio ---------------------------------------------
+
+
+class LinkEffect(Effect):
+    """Acts on one of the vehicle's links (``unit.part`` names it: "gcs link", "radio") while active:
+    ``carries(t_s)`` False drops everything the link would carry at t_s, both ways."""
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.frame_kind is None and unit.part.endswith("link") else f"{unit.name} is not a link"
+
+    def carries(self, t_s: float) -> bool:
+        raise NotImplementedError
+
+
+class LinkOff(LinkEffect):
+    """``off`` on a link: nothing crosses it from the start until the end (or for good). On ``gcs``
+    (PX4's MAVLINK_SIGNAL): no ground-station heartbeat or command reaches the vehicle. On ``radio``:
+    the vehicle neither transmits to nor hears its swarm neighbours."""
+
+    type = "off"
+    shows_as = "link_loss"
+
+    def carries(self, t_s: float) -> bool:
+        return False
+
+
+class LinkIntermittent(LinkEffect):
+    """``intermittent`` on a link: the drop and pass bursts of :class:`Intermittent` (uniform in
+    [burst_min_s, burst_max_s], first a drop), seeded per spec."""
+
+    type = "intermittent"
+    shows_as = "link_bursts"
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        config = context.config
+        self.bursts = Bursts(spec.t_start_s, context.own_stream(f"fault-intermittent:{spec.describe()}"),
+                              config.burst_min_s, config.burst_max_s)
+
+    def carries(self, t_s: float) -> bool:
+        return not self.bursts.dropping(t_s)
+
+
+# -- the air: wind gusts and turbulence, per vehicle ------------------------------------------------
+
+
+class WindEffect(Effect):
+    """Adds to the wind (ENU m/s) the plant flies one vehicle through while active: ``on_wind(t_s)``
+    is the extra wind at plant time t_s; the scenario's own wind is kept underneath."""
+
+    @classmethod
+    def serves(cls, unit: Unit) -> str | None:
+        return None if unit.part == "air" else f"{unit.name} is not the air"
+
+    def on_wind(self, t_s: float) -> Vec3:
+        raise NotImplementedError
+
+
+class WindGust(WindEffect):
+    """``gust``: a step of ``magnitude`` m/s of wind from the west (toward +x, east) from the start
+    until the end (or for good): a front or a gust the vehicle must hold its track through."""
+
+    type = "gust"
+    shows_as = "weather"
+    magnitude_unit = "m/s"
+    magnitude_meaning = "the gust's speed toward +x (east)"
+    magnitude_range = MagnitudeRange(0.0, 50.0, "(0, 50]")
+
+    def on_wind(self, t_s: float) -> Vec3:
+        return (float(self.spec.magnitude or 0.0), 0.0, 0.0)
+
+
+class Turbulence(WindEffect):
+    """``turbulence``: a step in turbulence: from the start, a first-order Gauss–Markov wind of σ =
+    ``magnitude`` m/s per axis and correlation time ``TURBULENCE_TAU_S`` (1 s) is added, drawn from a
+    stream of its own (seeded per spec, so nothing else's draws move), one draw per plant step."""
+
+    type = "turbulence"
+    shows_as = "weather"
+    magnitude_unit = "m/s"
+    magnitude_meaning = "the added turbulence's σ per axis"
+    magnitude_range = MagnitudeRange(0.0, 20.0, "(0, 20]")
+    TURBULENCE_TAU_S: ClassVar[float] = 1.0
+
+    def __init__(self, spec: FaultSpec, unit: Unit, context: EffectContext, index: int) -> None:
+        super().__init__(spec, unit, context, index)
+        self._rng = context.own_stream(f"fault-turbulence:{spec.describe()}")
+        self._state = np.zeros(3)
+        self._last_s: float | None = None
+
+    def on_wind(self, t_s: float) -> Vec3:
+        sigma = float(self.spec.magnitude or 0.0)
+        if self._last_s is None:
+            self._state = sigma * self._rng.standard_normal(3)       # stationary from its first step
+        elif t_s > self._last_s:
+            phi = math.exp(-(t_s - self._last_s) / self.TURBULENCE_TAU_S)
+            self._state = phi * self._state + sigma * math.sqrt(1.0 - phi * phi) * self._rng.standard_normal(3)
+        self._last_s = t_s
+        x, y, z = self._state
+        return float(x), float(y), float(z)

@@ -46,12 +46,14 @@ from simhost.faults.effects import (
     FrameEffect,
     InFlight,
     InjectorConfig,
+    LinkEffect,
     MotorEffect,
     MotorHealth,
     PlantEffect,
     PlantFault,
     RateGroupHang,
     TaskFault,
+    WindEffect,
 )
 from simhost.faults.registry import FaultRegistry, MotorInstances
 from simhost.faults.spec import FaultSpec
@@ -202,6 +204,28 @@ class FaultInjector:
                     health[motor - 1] = effect.on_motor(health[motor - 1])
         return tuple(health)
 
+    def has_link_fault(self, unit: str) -> bool:
+        """Whether any fault of this vehicle acts on link ``unit`` ("gcs", "radio")."""
+        return any(e.spec.unit == unit for e in self._link_effects)
+
+    def link_up(self, t_s: float, unit: str) -> bool:
+        """Whether link ``unit`` carries anything at t_s: no active (uncleared) link fault on it."""
+        self._advance(t_s)
+        return not any(e.spec.unit == unit and e.in_window(t_s) and not self._cleared(e, e.spec.instance, t_s)
+                       and not e.carries(t_s) for e in self._link_effects)
+
+    def wind(self, t_s: float) -> tuple[float, float, float] | None:
+        """The wind (ENU m/s) this vehicle's active wind faults add at plant time t_s, or None if it has
+        no wind fault at all (the plant's wind is then left alone)."""
+        if not self._wind_effects:
+            return None
+        extra = [0.0, 0.0, 0.0]
+        for effect in self._wind_effects:
+            if effect.in_window(t_s) and not self._cleared(effect, effect.spec.instance, t_s):
+                for axis, value in enumerate(effect.on_wind(t_s)):
+                    extra[axis] += value
+        return extra[0], extra[1], extra[2]
+
     def task_faults(self, t_s: float) -> tuple[TaskFault, ...]:
         """Rate-group hangs and resumes whose time came in (previous call, t_s], in time order."""
         self._advance(t_s)
@@ -239,6 +263,8 @@ class FaultInjector:
         rules = {e.unit.instances for e in self._motor_effects}
         self._motor_count = max((r.count for r in rules if isinstance(r, MotorInstances)), default=0)
         self._hangs = [e for e in self._order if isinstance(e, RateGroupHang)]
+        self._link_effects = [e for e in self._order if isinstance(e, LinkEffect)]
+        self._wind_effects = [e for e in self._order if isinstance(e, WindEffect)]
         self._schedule = self._transitions()
 
     def _cleared(self, effect: Effect, instance: int, t_s: float) -> bool:

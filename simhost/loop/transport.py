@@ -33,17 +33,23 @@ Hangs = tuple[tuple[float, bool], ...]      # (rate_hz, hung) per rate-group han
 @dataclass(frozen=True, slots=True)
 class TickInputs:
     """One tick's inputs, per vehicle in order: the sensor frames (filtered by its fault injector),
-    the radio frames delivered, the operator's commands, the rate-group hangs due, and the answers
-    to the INJECT_FAILURE requests of the last tick (empty: none, or a run without MAVLink)."""
+    the radio frames delivered, the operator's commands, the rate-group hangs due, the answers
+    to the INJECT_FAILURE requests of the last tick (empty: none, or a run without MAVLink) and the
+    heartbeats of simhost's ground station (a vehicle with a ``gcs`` fault; empty: none)."""
 
     frames: Sequence[SensorFrames]
     radio_rx: Sequence[tuple[NeighborMsg, ...]]
     commands: Sequence[tuple[Command, ...]]
     hangs: Sequence[Hangs]
     failure_answers: Sequence[tuple[FailureAnswer, ...]] = ()
+    gcs_heartbeats: Sequence[int] = ()      # simhost's ground station's heartbeats this tick (empty: none)
 
     def answers_for(self, i: int) -> tuple[FailureAnswer, ...]:
         return tuple(self.failure_answers[i]) if self.failure_answers else ()
+
+    def heartbeats_for(self, i: int) -> int:
+        """The heartbeats simhost's own ground station delivered to vehicle i this tick (0: none)."""
+        return int(self.gcs_heartbeats[i]) if self.gcs_heartbeats else 0
 
 
 @dataclass(slots=True)

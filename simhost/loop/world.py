@@ -307,11 +307,23 @@ class World:
         """What the flight software is handed this tick: the sensed frames, commands and hangs, and
         the radio frames delivered."""
         answers = self.failure_answers
+        heartbeats = self._gcs_heartbeats()
         if any(answers):
             self.failure_answers = [[] for _ in answers]
             return TickInputs(sensed.frames, self.radio_rx, sensed.commands, sensed.hangs,
-                              [tuple(a) for a in answers])
-        return TickInputs(sensed.frames, self.radio_rx, sensed.commands, sensed.hangs)
+                              [tuple(a) for a in answers], heartbeats)
+        return TickInputs(sensed.frames, self.radio_rx, sensed.commands, sensed.hangs, gcs_heartbeats=heartbeats)
+
+    def _gcs_heartbeats(self) -> tuple[int, ...]:
+        """simhost's ground station: a vehicle with a ``gcs`` fault is flown with a ground station that
+        sends it a MAVLink HEARTBEAT each whole second from t = 0 (PX4's GCS rate), so the link the fault
+        breaks is up before it; a beat reaches the vehicle while its gcs link carries. Empty: no vehicle
+        has a gcs fault (the flight software then sees no ground station at all, as before)."""
+        if not any(inj.has_link_fault("gcs") for inj in self.injectors):
+            return ()
+        t = self.k * self.dt_s
+        beat = self.k % BASE_RATE_HZ == 0
+        return tuple(int(beat and inj.has_link_fault("gcs") and inj.link_up(t, "gcs")) for inj in self.injectors)
 
     def take(self, t: float, answer: FleetTick) -> None:
         """The flight software's answers of the tick at ``t`` (see the module docstring, step 3)."""
@@ -353,8 +365,12 @@ class World:
                                   {"last_fresh_s": last_fresh_s, "seq": int(seq)})
 
     def _deliver_radio(self, sent: dict[int, NeighborMsg]) -> list[tuple[NeighborMsg, ...]]:
-        """What each vehicle receives on the next tick of the frames ``sent`` (by vehicle index) this tick."""
-        return self.radio.deliver([sent[i] for i in sorted(sent)], self.plant.pos)
+        """What each vehicle receives on the next tick of the frames ``sent`` (by vehicle index) this tick;
+        a vehicle whose radio link is down (a ``radio`` fault) neither transmits nor receives."""
+        t = self.t_now_s
+        down = {i for i, inj in enumerate(self.injectors) if inj.has_link_fault("radio") and not inj.link_up(t, "radio")}
+        delivered = self.radio.deliver([sent[i] for i in sorted(sent) if i not in down], self.plant.pos)
+        return [() if i in down else rx for i, rx in enumerate(delivered)]
 
     def record_row(self, t: float, sensed: Sensed) -> None:
         """The flight record's sample at ``t``: true state, commands held, wind, clearances, telemetry."""
@@ -371,8 +387,8 @@ class World:
         if k % self.plant_every != 0:
             return
         ids = self.vehicle_ids
-        for _ in range(self.substeps):
-            self.wind_now = self.wind.step()
+        for step in range(self.substeps):
+            self.wind_now = self._faulted_wind(t + step * self.dt_plant_s, self.wind.step())
             airborne = self.plant.pos[:, 2] > 0.0
             contact = self.plant.step(self.dt_plant_s, self.command, self.wind_now)
             # A plant that meets the ground itself has already stopped on it: enforce finds no
@@ -383,6 +399,18 @@ class World:
                                   {"speed_mps": float(impact[i])})
             if isinstance(contact, ContactReport) and contact.touchdown.any():
                 self._record_touchdowns(t + self.dt_s, contact)
+
+    def _faulted_wind(self, t: float, wind: np.ndarray) -> np.ndarray:
+        """The scenario's wind (N×3, ENU m/s) plus each vehicle's active wind faults (gust, turbulence) at
+        plant time t; untouched (the same array) when no vehicle has a wind fault."""
+        extra = [inj.wind(t) for inj in self.injectors]
+        if all(e is None for e in extra):
+            return wind
+        wind = np.array(wind, dtype=float)
+        for i, e in enumerate(extra):
+            if e is not None:
+                wind[i] += e
+        return wind
 
     def _record_touchdowns(self, t: float, contact: ContactReport) -> None:
         """World events of a rigid body's ground contacts: ``touchdown`` (its downward speed at

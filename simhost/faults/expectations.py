@@ -1,0 +1,314 @@
+"""Expected outcomes as data: what one case with one injected fault must end in.
+
+Interface: :func:`expected_outcome` ``(spec, case) -> dict`` in the campaign's expectation schema
+(``final_state``, ``detector``, ``fault_ids``, ``recovery``, ``latency_max_s``, ``nominal``,
+``others_complete``), and :func:`expected_detection` ``(spec, case) -> Detection``.
+
+Three sources, none restated here:
+
+- **how a fault shows**: each effect class's ``shows_as`` (:mod:`simhost.faults.effects`: silence,
+  repeat, slow, delayed, intermittent, gross, bias, capacity, sag, motor_stop, thrust_loss, hang,
+  link_loss, link_bursts, weather, clear), read from the registry (:data:`CATALOG`);
+- **the detectors' parameters**, from the flight software's published parameter table
+  (:mod:`fsw.params`, with the case's overrides) and simhost's own sensor rates and lags: a heartbeat
+  times out after period + max(FD_SNS_JIT_K·period, FD_SNS_JIT_MIN); the GCS link after
+  COM_DL_LOSS_T; a radio neighbour after FORM_NBR_TOUT; a limit after FD_LIM_TTRI; the watchdog after
+  FD_WDG_MISSES periods (or its 10 Hz check); the motor check after the rotor's spin-down below
+  FD_ESC_RPM_FRAC plus FD_ESC_TTRI; a gross innovation within FD_NIS_WIN samples;
+- **the recovery policy**: the published rows (:func:`fsw.recovery_policy.default_rule_specs`, or the
+  scenario's ``[[recovery]]`` rows) evaluated with the flight software's own :func:`first_rule` and
+  :func:`plan_steps` against the vehicle's sensor instances, every instance the fault hits failing in
+  turn; the last step decides the final phase (terminate: FLIGHT_TERMINATION, emergency: SAFE_MODE,
+  otherwise the scenario's nominal end, IDLE after landing).
+
+Latency bounds are in simulated seconds from the injection; each adds two base ticks (0.02 s) for
+the frame hand-over and the 100 Hz check. A bound of None: the latency is not bounded by design (a
+slowly growing bias is caught when its innovation grows past the χ² threshold).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from fsw.interface import RecoveryRuleSpec
+from fsw.params import ParamStore
+from fsw.recovery_policy import default_rule_specs, first_rule, plan_steps, source_kind
+from simhost.faults.catalog import CATALOG
+from simhost.faults.effects import Bursts, InjectorConfig
+from simhost.faults.spec import FaultSpec
+from simhost.rng import stream
+from simhost.sensors.suite import SensorSuiteConfig
+
+if TYPE_CHECKING:
+    from simhost.case import Case
+
+__all__ = ["Detection", "expected_detection", "expected_outcome"]
+
+TICK_S = 0.01                      # the base tick (fsw.launch.BASE_RATE_HZ = 100)
+SLACK_S = 2 * TICK_S               # frame hand-over + the 100 Hz check
+WATCHDOG_CHECK_S = 0.1             # the 10 Hz group's second watchdog check (a hung 100 Hz group)
+RADIO_PERIOD_S = 0.02              # radio_out runs in the 50 Hz group
+ESC_PERIOD_S = 0.02                # the ESC telemetry's 50 Hz (simhost.sensors.esc)
+
+# The flight software's source kind of each unit's instances (an IMU carries accel and gyro).
+SOURCE_KIND = {"gps": "gps", "accel": "imu", "gyro": "imu", "baro": "baro", "mag": "mag", "battery": "battery",
+               "motor": "motor", "gcs": "gcs", "radio": "radio"}
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """The first fault expected: ``detector`` (None: undetected), acceptable ``fault_ids``, the
+    ``sources`` it is raised on in order (one per instance the fault hits), ``latency_max_s``."""
+
+    detector: str | None
+    fault_ids: tuple[str, ...] = ()
+    sources: tuple[str, ...] = ()
+    latency_max_s: float | None = None
+
+
+UNDETECTED = Detection(None)
+
+
+class _Rates:
+    """The case's sensors (simhost's rates, lags and instance counts) and parameters."""
+
+    def __init__(self, case: Case) -> None:
+        scenario = case.scenario
+        self.params = ParamStore(scenario.params)
+        self.config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
+        self.rigid = scenario.plant == "rigid_body"
+        self.n_vehicles = scenario.n_vehicles
+        self.seed = case.seed
+
+    def period_s(self, kind: str) -> float:
+        c = self.config
+        rate = {"gps": c.gps.rate_hz, "imu": c.imu.rate_hz, "baro": c.baro.rate_hz, "battery": c.battery.rate_hz,
+                "mag": c.mag.rate_hz}[kind]
+        return 1.0 / rate
+
+    def lag_s(self, kind: str) -> float:
+        return self.config.gps.latency_s if kind == "gps" else 0.0
+
+    def count(self, kind: str) -> int:
+        c = self.config
+        return {"gps": c.gps_count, "imu": c.imu_count, "baro": 1, "battery": 1,
+                "mag": 1 if self.rigid else 0, "motor": 4 if self.rigid else 0}.get(kind, 0)
+
+    def timeout_s(self, kind: str) -> float:
+        """Period + jitter allowance: the heartbeat's silence limit for a sensor of ``kind``."""
+        p = self.period_s(kind)
+        return p + max(self.params["FD_SNS_JIT_K"] * p, self.params["FD_SNS_JIT_MIN"])
+
+
+def _instances(spec: FaultSpec, kind: str, rates: _Rates) -> tuple[str, ...]:
+    count = rates.count(kind)
+    numbers = range(1, count + 1) if spec.instance == 0 else ([spec.instance] if spec.instance <= count else [])
+    return tuple(f"{kind}{n}" for n in numbers)
+
+
+def _heartbeat(sources: tuple[str, ...], bound_s: float | None) -> Detection:
+    return Detection("heartbeat", ("HB_TIMEOUT",), sources, bound_s) if sources else UNDETECTED
+
+
+def _first_outage_s(spec: FaultSpec, frame_kind: str, instance: int, seed: int, gap_s: float) -> float | None:
+    """When the intermittent pattern of ``spec`` on one instance first drops frames for longer than
+    ``gap_s`` (s after the start), from the effect's own seeded stream (the fault's definition), or None
+    within 1000 bursts."""
+    config = InjectorConfig()
+    purpose = f"fault-intermittent:{spec.describe()}:{frame_kind}{instance}"
+    bursts = Bursts(spec.t_start_s, stream(seed, purpose, spec.vehicle), config.burst_min_s, config.burst_max_s)
+    edges = bursts.edges_until(spec.t_start_s + 1000.0 * config.burst_max_s)
+    for k in range(0, len(edges) - 1, 2):
+        if edges[k + 1] - edges[k] > gap_s:
+            return edges[k] - spec.t_start_s
+    return None
+
+
+def _sensor_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
+    """The detection of a sensor fault (gps, accel, gyro, baro, mag, battery)."""
+    kind = SOURCE_KIND[spec.unit]
+    sources = _instances(spec, kind, rates)
+    if not sources:
+        return UNDETECTED                 # the plant has no such sensor (the point mass's magnetometer)
+    p, lag, timeout = rates.period_s(kind), rates.lag_s(kind), rates.timeout_s(kind)
+    if shows in ("silence", "repeat"):
+        return _heartbeat(sources, lag + p + timeout + SLACK_S)
+    if shows == "slow":
+        gap = InjectorConfig().slow_divisor * p
+        return _heartbeat(sources, lag + 2 * p + timeout + SLACK_S) if gap > timeout else UNDETECTED
+    if shows == "delayed":
+        hold = InjectorConfig().delay_s
+        return _heartbeat(sources, lag + p + timeout + SLACK_S) if hold + p > timeout else UNDETECTED
+    if shows == "intermittent":
+        frame_kind = CATALOG.unit(spec.unit).frame_kind or ""
+        starts = [_first_outage_s(spec, frame_kind, int(s[len(kind):]), rates.seed, timeout - p) for s in sources]
+        found = [(t, s) for t, s in zip(starts, sources) if t is not None]
+        if not found:
+            return UNDETECTED
+        t_first, _ = min(found)
+        return _heartbeat(tuple(s for _, s in sorted(found)), t_first + lag + p + timeout + SLACK_S)
+    return _value_detection(spec, shows, kind, sources, rates)
+
+
+def _value_detection(spec: FaultSpec, shows: str, kind: str, sources: tuple[str, ...], rates: _Rates) -> Detection:
+    """Garbage and wrong values: the navigator's innovations, its IMU range check, the attitude filter's
+    heading test and field checks; the battery's limits."""
+    window_s = rates.params["FD_NIS_WIN"] * rates.period_s(kind) + rates.lag_s(kind) + SLACK_S
+    if kind == "battery":
+        return _battery_detection(spec, shows, sources, rates)
+    if spec.unit == "gyro" and not rates.rigid:
+        return UNDETECTED                 # the point mass's navigator does not use the gyro
+    ids = {"gps": ("NIS_GPS_POS", "NIS_GPS_VEL"), "baro": ("NIS_BARO",),
+           "accel": ("NIS_IMU_ACC", "NIS_GPS_POS", "NIS_GPS_VEL", "NIS_BARO"),
+           "gyro": ("NIS_MAG_HDG", "IMU_GYRO_FROZEN"),
+           "mag": ("NIS_MAG_HDG", "MAG_STRENGTH", "MAG_INCLINATION")}[spec.unit]
+    if shows == "gross":
+        if spec.unit == "accel":
+            ids = ("NIS_IMU_ACC",)        # the range check: 5 of 10 samples beyond EKF_IMU_ACC_MAX
+        return Detection("kalman", ids, sources, window_s)
+    if shows == "bias":
+        return Detection("kalman", ids, sources, None)
+    return UNDETECTED
+
+
+def _battery_detection(spec: FaultSpec, shows: str, sources: tuple[str, ...], rates: _Rates) -> Detection:
+    limit_s = rates.params["FD_LIM_TTRI"] + rates.period_s("battery") + SLACK_S
+    low, crit = rates.params["BAT_LOW_THR"], rates.params["BAT_CRIT_THR"]
+    if shows == "sag":
+        # the voltage-derived charge falls below the thresholds at once (magnitude's default: below 5 %)
+        return Detection("limit", ("LIMIT_BAT_LOW", "LIMIT_BAT_CRIT"), sources, limit_s)
+    if shows == "capacity" and 1.0 - float(spec.magnitude or 0.0) < low:
+        ids = ("LIMIT_BAT_CRIT", "LIMIT_BAT_LOW") if 1.0 - float(spec.magnitude or 0.0) < crit else ("LIMIT_BAT_LOW",)
+        return Detection("limit", ids, sources, limit_s)
+    return UNDETECTED                     # what remains may stay above BAT_LOW_THR for the flight
+
+
+def expected_detection(spec: FaultSpec, case: Case) -> Detection:
+    """The first fault the flight software should raise for ``spec`` on ``case`` (see the module docstring)."""
+    rates = _Rates(case)
+    shows = CATALOG.lookup(spec.unit, spec.type).effect.shows_as    # type: ignore[union-attr]
+    params = rates.params
+    if shows in ("clear", "weather", "thrust_loss", "unseen"):
+        return UNDETECTED
+    if shows == "hang":
+        period = 1.0 / spec.instance
+        bound = (params["FD_WDG_MISSES"] + 1) * period + (WATCHDOG_CHECK_S if spec.instance >= 100 else 0.0)
+        return Detection("watchdog", ("WDG_MISSED",), (f"rg_{spec.instance}hz",), bound + SLACK_S)
+    if shows == "motor_stop":
+        motors = _instances(spec, "motor", rates)
+        tau = _motor_lag_s()
+        spin_down = tau * math.log(1.0 / params["FD_ESC_RPM_FRAC"])
+        return Detection("motor", ("MOTOR_FAILURE",), motors, spin_down + params["FD_ESC_TTRI"] + ESC_PERIOD_S + SLACK_S)
+    if shows in ("link_loss", "link_bursts"):
+        return _link_detection(spec, shows, rates)
+    return _sensor_detection(spec, shows, rates)
+
+
+def _motor_lag_s() -> float:
+    from simhost.dynamics.quadx import QuadParams
+    return QuadParams().tau_motor_s
+
+
+def _link_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
+    if spec.unit == "gcs":
+        if shows == "link_bursts":
+            return UNDETECTED             # bursts of at most 1 s, far inside COM_DL_LOSS_T
+        return Detection("heartbeat", ("HB_TIMEOUT",), ("gcs",), rates.params["COM_DL_LOSS_T"] + SLACK_S)
+    if rates.n_vehicles < 2:
+        return UNDETECTED                 # no neighbour to lose
+    tout = rates.params["FORM_NBR_TOUT"]
+    others = tuple(f"radio:v{v}" for v in range(rates.n_vehicles) if v != spec.vehicle)
+    if shows == "link_bursts":
+        config = InjectorConfig()
+        if config.burst_max_s <= tout:
+            return UNDETECTED
+        bursts = Bursts(spec.t_start_s, stream(rates.seed, f"fault-intermittent:{spec.describe()}", spec.vehicle),
+                        config.burst_min_s, config.burst_max_s)
+        edges = bursts.edges_until(spec.t_start_s + 1000.0 * config.burst_max_s)
+        first = next((edges[k] for k in range(0, len(edges) - 1, 2) if edges[k + 1] - edges[k] > tout + RADIO_PERIOD_S),
+                     None)
+        if first is None:
+            return UNDETECTED
+        return Detection("heartbeat", ("HB_TIMEOUT",), others, first - spec.t_start_s + tout + RADIO_PERIOD_S + SLACK_S)
+    return Detection("heartbeat", ("HB_TIMEOUT",), others, tout + RADIO_PERIOD_S + SLACK_S)
+
+
+# -- the recovery the policy promises ----------------------------------------------------------------
+
+
+class _Health:
+    """The vehicle's sensor instances as the recovery plan sees them: all healthy at first, the lowest
+    numbered in use; a planned failover or isolation changes them as the flight software's does."""
+
+    def __init__(self, rates: _Rates) -> None:
+        self._members = {k: [f"{k}{n}" for n in range(1, rates.count(k) + 1)]
+                         for k in ("gps", "imu", "baro", "battery", "mag")}
+        self._failed: set[str] = set()
+        self._active = {k: m[0] for k, m in self._members.items() if m}
+        self._isolated: set[str] = set()
+
+    def is_healthy(self, instance: str) -> bool:
+        kind = source_kind(instance)
+        return instance in self._members.get(kind, ()) and instance not in self._failed and kind not in self._isolated
+
+    def active(self, kind: str) -> str | None:
+        return None if kind in self._isolated else self._active.get(kind)
+
+    def alternate(self, kind: str, excluding: str) -> str | None:
+        return next((i for i in self._members.get(kind, ()) if i != excluding and self.is_healthy(i)), None)
+
+    def apply(self, source: str, actions: tuple[tuple[str, str | None], ...]) -> None:
+        for step, target in actions:
+            if step == "failover" and target is not None:
+                self._failed.add(source.split(":", 1)[0])
+                self._active[source_kind(target)] = target
+            elif step == "isolate" and target is not None:
+                if target[-1:].isdigit():
+                    self._failed.add(target)
+                else:
+                    self._isolated.add(target)
+
+
+def _rules(case: Case, rates: _Rates) -> tuple[RecoveryRuleSpec, ...]:
+    rows = case.recovery
+    if rows is not None:
+        return tuple(RecoveryRuleSpec(r.detector, r.fault_id, r.source_kind, tuple(r.escalation)) for r in rows)
+    return default_rule_specs(int(rates.params["NAV_DLL_ACT"]))
+
+
+def _final_state(steps: list[str], nominal_end: str) -> str:
+    if "terminate" in steps:
+        return "FLIGHT_TERMINATION"
+    if "emergency" in steps:
+        return "SAFE_MODE"
+    return nominal_end
+
+
+def _nominal_end(case: Case) -> str:
+    """How the scenario ends unfaulted: landed and disarmed (IDLE) when it ends on landing, else still
+    flying its mission's end (WAYPOINT_TRACK: the phase the mission completes in)."""
+    return "IDLE" if case.scenario.end_when_landed else "WAYPOINT_TRACK"
+
+
+def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
+    """What a run of ``case`` with ``spec`` injected must end in (the campaign's expectation schema)."""
+    rates = _Rates(case)
+    detection = expected_detection(spec, case)
+    nominal_end = _nominal_end(case)
+    out: dict[str, Any] = {"detector": detection.detector, "fault_ids": list(detection.fault_ids),
+                           "recovery": [], "latency_max_s": detection.latency_max_s, "nominal": False,
+                           "others_complete": rates.n_vehicles > 1, "final_state": nominal_end}
+    if detection.detector is None:
+        return out
+    rules, health = _rules(case, rates), _Health(rates)
+    steps: list[str] = []
+    for k, source in enumerate(detection.sources):
+        rule = first_rule(rules, detection.detector, detection.fault_ids[0], source)
+        actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
+        health.apply(source, actions)
+        if k == 0:
+            out["recovery"] = [step for step, _ in actions]
+        steps += [step for step, _ in actions]
+    out["final_state"] = _final_state(steps, nominal_end)
+    return out
