@@ -22,6 +22,15 @@ on a clean stop. Its rerun recording is live: sent batch by batch as it flies, w
 ``fsil inspect PATH.rrd [--json]`` prints what a recording holds (timelines, entities, the flight-phase and
 FDIR event log in time order; simhost.rrd_inspect), headless. Exit status 0, 2 on bad input.
 
+``fsil campaign FILE [--workers N] [--scheduler tcp://HOST:PORT | --dask-local] [--db PATH] [--artifacts DIR]
+[--junit PATH] [--report DIR] [--resume] [--rerun] [--quiet]`` flies a campaign file's matrix (simhost.campaign): on
+a local process pool of N workers (default: the machine's cores), on the Dask scheduler at HOST:PORT, or on a
+Dask LocalCluster on 127.0.0.1. Results go to ``--db`` (SQLite, default runs/campaigns/NAME/results.sqlite),
+each run's summary (and with ``--rerun`` its .rrd) to ``--artifacts`` (default runs/campaigns/NAME/runs).
+``--resume`` skips the runs already in the results file; without it the campaign's old rows are dropped.
+A progress line with pass/fail counts goes to stderr, the outcome matrix to stdout (neither with --quiet).
+Exit status 0 when every run meets its expectation, 1 when one does not (FAIL, ERROR, TIMEOUT), 2 on bad input.
+
 ``--rerun`` (simhost.sinks.rerun_sink): PATH.rrd saves a recording, ``spawn`` starts a viewer, ``connect``
 streams to one already running (default rerun+http://127.0.0.1:9876/proxy). Without it rerun is not imported.
 
@@ -108,6 +117,22 @@ def _parser() -> argparse.ArgumentParser:
     srv.add_argument("--tlog", metavar="DIR", help="write each vehicle's MAVLink traffic to DIR/vehicleN.tlog")
     srv.add_argument("--candump", metavar="PATH", help="write every CAN frame to a candump log (--fsw-process)")
     _add_rerun_option(srv)
+
+    cmp = sub.add_parser("campaign", help="fly a campaign file's matrix of faulted and nominal runs")
+    cmp.add_argument("campaign", help="campaign TOML file (campaigns/)")
+    cmp.add_argument("--workers", type=int, default=None,
+                     help="local worker processes (default: the machine's cores); with --dask-local, its workers")
+    where = cmp.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask scheduler at this address")
+    where.add_argument("--dask-local", action="store_true",
+                       help="run on a Dask LocalCluster on 127.0.0.1 (no dashboard)")
+    cmp.add_argument("--db", metavar="PATH", help="the SQLite results file (default runs/campaigns/NAME/results.sqlite)")
+    cmp.add_argument("--artifacts", metavar="DIR", help="per-run artifacts (default runs/campaigns/NAME/runs)")
+    cmp.add_argument("--junit", metavar="PATH", help="write JUnit XML here (one testcase per run)")
+    cmp.add_argument("--report", metavar="DIR", help="write the report (Markdown, HTML, PNG plots) here")
+    cmp.add_argument("--resume", action="store_true", help="skip the runs already in the results file")
+    cmp.add_argument("--rerun", action="store_true", help="keep a rerun recording (.rrd) of every run")
+    cmp.add_argument("--quiet", action="store_true", help="no progress line and no outcome table")
 
     ins = sub.add_parser("inspect", help="print what a rerun recording holds: timelines, entities, event log")
     ins.add_argument("recording", help="a .rrd file (fsil run/serve --rerun PATH.rrd)")
@@ -282,8 +307,44 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    import os
+    from pathlib import Path
+
+    from simhost.campaign.engine import Options, run_campaign
+    from simhost.campaign.executors import DaskExecutor, LocalPool
+    from simhost.campaign.loader import load_campaign
+    campaign = load_campaign(args.campaign)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if not 1 <= workers <= 256:
+        raise _UsageError(f"fsil campaign: --workers {workers} is outside [1, 256]")
+    if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://")):
+        raise _UsageError(f"fsil campaign: --scheduler {args.scheduler}: expected tcp://HOST:PORT")
+    if args.scheduler is not None or args.dask_local:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise _UsageError("fsil campaign: Dask needs the distributed package: pip install distributed") from None
+        executor = DaskExecutor(args.scheduler, workers)
+    else:
+        executor = LocalPool(workers)
+    home = Path("runs") / "campaigns" / campaign.name
+    options = Options(db=args.db or home / "results.sqlite", artifacts=args.artifacts or home / "runs",
+                      resume=args.resume, rerun=args.rerun, junit=args.junit, report=args.report,
+                      progress=None if args.quiet else sys.stderr)
+    result = run_campaign(campaign, executor, options)
+    if not args.quiet:
+        from simhost.campaign.report import format_matrix
+        print(format_matrix(campaign, result.rows))
+        print(f"{campaign.name}: {len(result.rows)} runs ({result.flown} flown, {result.skipped} resumed) in "
+              f"{result.wall_s:.1f} s wall: " + ", ".join(f"{o} {n}" for o, n in result.counts.items()))
+        for label, written in result.outputs:
+            print(f"{label}: {written}")
+    return result.exit_code
+
+
 COMMANDS = {"run": lambda args: _cmd_run(args), "serve": lambda args: _cmd_serve(args),
-            "inspect": lambda args: _cmd_inspect(args)}
+            "campaign": lambda args: _cmd_campaign(args), "inspect": lambda args: _cmd_inspect(args)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
