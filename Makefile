@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test corridor bench golden campaign clean rerun-screenshot
+.PHONY: run test corridor bench bench-campaign golden campaign campaign-smoke clean rerun-screenshot
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -35,10 +35,21 @@ bench: $(STAMP)
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every fault kind on one
 # vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the winds of more seeds,
-# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds
+# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds; then fsil campaign's
+# nominal campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise nothing)
 campaign: $(STAMP)
 	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
 	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py
+	$(VENV)/bin/fsil campaign campaigns/nominal.toml --report runs/campaigns/nominal/report --junit runs/campaigns/nominal/junit.xml
+
+# The smoke campaign (about a minute on two cores), its report, and the README's picture of its outcome matrix
+campaign-smoke: $(STAMP)
+	$(VENV)/bin/fsil campaign campaigns/smoke.toml --report runs/campaigns/smoke/report --junit runs/campaigns/smoke/junit.xml
+	cp runs/campaigns/smoke/report/outcome-matrix.png docs/campaign-report.png
+
+# fsil campaign's pool: 40 runs on 1 worker, then on 2 (the ratio printed, target <= 0.6)
+bench-campaign: $(STAMP)
+	$(PY) tools/bench_campaign.py
 
 # Regenerate the golden summaries under tests/golden/ (a change that moves a figure does this in its commit)
 golden: $(STAMP)
