@@ -56,6 +56,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from simhost.campaign.expectation import Expectation, ExpectationError
+from simhost.can.plants import bus_refusal
 from simhost.case import Case, CaseError
 from simhost.faults.spec import FaultSpecError, FaultTableError, from_table, parse_fault
 from simhost.scenario import Scenario, ScenarioError, load_scenario
@@ -314,6 +315,10 @@ class _Expander:
             raise CampaignError(self.where, key, f"its case {row['scenario']} {spec or 'nominal'} seed {case.seed} "
                                                  f"wind x{wind:g} is already in {self.seen[ident]}")
         self.seen[ident] = key
+        refusal = bus_refusal(case.scenario.plant) if self.bus != "direct" else None
+        if refusal is not None:
+            raise CampaignError(self.where, "campaign.bus", f"{self.bus}: {case.scenario.path} flies the "
+                                                            f"{case.scenario.plant} plant, {refusal}")
         name = f"{row['scenario']}/{label}" + (f"@{_num(spec)}" if spec and label != spec else "")
         name += f"/seed{case.seed}/wind{wind:g}"
         timeout = self.base_s + self.factor * case.scenario.duration_s
