@@ -7,7 +7,7 @@ from simhost.cli import main
 
 
 @pytest.mark.parametrize("spec, reason", [
-    ("battery:stuck@3", "battery supports off, wrong, ok"),
+    ("battery:stuck@3", "battery supports off, wrong, sag, ok"),
     ("task:hang@30", "rate"),
     ("lidar:off@3", "unit"),
     ("gps:off:1", "@"),
