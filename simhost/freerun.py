@@ -103,7 +103,7 @@ from fsw.params import ParamStore
 from fsw.rig import RigReport, RigTick
 from simhost.can.freerun import ActuatorArrival, CanFreeRun
 from simhost.can.plants import bus_refusal
-from simhost.faults.spec import FaultSpec
+from simhost.faults.spec import FaultSpec, FaultSpecError
 from simhost.fleet import CanTap, MavlinkOptions
 from simhost.fsw_process import FswProcessError, FswProcesses, FswProcessOptions
 from simhost.loop.clock import FreeRunning
@@ -269,6 +269,10 @@ class FreeRunner:
         if refusal is not None:
             raise ValueError(f"free-running flies over CAN: {scenario.path} flies the {scenario.plant} plant, "
                              f"{refusal}; it flies direct only")
+        for spec in tuple(scenario.faults) + tuple(extra_faults):
+            if spec.unit == "can":      # the CAN faults act on the lockstep's ticks (simhost.faults.can)
+                raise FaultSpecError(spec.describe(), f"{scenario.path}: can faults act on the lockstep's ticks; "
+                                                      "the free-running loop (--clock wall) does not carry them")
         self.options = options or FreeRunOptions()
         self.stop = stop
         self.world = World(scenario, seed, extra_faults, capture_buses)

@@ -41,13 +41,26 @@ __all__ = ["LockstepRunner", "Operator", "fly_case", "ProgressFn", "Sensed", "bu
            "vehicle_configs"]
 
 
+def transport_refusal(spec: FaultSpec, bus: str, fsw_process: bool) -> str | None:
+    """Why the transport cannot carry out ``spec``, or None: simhost's ground station (``gcs`` faults)
+    reaches in-process flight software only, not a ``python -m fsw`` process; a CAN fault (``can``) needs
+    a CAN bus, which the direct, in-memory transport does not have."""
+    if spec.unit == "gcs" and fsw_process:
+        return ("gcs faults act on simhost's ground station, which reaches in-process flight software only: "
+                "fly without --fsw-process")
+    if spec.unit == "can" and bus == "direct" and not fsw_process:
+        return ("can faults act on the vehicle's CAN bus, and --bus direct hands the flight software its inputs "
+                "in memory, with no bus: fly it --bus virtual or --fsw-process")
+    return None
+
+
 def _refuse_transport_faults(faults: tuple[FaultSpec, ...], bus: str, fsw_process: bool, path: str) -> None:
-    """Refuse (FaultSpecError, ``fsil run`` exits 2) a fault the transport cannot carry out: simhost's ground
-    station (``gcs`` faults) reaches in-process flight software only, not a ``python -m fsw`` process."""
+    """Refuse (FaultSpecError, ``fsil run`` exits 2) a fault the transport cannot carry out
+    (:func:`transport_refusal`)."""
     for spec in faults:
-        if spec.unit == "gcs" and fsw_process:
-            raise FaultSpecError(spec.describe(), f"{path}: gcs faults act on simhost's ground station, which "
-                                                  "reaches in-process flight software only: fly without --fsw-process")
+        reason = transport_refusal(spec, bus, fsw_process)
+        if reason is not None:
+            raise FaultSpecError(spec.describe(), f"{path}: {reason}")
 
 
 class LockstepRunner:
@@ -80,6 +93,9 @@ class LockstepRunner:
         self.world = World(scenario, seed, extra_faults, capture_buses)
         self.vehicles = [] if fsw_process else [launch(cfg, scenario.params) for cfg in vehicle_configs(scenario)]
         self.fleet = self._transport(fsw_process, mavlink, process_options)
+        if isinstance(self.fleet, (VirtualBusFleet, ProcessFleet)):
+            self.fleet.can.faults = list(self.world.injectors)      # the CAN faults act between the two ends
+        self.fsw_process = fsw_process
         self.loop = Loop(self.world, self.fleet, clock if clock is not None else Lockstep())
 
     def _transport(self, fsw_process: bool, mavlink: MavlinkOptions | None,

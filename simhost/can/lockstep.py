@@ -93,6 +93,20 @@ def encode_samples(codec: IcdCodec, frames: SensorFrames) -> tuple[list[can.Mess
     return messages, errors
 
 
+class BusFaults(Protocol):
+    """One vehicle's CAN faults (simhost.faults.injectors.FaultInjector.can_frames): the frames of tick
+    ``tick`` that cross in ``direction`` (1 simulator -> flight computer, 2 back), SYNC and ACK excluded."""
+
+    @property
+    def has_can_fault(self) -> bool: ...
+
+    def can_frames(self, tick: int, direction: int, frames: list[can.Message]) -> list[can.Message]: ...
+
+
+SIM_TO_FC, FC_TO_SIM = 1, 2
+LOCKSTEP_IDS = frozenset({0x010, 0x019})       # SYNC and ACK: the rig's clock, exempt from the bus faults
+
+
 class VehicleLink:
     """One vehicle's bus with its encoder, decoder and the latest actuator command it sent."""
 
@@ -125,6 +139,8 @@ class SimulatorBuses:
         self._last_error: str | None = None
         # Every frame sent ("tx") or received ("rx"), by vehicle index, for a bus recording.
         self.tap: Callable[[int, str, can.Message], None] | None = None
+        # Each vehicle's CAN faults (by index; None: none), between the simulator and its flight computer.
+        self.faults: Sequence[BusFaults | None] = [None] * len(self._links)
 
     def _send(self, index: int, msg: can.Message) -> None:
         self._links[index].bus.send(msg)
@@ -141,19 +157,23 @@ class SimulatorBuses:
 
     def _receive(self, index: int, timeout_s: float) -> tuple[bool, object]:
         """(False, None) if the bus stayed quiet; else (True, the decoded value, None if malformed)."""
-        link = self._links[index]
-        msg = link.bus.recv(timeout=timeout_s)
+        msg = self._links[index].bus.recv(timeout=timeout_s)
         if msg is None:
             return False, None
+        return True, self._decode(index, msg)
+
+    def _decode(self, index: int, msg: can.Message) -> object:
+        """One received frame, counted and tapped: its decoded value, None if malformed."""
+        link = self._links[index]
         self._received += 1
         if self.tap is not None:
             self.tap(index, "rx", msg)
         try:
-            return True, link.decoder.decode(msg).value
+            return link.decoder.decode(msg).value
         except IcdError as exc:
             self._dropped += 1
             self._last_error = str(exc)
-            return True, None
+            return None
 
 
 class CanLockstep(SimulatorBuses):
@@ -196,7 +216,11 @@ class CanLockstep(SimulatorBuses):
         """Every vehicle's sensor frames, then SYNC(tick), on its own bus."""
         _check_count("sensor frame sets", len(frames_per_vehicle), len(self._links))
         for i, (link, frames) in enumerate(zip(self._links, frames_per_vehicle)):
-            for msg in self._encode_frames(link.codec, frames) + link.codec.encode_sync(tick):
+            messages = self._encode_frames(link.codec, frames)
+            faults = self.faults[i]
+            if faults is not None and faults.has_can_fault:
+                messages = faults.can_frames(tick, SIM_TO_FC, messages)
+            for msg in messages + link.codec.encode_sync(tick):
                 self._send(i, msg)
 
     def collect(self, tick: int, wait_s: float = 1.0) -> list[ActuatorCmd]:
@@ -213,14 +237,28 @@ class CanLockstep(SimulatorBuses):
 
     # -- helpers -----------------------------------------------------------------------------------
     def _collect_one(self, index: int, link: VehicleLink, tick: int, deadline: float) -> bool:
-        """Read ``link``'s bus until ACK(tick) (True) or the deadline (False), keeping its latest ACT_CMD."""
+        """Read ``link``'s bus until ACK(tick) (True) or the deadline (False), keeping its latest ACT_CMD.
+        With CAN faults, the flight computer's frames before ACK(tick) pass them at the ACK (SYNC and ACK
+        are exempt), so a lost ACT_CMD leaves the command held and a tick never waits for it."""
+        faults = self.faults[index]
+        if faults is not None and not faults.has_can_fault:
+            faults = None            # a vehicle without CAN faults: its frames are taken as they come
+        held: list[can.Message] = []
         while True:
-            got, value = self._receive(index, max(0.0, deadline - time.monotonic()))
-            if not got:
+            msg = link.bus.recv(timeout=max(0.0, deadline - time.monotonic()))
+            if msg is None:
                 return False
+            if faults is not None and msg.arbitration_id not in LOCKSTEP_IDS:
+                held.append(msg)
+                continue
+            value = self._decode(index, msg)
             if isinstance(value, ActuatorCmd):
                 link.latest = value
             elif isinstance(value, Ack) and value.tick == tick:
+                for passed in (faults.can_frames(tick, FC_TO_SIM, held) if faults is not None else ()):
+                    value = self._decode(index, passed)
+                    if isinstance(value, ActuatorCmd):
+                        link.latest = value
                 return True
 
 

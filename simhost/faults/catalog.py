@@ -40,7 +40,8 @@ from simhost.faults.effects import (
     Stuck,
 )
 from simhost.faults.px4 import Px4FailureType, Px4FailureUnit
-from simhost.faults.registry import FaultRegistry, MotorInstances, RateGroupInstances, Unit
+from simhost.faults.can import CanBabble, CanBusOff, CanCorrupt, CanDelay, CanDrop
+from simhost.faults.registry import CanDirections, FaultRegistry, MotorInstances, RateGroupInstances, Unit
 
 TASK_RATES_HZ: tuple[int, ...] = (100, 50, 10, 1)     # fsw's rate groups (Hz)
 MOTOR_COUNT = 4                                       # the rigid body's quad X (simhost.dynamics.quadx)
@@ -66,6 +67,10 @@ CATALOG.add_unit(Unit("task", None, instances=RateGroupInstances(TASK_RATES_HZ))
 CATALOG.add_unit(Unit("gcs", Px4FailureUnit.SYSTEM_MAVLINK_SIGNAL, part="gcs link"))
 CATALOG.add_unit(Unit("radio", None, part="radio link"))
 CATALOG.add_unit(Unit("wind", None, part="air"))
+# The vehicle's CAN bus (PX4 has no unit for it): the instance is the direction (0 both, 1 sensors to the
+# flight computer, 2 its actuator command back); it exists only where a bus does (--bus virtual,
+# --fsw-process: simhost.runner refuses it on the direct, in-memory transport).
+CATALOG.add_unit(Unit("can", None, instances=CanDirections(), part="CAN bus"))
 
 # -- effects: the sensor faults, PX4's types in PX4's order, then ok ------------------------------
 SENSORS = ("gps", "accel", "gyro", "baro", "mag")
@@ -106,3 +111,11 @@ CATALOG.register(Clear, "gcs", "radio")
 CATALOG.register(WindGust, "wind", magnitude=5.0)          # m/s toward +x
 CATALOG.register(Turbulence, "wind", magnitude=2.0)        # m/s σ per axis, τ 1 s
 CATALOG.register(Clear, "wind")
+
+# -- the CAN bus (simhost.faults.can): bus-off, frame loss at a rate, bit flips, a hold, a babbling node ----
+CATALOG.register(CanBusOff, "can")
+CATALOG.register(CanDrop, "can", magnitude=0.2)            # fraction of frames lost
+CATALOG.register(CanCorrupt, "can", magnitude=0.1)         # fraction of frames with one bit flipped
+CATALOG.register(CanDelay, "can", magnitude=10.0)          # ticks (0.1 s)
+CATALOG.register(CanBabble, "can", magnitude=1.0)          # the babbler's share of the bus time
+CATALOG.register(Clear, "can")

@@ -8,7 +8,7 @@ Three sources, none restated here:
 
 - **how a fault shows**: each effect class's ``shows_as`` (:mod:`simhost.faults.effects`: silence,
   repeat, slow, delayed, intermittent, gross, bias, capacity, sag, motor_stop, thrust_loss, hang,
-  link_loss, link_bursts, weather, clear), read from the registry (:data:`CATALOG`);
+  link_loss, link_bursts, weather, clear; the CAN bus's bus_off, frame_loss, corrupt, bus_delay, babble), read from the registry (:data:`CATALOG`);
 - **the detectors' parameters**, from the flight software's published parameter table
   (:mod:`fsw.params`, with the case's overrides) and simhost's own sensor rates and lags: a heartbeat
   times out after period + max(FD_SNS_JIT_K·period, FD_SNS_JIT_MIN); the GCS link after
@@ -202,7 +202,112 @@ def expected_detection(spec: FaultSpec, case: Case) -> Detection:
         return Detection("motor", ("MOTOR_FAILURE",), motors, spin_down + params["FD_ESC_TTRI"] + ESC_PERIOD_S + SLACK_S)
     if shows in ("link_loss", "link_bursts"):
         return _link_detection(spec, shows, rates)
+    if spec.unit == "can":
+        return _can_detection(spec, shows, rates)
     return _sensor_detection(spec, shows, rates)
+
+
+# -- the CAN bus ---------------------------------------------------------------------------------------
+
+CAN_KINDS = ("imu", "baro", "mag", "esc", "gps", "battery")    # what the flight computer hears on the bus
+CAN_PARTS = {"imu": 2, "gps": 4}                               # frames per sample (the others: 1)
+FLIGHT_S = 60.0          # a frame-loss pattern expected to open no outage in this long is expected unseen
+
+
+def _can_kinds(rates: _Rates) -> list[tuple[float, str, float]]:
+    """(heartbeat timeout s, kind, period s) of every sensor kind the vehicle hears on its bus, the first
+    to time out first (ties in :data:`CAN_KINDS` order)."""
+    out = []
+    for order, kind in enumerate(CAN_KINDS):
+        if rates.count(kind) == 0 and not (kind == "esc" and rates.rigid):
+            continue
+        p = ESC_PERIOD_S if kind == "esc" else rates.period_s(kind)
+        out.append((p + max(rates.params["FD_SNS_JIT_K"] * p, rates.params["FD_SNS_JIT_MIN"]), order, kind, p))
+    return [(timeout, kind, p) for timeout, _, kind, p in sorted(out)]
+
+
+def _can_sources(kinds: list[str], rates: _Rates) -> tuple[str, ...]:
+    counts = {"esc": 4 if rates.rigid else 0}
+    return tuple(f"{k}{n}" for k in kinds for n in range(1, counts.get(k, rates.count(k)) + 1))
+
+
+def _can_silence(rates: _Rates, kinds: list[tuple[float, str, float]] | None = None) -> Detection:
+    """Every sensor frame lost from the start: the first heartbeat to time out (its period + timeout)."""
+    kinds = _can_kinds(rates) if kinds is None else kinds
+    if not kinds:
+        return UNDETECTED
+    timeout, _, p = kinds[0]
+    return _heartbeat(_can_sources([k for _, k, _ in kinds], rates), p + timeout + SLACK_S)
+
+
+def _actuator_loss(rates: _Rates) -> Detection:
+    """No ACT_CMD reaches the plant: the ESCs hold the last command, then cut the motors after ESC_TIMEOUT_S
+    (simhost.dynamics.esc). The quad's motor check sees its rotors spin down; the point mass's flight
+    software has nothing that sees it (its vehicle falls)."""
+    if not rates.rigid:
+        return UNDETECTED
+    from simhost.dynamics.esc import ESC_TIMEOUT_S
+    params = rates.params
+    spin_down = _motor_lag_s() * math.log(1.0 / params["FD_ESC_RPM_FRAC"])
+    return Detection("motor", ("MOTOR_FAILURE",), _can_sources(["motor"], rates) or ("motor1", "motor2", "motor3",
+                                                                                        "motor4"),
+                     ESC_TIMEOUT_S + spin_down + params["FD_ESC_TTRI"] + ESC_PERIOD_S + SLACK_S)
+
+
+def _frame_loss(rate: float, rates: _Rates) -> Detection:
+    """Frames lost independently at ``rate``: per kind, the rate of outages longer than its heartbeat
+    timeout (a run of n lost samples, n the fewest whose gap (n + 1)·period exceeds it); the kind with the
+    most is expected first. Random: no latency bound."""
+    ranked = []
+    for timeout, kind, p in _can_kinds(rates):
+        lost = 1.0 - (1.0 - rate) ** CAN_PARTS.get(kind, 1)
+        n = math.floor(timeout / p - 1.0 + 1e-9) + 1
+        per_s = (1.0 / p) * (1.0 - lost) * lost ** n
+        ranked.append((per_s, kind))
+    ranked.sort(key=lambda r: -r[0])
+    if not ranked or ranked[0][0] * FLIGHT_S < 0.5:
+        return UNDETECTED
+    return Detection("heartbeat", ("HB_TIMEOUT",), _can_sources([k for r, k in ranked if r * FLIGHT_S >= 0.5], rates),
+                     None)
+
+
+def _babble_load_bits(rates: _Rates) -> float:
+    """The vehicle's own bus traffic per tick (bit times, both directions; SYNC, ACK and the heartbeats,
+    which are exempt or not flown, left out): the ICD's load of the messages its plant sends."""
+    from fsw.icd.busload import bus_load
+    skip = {"SYNC", "ACK"} | ({"MAG1", "ESC1_STATUS", "ESC2_STATUS", "ESC3_STATUS", "ESC4_STATUS"}
+                              if not rates.rigid else set())
+    return sum(m.bits_per_s for m in bus_load().messages
+               if m.name not in skip and not m.name.startswith("NODE_STATUS")) * TICK_S
+
+
+def _can_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
+    """A CAN fault (simhost.faults.can): the sensor frames' heartbeats when it reaches the flight
+    computer's inputs; the ESCs' freshness (and on the quad the motor check) when it stops ACT_CMD."""
+    from simhost.faults.can import BUS_BITS_PER_TICK, FC_TO_SIM, SIM_TO_FC
+    sensors = spec.instance in (0, SIM_TO_FC)
+    actuators = spec.instance in (0, FC_TO_SIM)
+    magnitude = float(spec.magnitude or 0.0)
+    if shows == "babble":
+        left = BUS_BITS_PER_TICK * (1.0 - magnitude)
+        load = _babble_load_bits(rates)
+        if left <= 0.0:
+            shows = "bus_off"
+        elif left < load:
+            return _frame_loss(1.0 - left / load, rates)     # the queues overflow: that share is lost
+        else:
+            return UNDETECTED                                # delays inside a tick or two: inside every timeout
+    if shows == "bus_off" or (shows == "frame_loss" and magnitude >= 1.0):
+        return _can_silence(rates) if sensors else _actuator_loss(rates)
+    if shows == "frame_loss":
+        return _frame_loss(magnitude, rates) if sensors else UNDETECTED   # 50 ACT_CMD lost in a row: never
+    if shows == "bus_delay" and sensors:
+        hold = magnitude * TICK_S
+        late = [(t, k, p) for t, k, p in _can_kinds(rates) if hold + p > t]
+        return _can_silence(rates, late) if late else UNDETECTED
+    # corrupt: the decoder's checks and the estimator's gates are meant to absorb single-bit errors; a delayed
+    # ACT_CMD is a lag the ESCs see fresh every tick
+    return UNDETECTED
 
 
 def _motor_lag_s() -> float:

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Literal
 
 from fsw.interface import SensorFrames
+from simhost.faults.can import CanEffect
 from simhost.faults.catalog import CATALOG
 from simhost.faults.effects import (
     HEALTHY_MOTOR,
@@ -130,6 +131,7 @@ class FaultInjector:
         self._hung: dict[int, bool] = {}         # rate group (Hz) -> hung
         self._task_last_s = -math.inf
         self._delivery = _DeliveryQueue()
+        self._tick_s = 0.01                       # the lockstep tick the CAN faults count in (s)
         for spec in specs:
             if spec.vehicle == vehicle_id:
                 self._build(spec)
@@ -214,6 +216,24 @@ class FaultInjector:
         return not any(e.spec.unit == unit and e.in_window(t_s) and not self._cleared(e, e.spec.instance, t_s)
                        and not e.carries(t_s) for e in self._link_effects)
 
+    @property
+    def has_can_fault(self) -> bool:
+        """Whether any fault of this vehicle acts on its CAN bus (unit ``can``)."""
+        return bool(self._can_effects)
+
+    def can_frames(self, tick: int, direction: int, frames: list) -> list:
+        """The CAN frames (python-can messages, SYNC and ACK excluded) of lockstep tick ``tick`` that cross
+        the bus in ``direction`` (:data:`simhost.faults.can.SIM_TO_FC` or ``FC_TO_SIM``), given those sent:
+        every CAN effect naming the direction sees them in its ``order``, told whether it is active at
+        t = tick · 0.01 s (in its window, not cleared), so one that holds frames releases them after it ends."""
+        t_s = tick * self._tick_s
+        self._advance(t_s)
+        for effect in self._can_effects:
+            if direction in effect.directions():
+                active = effect.in_window(t_s) and not self._cleared(effect, direction, t_s)
+                frames = effect.on_frames(tick, direction, frames, active)
+        return frames
+
     def wind(self, t_s: float) -> tuple[float, float, float] | None:
         """The wind (ENU m/s) this vehicle's active wind faults add at plant time t_s, or None if it has
         no wind fault at all (the plant's wind is then left alone)."""
@@ -265,6 +285,7 @@ class FaultInjector:
         self._hangs = [e for e in self._order if isinstance(e, RateGroupHang)]
         self._link_effects = [e for e in self._order if isinstance(e, LinkEffect)]
         self._wind_effects = [e for e in self._order if isinstance(e, WindEffect)]
+        self._can_effects = sorted((e for e in self._order if isinstance(e, CanEffect)), key=lambda e: (e.order, e.key))
         self._schedule = self._transitions()
 
     def _cleared(self, effect: Effect, instance: int, t_s: float) -> bool:

@@ -16,7 +16,7 @@ The populated registry is :data:`simhost.faults.catalog.CATALOG`.
 
 Interface: :class:`Unit` (name, PX4 unit id, the frames it acts on, its instances, the plants
 that have it and ``plant_refusal``), :class:`SensorInstances`, :class:`RateGroupInstances` and
-:class:`MotorInstances` (what ``instance`` means for a unit), :class:`Registration` (unit,
+:class:`MotorInstances`, :class:`CanDirections` (what ``instance`` means for a unit), :class:`Registration` (unit,
 type, effect class, default magnitude) and :class:`FaultRegistry` (``add_unit``, ``register``, lookups).
 """
 from __future__ import annotations
@@ -89,6 +89,24 @@ class MotorInstances:
         if instance > self.count:   # type: ignore[operator]
             return (f"{unit} instance {instance} is not a motor: expected 0 (all) or 1..{self.count} "
                     "(quad X: 1 front right, 2 rear left, 3 front left, 4 rear right)")
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class CanDirections:
+    """A CAN bus fault's instance is the direction it acts on: 0 both (the default), 1 simulator -> flight
+    computer (the sensor frames), 2 flight computer -> simulator (the actuator command); the types in
+    ``whole_bus`` (a babbling node, which holds the bus for everyone) take 0 only."""
+
+    whole_bus: tuple[str, ...] = ("babble",)
+    default: int | None = 0
+
+    def refusal(self, unit: str, type_: str, instance: object) -> str | None:
+        if not _integer(instance) or instance not in (0, 1, 2):
+            return (f"{unit} instance {instance!r} is not a direction: expected 0 (both), 1 (simulator -> "
+                    "flight computer: sensor frames) or 2 (flight computer -> simulator: actuator command)")
+        if type_ in self.whole_bus and instance != 0:
+            return f"{unit}:{type_} holds the whole bus, both directions: its instance is 0, not {instance}"
         return None
 
 

@@ -36,7 +36,7 @@ from simhost.case import Case
 from simhost.faults.spec import FaultSpec, FaultSpecError, check_plant, check_vehicle, parse_fault
 from simhost.fleet import MavlinkOptions
 from simhost.record import RecordEvent
-from simhost.runner import LockstepRunner
+from simhost.runner import LockstepRunner, transport_refusal
 from simhost.sinks.summary import build_summary, without_wall_clock
 
 __all__ = ["Flight", "summary_without_wall_clock"]
@@ -211,7 +211,7 @@ class Flight:
         ``"v0/gyro:stuck:1+2.5"``: 2.5 s from now), one with ``@T`` or a :class:`FaultSpec` at its own
         time, which may not be in the past. The vehicle's injector applies it from the next tick, as
         it does a MAV_CMD_INJECT_FAILURE request; a spec the run cannot carry (no such vehicle, a
-        motor on the point mass) raises FaultSpecError. The spec added."""
+        motor on the point mass, a CAN fault without a bus) raises FaultSpecError. The spec added."""
         if self._finished or not self._running:
             raise AssertionError(f"inject({spec!r}): the run is over (at {self.t_s:.2f} s)")
         now_s = round(self.t_s, 6)
@@ -225,6 +225,9 @@ class Flight:
         scenario = self.case.scenario
         check_vehicle(fault, scenario.n_vehicles)
         check_plant(fault, scenario.plant, str(scenario.path))
+        refusal = transport_refusal(fault, self.runner.bus, self.runner.fsw_process)   # a CAN fault in memory
+        if refusal is not None:
+            raise FaultSpecError(fault.describe(), refusal)
         world = self.runner.world
         world.injectors[world.vehicle_ids.index(fault.vehicle)].add(fault)
         self.record.faults_injected.append(fault.to_dict())
