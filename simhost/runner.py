@@ -95,6 +95,7 @@ class LockstepRunner:
         self.fleet = self._transport(fsw_process, mavlink, process_options)
         if isinstance(self.fleet, (VirtualBusFleet, ProcessFleet)):
             self.fleet.can.faults = list(self.world.injectors)      # the CAN faults act between the two ends
+            self.fleet.can.actuator_mode = self.world.plant.actuator_layout.kind
         self.fsw_process = fsw_process
         self.loop = Loop(self.world, self.fleet, clock if clock is not None else Lockstep())
 

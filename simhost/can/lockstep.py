@@ -141,6 +141,9 @@ class SimulatorBuses:
         self.tap: Callable[[int, str, can.Message], None] | None = None
         # Each vehicle's CAN faults (by index; None: none), between the simulator and its flight computer.
         self.faults: Sequence[BusFaults | None] = [None] * len(self._links)
+        # The ActuatorCmd mode the plant flies ("thrust", "motors"; None: any). An ACT_CMD of another mode
+        # (a corrupted multiplexer the ICD's checks let through) is refused as malformed, as an ESC would.
+        self.actuator_mode: str | None = None
 
     def _send(self, index: int, msg: can.Message) -> None:
         self._links[index].bus.send(msg)
@@ -169,11 +172,17 @@ class SimulatorBuses:
         if self.tap is not None:
             self.tap(index, "rx", msg)
         try:
-            return link.decoder.decode(msg).value
+            value = link.decoder.decode(msg).value
         except IcdError as exc:
             self._dropped += 1
             self._last_error = str(exc)
             return None
+        if isinstance(value, ActuatorCmd) and self.actuator_mode is not None and value.mode != self.actuator_mode:
+            self._dropped += 1
+            self._last_error = (f"CAN id 0x{msg.arbitration_id:03X} (ACT_CMD): mode {value.mode!r}, but this "
+                                f"plant flies {self.actuator_mode!r}")
+            return None
+        return value
 
 
 class CanLockstep(SimulatorBuses):

@@ -229,9 +229,7 @@ class CanBabble(CanEffect):
         if tick != self._tick:
             share = float(self.spec.magnitude or 0.0) if active else 0.0
             self._tick, self._left_bits = tick, int(round(BUS_BITS_PER_TICK * (1.0 - share)))
-        room = QUEUE_LIMIT_FRAMES - len(queue)
-        self.overflowed += max(0, len(frames) - room)
-        queue.extend(frames[:max(0, room)])
+        queue.extend(frames)
         sent = 0
         for msg in queue:
             bits = bus_bits_per_frame(len(msg.data))
@@ -241,4 +239,7 @@ class CanBabble(CanEffect):
             sent += 1
         out = queue[:sent]
         del queue[:sent]
+        # what is still waiting at the end of the tick beyond the queue's room is lost, newest first
+        self.overflowed += max(0, len(queue) - QUEUE_LIMIT_FRAMES)
+        del queue[QUEUE_LIMIT_FRAMES:]
         return out
