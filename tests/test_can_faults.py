@@ -183,7 +183,8 @@ def test_bus_off_flight_over_the_virtual_bus_ends_as_expected():
 
 def test_drop_flight_is_the_same_twice_and_over_fsw_process():
     """can:drop@20+2 over --bus virtual twice and once over --fsw-process (the lockstep across processes):
-    frames are lost, yet no tick waits for one (SYNC and ACK are exempt), and the three records agree."""
+    frames are lost, yet no tick waits for one (SYNC and ACK are exempt), the heartbeat catches the lost frames
+    as expected, and the three records agree event for event and position for position."""
     case = Case.of(SINGLE, faults=["can:drop@20+2"], duration_s=22.5)
 
     def fly(fsw_process: bool):
@@ -195,3 +196,5 @@ def test_drop_flight_is_the_same_twice_and_over_fsw_process():
     first, second, process = fly(False), fly(False), fly(True)
     assert first[1:] == second[1:] == process[1:]
     assert first[0].sim_time_s == pytest.approx(22.5)
+    (row,) = fault_responses(first[0])
+    assert row["detected_by"]["detector"] == expected_outcome(case.extra_faults[0], case)["detector"] == "heartbeat"
