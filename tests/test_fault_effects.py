@@ -33,6 +33,7 @@ from simhost.faults import (
     from_px4,
     parse_fault,
 )
+from simhost.faults.can import CanEffect
 from simhost.faults.effects import LinkEffect, WindEffect
 from simhost.faults.spec import MAGNITUDE_UNIT
 
@@ -76,8 +77,9 @@ def fly_both(specs: list[FaultSpec], n_ticks: int, seed: int, added: list[FaultS
 PAIRS = [(unit, type_) for unit, types in SUPPORTED.items() for type_ in types]
 # The reference injector predates the motor faults (they act on the plant's motors, which it has no
 # output for: tests/test_motor_faults.py checks them); every other pair is compared with it.
-# Nor the catalogue's later effects (battery sag, the links, the air: tests/test_fault_catalog.py).
-LATER_UNITS = ("gcs", "radio", "wind")
+# Nor the catalogue's later effects (battery sag, the links, the air: tests/test_fault_catalog.py; the CAN
+# bus, which acts on CAN frames, not on the sensor frames: tests/test_can_faults.py).
+LATER_UNITS = ("gcs", "radio", "wind", "can")
 REFERENCE_UNITS = tuple(u for u in SUPPORTED if CATALOG.unit(u).part != "motors" and u not in LATER_UNITS)
 REFERENCE_PAIRS = [(unit, type_) for unit, type_ in PAIRS if unit in REFERENCE_UNITS and (unit, type_) != ("battery", "sag")]
 
@@ -136,7 +138,7 @@ def test_every_kind_alone_acts_as_before(unit, type_):
 
 def test_registry_serves_every_supported_pair_with_a_documented_class():
     """Each supported (unit, type) has one effect class of a known kind, with a docstring naming its effect."""
-    kinds = (FrameEffect, PlantEffect, MotorEffect, TaskEffect, ClearEffect, LinkEffect, WindEffect)
+    kinds = (FrameEffect, PlantEffect, MotorEffect, TaskEffect, ClearEffect, LinkEffect, WindEffect, CanEffect)
     for unit, type_ in PAIRS:
         effect = CATALOG.lookup(unit, type_).effect
         assert effect.type == type_ and issubclass(effect, kinds)
