@@ -68,6 +68,8 @@ DECIDED_STATES = ("SAFE_MODE", "LAND", "RETURN_TO_HOME")
 
 # debris3d flies point masses, which carry no magnetometer: a mag fault there would act on nothing.
 NO_FRAMES_ON_THE_POINT_MASS = ("mag",)
+# The matrix flies in memory (--bus direct), where a CAN fault is refused: tests/test_can_faults.py flies them.
+NEEDS_A_BUS = ("can",)
 
 
 def fault_kinds() -> list[str]:
@@ -77,6 +79,8 @@ def fault_kinds() -> list[str]:
     for unit, types in SUPPORTED.items():
         # Nor do they have motors: a unit the point mass lacks is refused before anything flies.
         if unit in NO_FRAMES_ON_THE_POINT_MASS or CATALOG.unit(unit).plant_refusal("point_mass") is not None:
+            continue
+        if unit in NEEDS_A_BUS:
             continue
         rule = CATALOG.unit(unit).instances
         instances = rule.rates_hz if isinstance(rule, RateGroupInstances) else (0,)

@@ -10,7 +10,9 @@ Rooms:
   the garbage, bias and drift classes (the magnetometer's :class:`MagGarbage`, :class:`MagBias`),
   :class:`Slow`, :class:`Delayed`, :class:`Intermittent`, :class:`Clear`, :class:`CellFailure`,
   :class:`RateGroupHang`, the motors' :class:`MotorOff` and :class:`MotorThrustLoss`),
-  each stating what it does to what, in what units.
+  each stating what it does to what, in what units; :mod:`simhost.faults.can`: the CAN bus's
+  (:class:`CanBusOff`, :class:`CanDrop`, :class:`CanCorrupt`, :class:`CanDelay`, :class:`CanBabble`),
+  applied by the lockstep through ``FaultInjector.can_frames``.
 - :mod:`simhost.faults.registry` and :mod:`simhost.faults.catalog`: the units that can fail
   and :data:`CATALOG`, which registers each effect class against the units it serves.
   Everything below reads it.
@@ -24,6 +26,7 @@ Rooms:
   ``plant_faults(t_s)``, ``motor_health(t_s)``, ``task_faults(t_s)`` (or ``apply(t_s, frames, target)`` on a
   :class:`FaultTarget`), ``log`` and ``injected``.
 """
+from simhost.faults.can import CanBabble, CanBusOff, CanCorrupt, CanDelay, CanDrop, CanEffect
 from simhost.faults.catalog import CATALOG
 from simhost.faults.effects import (
     AccelBias,
@@ -80,6 +83,7 @@ from simhost.faults.spec import (
 
 __all__ = [
     "CATALOG", "DEFAULT_MAGNITUDE", "SUPPORTED", "TASK_RATES_HZ", "TYPES", "UNITS",
+    "CanBabble", "CanBusOff", "CanCorrupt", "CanDelay", "CanDrop", "CanEffect",
     "AccelBias", "AccelGarbage", "BaroDrift", "BaroGarbage", "CellFailure", "Clear", "ClearEffect", "Delayed",
     "Effect", "EffectContext", "FrameEffect", "GpsDrift", "GpsGarbage", "GyroBias", "GyroGarbage", "Intermittent",
     "MagBias", "MagGarbage", "MotorEffect", "MotorHealth", "MotorInstances", "MotorOff", "MotorThrustLoss", "Off",

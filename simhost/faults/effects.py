@@ -25,7 +25,7 @@ takes no magnitude), ``magnitude_meaning`` and ``magnitude_range``, and ``instan
 it takes a duration; else why it does not, e.g. it acts for good). ``serves(unit)`` says
 why a unit cannot carry it. The classes are registered in :mod:`simhost.faults.catalog`.
 
-Adding an effect (CAN, radio and gust faults are next) is a new class plus one registration,
+Adding an effect (the CAN bus's are in :mod:`simhost.faults.can`) is a new class plus one registration,
 and touches no other effect; the motor faults were added so::
 
     class MotorOff(MotorEffect):

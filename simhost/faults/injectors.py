@@ -7,6 +7,8 @@ Interface: ``FaultInjector(vehicle_id, specs, seed)``; each tick the harness cal
 ``task_faults(t_s)`` (rate-group hangs and resumes due), or all at once in that order with
 ``apply(t_s, frames, target)``, ``target`` a :class:`FaultTarget` that carries out the plant,
 motor and rate-group actions.
+The lockstep (:mod:`simhost.can.lockstep`) calls ``can_frames(tick, direction, frames)`` for the CAN
+bus faults (:mod:`simhost.faults.can`; ``has_can_fault`` says whether the vehicle has any).
 ``log`` holds the (t_s, spec, "start"/"end") transitions for the flight record and
 ``injected`` the specs as dicts for the summary's ``faults_injected``. Specs for other
 vehicles are left to their own injectors.
