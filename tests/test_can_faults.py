@@ -123,7 +123,7 @@ def test_babble_starves_the_bus_then_drains_at_its_rate():
     inj = FaultInjector(0, [parse_fault("can:babble@1+1")], seed=1)
     out = {k: inj.can_frames(k, SIM_TO_FC, tick_frames(k)) for k in range(100, 210)}
     assert all(out[k] == [] for k in range(100, 200))
-    (babbler,) = [e for e in inj._can_effects]
+    (babbler,) = inj.can_effects
     assert babbler.overflowed == sum(len(tick_frames(k)) for k in range(100, 200)) - QUEUE_LIMIT_FRAMES
     assert sum(bus_bits_per_frame(len(m.data)) for m in out[200]) <= BUS_BITS_PER_TICK
     # the 64 queued (the oldest: tick 100's first) and tick 200's own fit in one tick's 10 000 bit times

@@ -223,6 +223,11 @@ class FaultInjector:
         """Whether any fault of this vehicle acts on its CAN bus (unit ``can``)."""
         return bool(self._can_effects)
 
+    @property
+    def can_effects(self) -> tuple:
+        """This vehicle's CAN effects, in the order they see the frames (for inspection)."""
+        return tuple(self._can_effects)
+
     def can_frames(self, tick: int, direction: int, frames: list) -> list:
         """The CAN frames (python-can messages, SYNC and ACK excluded) of lockstep tick ``tick`` that cross
         the bus in ``direction`` (:data:`simhost.faults.can.SIM_TO_FC` or ``FC_TO_SIM``), given those sent:
