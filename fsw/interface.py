@@ -234,7 +234,32 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current", "set_speed")
+                 "set_current", "set_speed", "offboard", "offboard_setpoint")
+
+
+@dataclass(frozen=True, slots=True)
+class OffboardSetpoint:
+    """One offboard set-point as the MAVLink edge decoded it (PX4's SET_POSITION_TARGET_* and
+    SET_ATTITUDE_TARGET), already in fsw's frames; a field left None is not commanded (its type_mask bit).
+
+    ``frame``: ``"local"`` — ``pos_m`` is an ENU point about home (m), ``vel_mps`` / ``acc_mps2`` ENU;
+    ``"local_offset"`` — ``pos_m`` is an ENU offset from where the vehicle is when it arrives;
+    ``"body"`` — ``pos_m`` as for ``"local"``, the vectors in the heading frame (x forward, y left, z up),
+    which the flight software rotates by its heading on arrival (PX4's MAV_FRAME_BODY_NED);
+    ``"body_offset"`` — the position too is such a vector, an offset from where the vehicle is.
+    ``yaw_rad``: the heading set-point (ENU: 0 east, counter-clockwise); ``yaw_rate_rps`` (ENU, + left).
+    ``attitude_q`` (w, x, y, z; body FLU -> ENU) with ``thrust`` (collective over the rotors' maximum,
+    0..1) and ``body_rates_rps`` (FLU, a feed-forward): an attitude set-point, the 6-DOF quad only."""
+
+    frame: str = "local"
+    pos_m: tuple[float | None, float | None, float | None] | None = None
+    vel_mps: tuple[float | None, float | None, float | None] | None = None
+    acc_mps2: tuple[float | None, float | None, float | None] | None = None
+    yaw_rad: float | None = None
+    yaw_rate_rps: float | None = None
+    attitude_q: tuple[float, float, float, float] | None = None
+    thrust: float | None = None
+    body_rates_rps: Vec3 | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -260,6 +285,7 @@ class Command:
     leg_speeds_mps: tuple[float, ...] = ()
     speed_mps: float = 0.0
     end_action: str = "rtl"
+    setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
 
 
 @dataclass(frozen=True, slots=True)
@@ -377,6 +403,7 @@ class Telemetry:
     attitude_target_q: tuple[float, float, float, float] | None = None   # (w, x, y, z) body FLU → world ENU
     body_rate_target_rps: Vec3 | None = None  # the attitude loop's rate set-point (FLU, rad/s)
     thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
+    offboard: bool = False                    # flying the offboard set-points (PX4's OFFBOARD, main mode 6)
 
 
 @dataclass(frozen=True, slots=True)

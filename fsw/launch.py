@@ -32,7 +32,7 @@ def mavlink_link(software: FlightSoftware, origin_lla: tuple[float, float, float
     commands and GCS heartbeats to put in the tick's inputs, ``after_tick(t, outputs)`` after it,
     ``close()`` at the end. ``origin_lla`` is home (lat deg, lon deg, alt m WGS-84)."""
     bridge = MavlinkBridge(software.vid, software.params, origin_lla, gcs_port=gcs_port, bind_port=bind_port,
-                           tap=tap)
+                           tap=tap, airframe=software.config.airframe)
     bridge.endpoint.preload_mission(software.config.waypoints_m)
     bridge.start_keepalive()
     return bridge

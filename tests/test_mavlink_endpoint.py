@@ -406,12 +406,13 @@ def test_arm_goes_to_the_port_and_a_refusal_comes_back_denied_with_reason(rig):
 
 
 def test_set_mode_maps_px4_modes_to_port_commands(rig):
-    """DO_SET_MODE 4/4, 4/5, 4/3, 4/6 become mission_start, rtl, hold, land; an unknown mode is UNSUPPORTED."""
+    """DO_SET_MODE 4/4, 4/5, 4/3, 4/6 become mission_start, rtl, hold, land; a mode fsil does not fly (5 ACRO)
+    is UNSUPPORTED (6 OFFBOARD is tests/test_offboard.py's)."""
     client, port, endpoint = rig
     for sub in (4, 5, 3, 6):
         exchange(client, endpoint, command(client, 176, 129, 4, sub))
     assert port.commands == ["mission_start", "rtl", "hold", "land"]
-    (ack,) = acks(exchange(client, endpoint, command(client, 176, 129, 6, 0)))
+    (ack,) = acks(exchange(client, endpoint, command(client, 176, 129, 5, 0)))
     assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED and len(port.commands) == 4
 
 

@@ -93,6 +93,9 @@ LIVE = {
     "COM_DL_LOSS_T": (lambda sw: (sw.fdir.heartbeat.config.gcs_timeout_s, sw.fdir.heartbeat.jitter_s("gcs")),
                       lambda sw, v: (v, v - 1.0)),
     "NAV_DLL_ACT": (lambda sw: sw.fdir.policy.rule_for(_GCS_LOST).escalation, lambda sw, v: (_DLL[int(v)],)),
+    # offboard: the commander reads both at every use (its loss check and its switch-in rule)
+    "COM_OF_LOSS_T": (lambda sw: sw.commander.params["COM_OF_LOSS_T"], lambda sw, v: v),
+    "COM_OBL_RC_ACT": (lambda sw: sw.commander.params["COM_OBL_RC_ACT"], lambda sw, v: v),
     "FD_NIS_WIN": (lambda sw: sw.fdir.kalman.config.window, lambda sw, v: int(v)),
     "FD_NIS_PFA": (lambda sw: sw.fdir.kalman.config.p_fa, lambda sw, v: v),
     **{name: (lambda sw, wp=wp: sw.fdir.limits.status(wp).threshold, lambda sw, v: v)

@@ -320,7 +320,21 @@ class ControlChain:
              yaw_rate_ff_rps: float = 0.0) -> ControlChainOutput:
         """``force_enu_n``: the LQR's total thrust command; ``yaw_sp_rad``: heading set-point (ENU);
         ``q``, ``rate_rps``: the attitude estimate and its bias-corrected body rates (FLU)."""
-        sp = self.mapper.map(force_enu_n, yaw_sp_rad, q)
+        return self._follow(self.mapper.map(force_enu_n, yaw_sp_rad, q), q, rate_rps, yaw_rate_ff_rps)
+
+    def step_attitude(self, q_desired: Quat, thrust_frac: float, q: Quat, rate_rps: Vec3,
+                      yaw_rate_ff_rps: float = 0.0) -> ControlChainOutput:
+        """An attitude set-point instead of a force (offboard SET_ATTITUDE_TARGET): ``q_desired`` (body
+        FLU -> ENU) and ``thrust_frac``, the collective over the rotors' maximum (0..1), clamped to the
+        mapper's collective range; the attitude and rate loops and the mixer as in :meth:`step`."""
+        c = self.mapper.config
+        collective = min(max(thrust_frac * c.collective_max_n, c.collective_min_n), c.collective_max_n)
+        z_d = quat.z_axis(q_desired)
+        sp = ThrustAttitudeSetpoint(collective, q_desired, z_d, math.acos(max(-1.0, min(1.0, z_d[2]))), False)
+        return self._follow(sp, q, rate_rps, yaw_rate_ff_rps)
+
+    def _follow(self, sp: ThrustAttitudeSetpoint, q: Quat, rate_rps: Vec3,
+                yaw_rate_ff_rps: float) -> ControlChainOutput:
         att = self.attitude.update(q, sp.q_desired, yaw_rate_ff_rps)
         rate = self.rate.step(att.rate_sp_rps, rate_rps, self._saturated)
         mix = self.mixer.mix(MixerInput(sp.collective_n, rate.torque_norm))

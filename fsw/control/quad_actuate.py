@@ -15,6 +15,11 @@ Interface: :class:`QuadActuate` ``(params, force_sp, attitude, out)``.
   estimate, the motors are off (all zero) and the rate integrators emptied.
 - Yaw set-point: the estimated heading when the motors start (the transition to flying), held
   for the flight; PX4 holds the heading of the moment a position mode takes over in the same way.
+- Offboard (``offboard``, an :class:`~fsw.mode.offboard.OffboardLatch`, active in one of its phases on the
+  ``phase`` port): the yaw set-point is the latch's steered heading (a yaw set-point's, or integrated from
+  a yaw rate, which also feeds the attitude loop forward); an attitude set-point (SET_ATTITUDE_TARGET)
+  replaces the thrust mapping: its quaternion is the desired attitude and its thrust the collective
+  (:meth:`~fsw.control.attitude.ControlChain.step_attitude`). When offboard ends the heading it left is held.
 - ``reconfigure(params)``: the chain is built again from MC_*, MPC_THR_MIN, MPC_TILTMAX_AIR, CA_*,
   MOT_W_MAX, THR_MDL_FAC, MC_AIRMODE (its integrators start empty), and the design figures below
   follow (``design``, from the VEH_* model too).
@@ -34,7 +39,8 @@ from fsw.control.attitude import BASE_TICK_S, ControlChain, ControlChainOutput
 from fsw.control.mixer import QuadGeometry
 from fsw.interface import ActuatorCmd
 from fsw.params import ParamStore
-from fsw.ports import ActuatorPort, AttitudePort
+from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
+from fsw.ports import ActuatorPort, AttitudePort, PhasePort
 
 _MOTORS_OFF = (0.0, 0.0, 0.0, 0.0)
 
@@ -68,7 +74,10 @@ class QuadActuate:
     """The 100 Hz motor commands of one 6-DOF quad; see the module docstring."""
 
     def __init__(self, params: ParamStore, force_sp: ActuatorPort, attitude: AttitudePort, out: ActuatorPort,
-                 dt_s: float = BASE_TICK_S) -> None:
+                 dt_s: float = BASE_TICK_S, offboard: OffboardLatch | None = None,
+                 phase: PhasePort | None = None) -> None:
+        self.offboard = offboard
+        self.phase = phase
         self.force_sp = force_sp
         self.attitude = attitude
         self.out = out
@@ -91,10 +100,26 @@ class QuadActuate:
         if self.yaw_sp_rad is None:          # the motors start: hold the heading they start at
             self.yaw_sp_rad = est.euler_enu[2]
         force = sp.cmd.value
-        self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,
-                                          est.q, est.rate_rps)
+        ob = self.offboard
+        if ob is not None and ob.active and self.phase is not None and self.phase.state in OFFBOARD_PHASES:
+            self.last = out = self._offboard_step(ob, force, est)
+        else:
+            self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,
+                                              est.q, est.rate_rps)
         self.out.cmd = ActuatorCmd("motors", np.array(out.mixer.commands), sp.cmd.seq)
         self.out.flying = True
+
+    def _offboard_step(self, ob: OffboardLatch, force, est):
+        """One chain step on the offboard set-point: its heading, or its attitude and thrust."""
+        self.yaw_sp_rad = ob.heading_rad
+        sp = ob.setpoint
+        yaw_rate = sp.yaw_rate_rps if sp is not None and sp.yaw_rad is None and sp.yaw_rate_rps is not None else 0.0
+        if sp is not None and sp.attitude_q is not None:
+            rate_ff = sp.body_rates_rps[2] if sp.body_rates_rps is not None else 0.0
+            return self.chain.step_attitude(sp.attitude_q, sp.thrust if sp.thrust is not None else 0.0, est.q,
+                                            est.rate_rps, rate_ff)
+        return self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad, est.q,
+                               est.rate_rps, yaw_rate)
 
     def _motors_off(self, seq: int) -> None:
         if self.last is not None or self.yaw_sp_rad is not None:

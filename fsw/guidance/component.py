@@ -12,6 +12,11 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   is initialised.
 - ``anchor``: the :class:`PhaseAnchor`, where TAKEOFF and LAND hold x, y (ENU m);
   ``on_transition(record)`` re-takes it when the machine enters TAKEOFF or LAND.
+- Offboard (:class:`~fsw.mode.offboard.OffboardLatch`, when given and active in TAKEOFF, CRUISE or
+  WAYPOINT_TRACK): the latest offboard set-point is the velocity set-point
+  (:func:`fsw.guidance.offboard.offboard_velocity`) in place of the phase's; in TAKEOFF, once the vehicle
+  is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the machine on
+  to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
 - ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
   take effect at once; the phase laws read their gains from the table at every use.
 """
@@ -22,11 +27,17 @@ import numpy as np
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
 from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
+from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
 from fsw.params import ParamStore
 from fsw.ports import GuidancePort, MachineEvents, NavPort, PhasePort
+
+# Above home + FD_ALT_MIN by this much an offboard takeoff counts as airborne (TAKEOFF -> CRUISE): CRUISE's
+# minimum-altitude limit (FDIR) then does not catch a vehicle still climbing through it.
+OFFBOARD_AIRBORNE_MARGIN_M = 0.5
 
 
 class PhaseAnchor:
@@ -59,7 +70,10 @@ class Guidance:
     """The 50 Hz phase guidance of one vehicle; see the module docstring."""
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
-                 mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort) -> None:
+                 mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
+                 offboard: OffboardLatch | None = None) -> None:
+        self.params = params
+        self.offboard = offboard
         self.nav = nav
         self.phase = phase
         self.hold = hold
@@ -85,7 +99,14 @@ class Guidance:
         directive = behavior_for(self.phase.state).guidance
         zero = np.zeros(3)
         v_des, v_cons, neighbors = zero, zero, self.out.neighbors
-        if directive is GuidanceDirective.VERTICAL_CLIMB:
+        ob = self.offboard
+        if ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES:
+            self.anchor.clear()
+            v_des = offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params)
+            airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
+            if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
+                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, "airborne in offboard")
+        elif directive is GuidanceDirective.VERTICAL_CLIMB:
             anchor = self.anchor.at(pos)
             v_des, reached = self.phase_guidance.climb(pos, anchor, self.home.or_here(pos)[2]
                                                        + self.phases.takeoff_alt_m)

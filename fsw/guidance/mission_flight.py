@@ -75,6 +75,7 @@ class MissionFlight:
         self.params = params
         self.phase = phase
         self.hold = hold
+        self.offboard = None        # the OffboardLatch, once the topology hands it over
         self.neighbors = neighbors
         self.machine_events = machine_events
         self.events = events
@@ -111,7 +112,8 @@ class MissionFlight:
 
     def in_formation(self, t_s: float) -> bool:
         """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
-        return self.phase.state in FORMATION_STATES and not self.hold.holding
+        offboard = self.offboard is not None and self.offboard.active     # flying someone else's set-points
+        return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard
 
     def wp_index(self, t_s: float) -> int:
         if self.flies_own_mission:

@@ -33,7 +33,7 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, Telemetry
+from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, OffboardSetpoint, Telemetry
 from fsw.mavlink.endpoint import (RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING,
                                   MavlinkEndpoint, Tap, Vec3, VehicleSnapshot)
 from fsw.params import ParamStore
@@ -48,8 +48,9 @@ class MavlinkBridge:
 
     def __init__(self, vehicle_id: int, params: ParamStore, origin_lla: tuple[float, float, float],
                  gcs_port: int | None = None, bind_port: int | None = None, gcs_host: str = "127.0.0.1",
-                 tap: Tap | None = None) -> None:
+                 tap: Tap | None = None, airframe: str = "point_mass") -> None:
         self.params = params
+        self.attitude_control = airframe == "quad_x"    # SET_ATTITUDE_TARGET has an attitude to set
         self._lock = threading.Lock()
         self._telemetry: Telemetry | None = None
         self._telemetry_before: Telemetry | None = None   # the last tick's, for what changed in this one
@@ -86,7 +87,7 @@ class MavlinkBridge:
             for ack in outputs.acks:
                 ticket = self._tickets.pop(ack.seq, None)
                 if ticket is not None:
-                    self.endpoint.resolve(ticket, ack.accepted, ack.reason)
+                    self.endpoint.resolve(ticket, ack.accepted, ack.reason, text=_refusal_text(ack))
             self.endpoint.update(t_s)
 
     def take_failure_requests(self) -> tuple[FailureRequest, ...]:
@@ -150,7 +151,7 @@ class MavlinkBridge:
             nav_pos_var_m2=_vec(tm.nav_pos_var_m2), nav_vel_var_m2ps2=_vec(tm.nav_vel_var_m2ps2),
             nis_ratios=tm.nis_ratios, v_cmd_enu_mps=_vec(tm.v_cmd_mps),
             attitude_target_q=_quat(tm.attitude_target_q), body_rate_target_rps=_vec(tm.body_rate_target_rps),
-            thrust_target=tm.thrust_target)
+            thrust_target=tm.thrust_target, offboard=tm.offboard)
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -193,6 +194,20 @@ class MavlinkBridge:
 
     def gcs_heartbeat(self) -> None:
         self._gcs_heartbeats += 1
+
+    def offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
+        """One set-point of the offboard stream, for the next tick (a stream: no ticket, no ack)."""
+        self._next_seq += 1
+        self._queued.append(Command("offboard_setpoint", self._next_seq, setpoint=setpoint))
+
+
+def _refusal_text(ack) -> tuple[int, str] | None:
+    """PX4's words for a refused switch to offboard (commander: "Switching to <mode> is currently not
+    available"), fsil's reason after them; None: the endpoint's own "<command> denied: <reason>"."""
+    if ack.accepted or ack.name != "offboard":
+        return None
+    reason = ack.reason.removeprefix("rejected: ")
+    return SEV_CRITICAL, f"Switching to Offboard is currently not available: {reason}"
 
 
 def _vec(value) -> Vec3 | None:

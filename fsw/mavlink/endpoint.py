@@ -14,8 +14,9 @@ Interface:
 The protocols, one module each, with the PX4 source each follows named in its docstring:
 :mod:`fsw.mavlink.link` (the UDP link, the encoder, the snapshot and STATUSTEXTs), :mod:`fsw.mavlink.streams`
 (telemetry at PX4's rates, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE), :mod:`fsw.mavlink.commands` (COMMAND_LONG
-and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress) and
-:mod:`fsw.mavlink.parameters` (the parameter microservice).
+and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress),
+:mod:`fsw.mavlink.parameters` (the parameter microservice) and :mod:`fsw.mavlink.offboard` (the offboard
+set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET).
 
 Link: plain UDP bound on 127.0.0.1:``bind_port`` (0 = ephemeral, see ``bound_port``), sending every
 datagram to ``gcs_host:gcs_port`` (PX4 SITL's 14580+i -> 14540+i). System id ``vehicle_id + 1``,
@@ -35,6 +36,7 @@ from fsw.mavlink.link import (RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RES
                               RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, EndpointCounters, Link,
                               Tap, Vec3, VehiclePort, VehicleSnapshot)
 from fsw.mavlink.mission import MissionItem, MissionProtocol
+from fsw.mavlink.offboard import OffboardInput
 from fsw.mavlink.parameters import Parameters
 from fsw.mavlink.streams import STREAM_RATES_HZ, Streams  # noqa: F401
 
@@ -56,9 +58,10 @@ class MavlinkEndpoint:
         self.streams = Streams(self.link, self.mission)
         self.commands = Commands(self.link, self.streams)
         self.parameters = Parameters(self.link)
+        self.offboard = OffboardInput(self.link)
         self._handlers: dict[str, Callable[[Any], None]] = {
             **self.commands.handlers(), **self.mission.handlers(), **self.parameters.handlers(),
-            **self.streams.handlers()}
+            **self.streams.handlers(), **self.offboard.handlers()}
 
     # ---- public ------------------------------------------------------------------------------
     @property

@@ -48,6 +48,13 @@ def quat_ned_frd(q_enu_flu: Quat) -> Quat:
     return quat.canonical(quat.mul(quat.mul(Q_NED_FROM_ENU, q), Q_FLU_FROM_FRD))
 
 
+def quat_enu_flu(q_ned_frd: Quat) -> Quat:
+    """The inverse of :func:`quat_ned_frd`: a MAVLink attitude (body FRD -> NED) in fsw's frames
+    (body FLU -> ENU). Both frame rotations are half turns, their own inverses up to sign, so
+    q_ENU_FLU = q_NED←ENU ⊗ q_NED_FRD ⊗ q_FLU←FRD as well. Raises ValueError as quat_ned_frd does."""
+    return quat_ned_frd(q_ned_frd)
+
+
 def euler_zyx(q: Quat) -> Vec3:
     """(roll, pitch, yaw) rad of a unit quaternion, aerospace ZYX order (MAVLink ATTITUDE):
     roll = atan2(2(wx + yz), 1 − 2(x² + y²)), pitch = asin(2(wy − zx)) clamped at ±90°,

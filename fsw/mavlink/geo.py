@@ -5,6 +5,9 @@ Interface:
 - :func:`enu_to_lla` (origin, east_m, north_m, up_m) -> (lat_deg, lon_deg, alt_m)
 - :func:`lla_to_enu` (origin, lat_deg, lon_deg, alt_m) -> (east_m, north_m, up_m)
 - :func:`enu_to_ned` (vector) -> (north, east, down), for velocities (any unit).
+- :func:`ned_to_enu` (vector, any component None) -> (east, north, up); :func:`frd_to_flu` (forward,
+  right, down) -> (forward, left, up); :func:`yaw_ned_to_enu` (rad from north, clockwise) -> rad from
+  east, counter-clockwise, in (−π, π]. Offboard set-points arrive in NED and leave the edge in ENU.
 
 The local frame is the tangent plane at the origin of the WGS-84 ellipsoid
 (geodetic -> ECEF -> rotate into ENU), exact in both directions; altitudes are
@@ -86,3 +89,24 @@ def enu_to_ned(vec_enu: Vec3) -> Vec3:
     """An ENU vector (e.g. velocity, m/s) -> NED (north, east, down), same unit."""
     east, north, up = vec_enu
     return north, east, -up
+
+
+def _neg(x: float | None) -> float | None:
+    return None if x is None else -x
+
+
+def ned_to_enu(vec_ned: tuple) -> tuple:
+    """A NED vector (north, east, down; a component may be None: not given) -> ENU, same unit."""
+    north, east, down = vec_ned
+    return east, north, _neg(down)
+
+
+def frd_to_flu(vec_frd: tuple) -> tuple:
+    """A body-frame vector (forward, right, down; components may be None) -> (forward, left, up)."""
+    forward, right, down = vec_frd
+    return forward, _neg(right), _neg(down)
+
+
+def yaw_ned_to_enu(yaw_ned_rad: float) -> float:
+    """MAVLink's yaw (from north, clockwise) -> fsw's (from east, counter-clockwise), in (−π, π]."""
+    return -math.remainder(yaw_ned_rad - math.pi / 2, 2.0 * math.pi)

@@ -88,6 +88,7 @@ class VehicleSnapshot:
     attitude_target_q: tuple[float, float, float, float] | None = None   # body FLU -> ENU (the quad)
     body_rate_target_rps: Vec3 | None = None  # FLU, rad/s (the quad)
     thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
+    offboard: bool = False                    # flying offboard set-points (PX4's OFFBOARD)
 
 
 class VehiclePort(Protocol):
@@ -111,6 +112,8 @@ class VehiclePort(Protocol):
         """(MAV_RESULT, reason) at once, or a ticket: the answer comes later, through ``resolve``."""
 
     def gcs_heartbeat(self) -> None: ...
+
+    def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
 
 
 @dataclass(slots=True)

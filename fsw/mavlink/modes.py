@@ -11,6 +11,8 @@ Choices (documented because PX4 has no exact equivalent):
   or mission start (measured on PX4 SITL 1.18: MAVSDK shows HOLD, MAVProxy "LOITER"). Only the armed
   bit tells them apart.
 - CRUISE (transit to the mission) and WAYPOINT_TRACK -> AUTO.MISSION (4.4).
+- Offboard (``VehicleSnapshot.offboard``) in TAKEOFF, CRUISE or WAYPOINT_TRACK -> OFFBOARD (6.0,
+  :data:`OFFBOARD_ROW`): the set-point source, not the phase, is what PX4's mode names.
 - EMERGENCY and SAFE_MODE -> AUTO.LAND (4.6), what the vehicle does in them; the
   difference shows in system_status: EMERGENCY -> MAV_STATE_EMERGENCY (6),
   SAFE_MODE -> MAV_STATE_CRITICAL (5).
@@ -25,6 +27,7 @@ from types import MappingProxyType
 PX4_MAIN_AUTO = 4
 PX4_SUB_READY, PX4_SUB_TAKEOFF, PX4_SUB_LOITER = 1, 2, 3
 PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 4, 5, 6
+PX4_MAIN_OFFBOARD = 6
 
 # MAV_STATE
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, MAV_STATE_EMERGENCY = 3, 4, 5, 6
@@ -61,6 +64,9 @@ MODE_TABLE: Mapping[str, ModeRow] = MappingProxyType({
 # A hold (pause in place, or a reposition) shows as AUTO.LOITER while the phase is one a hold pauses.
 HOLD_ROW = ModeRow(_A, PX4_SUB_LOITER, MAV_STATE_ACTIVE, LANDED_IN_AIR)
 HOLD_SHOWN_IN = frozenset({"CRUISE", "WAYPOINT_TRACK"})
+# Offboard control shows as OFFBOARD (main mode 6) in every phase it flies.
+OFFBOARD_ROW = ModeRow(PX4_MAIN_OFFBOARD, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+OFFBOARD_SHOWN_IN = frozenset({"TAKEOFF", "CRUISE", "WAYPOINT_TRACK"})
 
 # DO_SET_MODE param2/param3 -> VehiclePort command.
 SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
@@ -69,10 +75,11 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_MISSION): "mission_start",
     (_A, PX4_SUB_RTL): "rtl",
     (_A, PX4_SUB_LAND): "land",
+    (PX4_MAIN_OFFBOARD, 0): "offboard",
 })
 
 
-# HEARTBEAT base_mode as PX4 sets it in its auto modes (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
+# HEARTBEAT base_mode as PX4 sets it in its auto modes and OFFBOARD (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
 # | GUIDED_ENABLED | STABILIZE_ENABLED = 29; SAFETY_ARMED (128) is added while armed.
 BASE_MODE_AUTO = 1 | 4 | 8 | 16
 

@@ -207,6 +207,8 @@ class Streams:
         row = modes.MODE_TABLE[snap.state]
         if snap.holding and snap.state in modes.HOLD_SHOWN_IN:
             row = modes.HOLD_ROW
+        if snap.offboard and snap.state in modes.OFFBOARD_SHOWN_IN:
+            row = modes.OFFBOARD_ROW
         base_mode = modes.BASE_MODE_AUTO
         if snap.armed:
             base_mode |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED

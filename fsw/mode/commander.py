@@ -6,6 +6,15 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   in arrival order (hold, mission upload, set-current and set-speed here, the rest as machine
   events) and acks each on the :class:`~fsw.ports.AckPort`; then hands the machine the queued
   :class:`~fsw.ports.MachineEvents` in order, then a TICK; then logs the transitions.
+- Offboard (:class:`~fsw.mode.offboard.OffboardLatch`): an ``offboard_setpoint`` command is one set-point
+  of the stream, stored (in the local frame, rotated by the heading: the quad's estimate, the point
+  mass's steered heading) and not acked; ``offboard`` switches to it as PX4's commander does: refused
+  unless a set-point arrived within COM_OF_LOSS_T (PX4's OffboardChecks), the estimate is healthy and the
+  phase is one offboard flies (ARMED hands the machine a TAKEOFF, with its guards); a ``hold`` or a
+  ``mission_start`` ends it. Before the TICK, an active offboard whose latest set-point is older than
+  COM_OF_LOSS_T is lost: the latch is released and COM_OBL_RC_ACT carried out (3 RTL and 4 LAND as
+  machine events, 5 a hold where the vehicle is, 6 a flight termination through ``recover``), with an
+  ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick).
 - ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
   EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
@@ -40,10 +49,12 @@ from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.interface import Command, CommandAck, FswEvent
 from fsw.mode.hold import HOLDABLE, HoldLatch
+from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
+                               OFFBOARD_PHASES, OffboardLatch)
 from fsw.mode.termination import TerminationLatch
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor
-from fsw.ports import AckPort, CommandQueue, EventLog, LandPort, MachineEvents, NavPort, PhasePort
+from fsw.ports import AckPort, AttitudePort, CommandQueue, EventLog, LandPort, MachineEvents, NavPort, PhasePort
 
 EVENT_OF_COMMAND = {"arm": Event.ARM, "disarm": Event.DISARM, "takeoff": Event.TAKEOFF,
                   "mission_start": Event.MISSION_START, "rtl": Event.RTL, "land": Event.LAND,
@@ -68,8 +79,12 @@ class Commander:
     def __init__(self, params: ParamStore, commands: CommandQueue, machine_events: MachineEvents,
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
-                 termination: TerminationLatch | None = None) -> None:
+                 termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
+                 attitude: AttitudePort | None = None) -> None:
         self.params = params
+        self.offboard = offboard if offboard is not None else OffboardLatch()
+        self.attitude = attitude          # the quad's estimate: the heading body-frame set-points turn with
+        self._last_run_s: float | None = None
         self.commands = commands
         self.machine_events = machine_events
         self.phase = phase
@@ -94,11 +109,18 @@ class Commander:
 
     # -- the mode member ------------------------------------------------------------------------
     def run(self, t_s: float) -> None:
+        if self._last_run_s is not None:
+            self.offboard.advance_heading(t_s - self._last_run_s)
+        self._last_run_s = t_s
         for cmd in self.commands.take():
+            if cmd.name == "offboard_setpoint":     # a stream, not a command: stored, never acked
+                self._offboard_setpoint(t_s, cmd)
+                continue
             accepted, reason = self._command(t_s, cmd)
             self.acks.acks.append(CommandAck(cmd.seq, cmd.name, accepted, reason))
         for event, reason in self.machine_events.take():
             self._hand(event, t_s, reason)
+        self._check_offboard_loss(t_s)
         self._hand(Event.TICK, t_s)
         self._log_transitions()
 
@@ -159,8 +181,14 @@ class Commander:
             return self._set_speed(cmd.speed_mps)
         if cmd.name == "hold":
             return self._hold(state, cmd)
+        if cmd.name == "offboard":
+            return self._offboard(t_s, state)
         if cmd.name == "mission_start" and self.mission.waypoint_count == 0:
             return False, "rejected: no mission loaded"
+        if cmd.name == "mission_start" and self.offboard.active and state in HOLDABLE:
+            self.offboard.release()
+            self.hold.release()
+            return True, "mission resumed after offboard"
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
             self.hold.release()
             return True, "mission resumed"
@@ -185,11 +213,66 @@ class Commander:
         if target is not None and (target.shape != (3,) or not np.all(np.isfinite(target))):
             return False, "rejected: the hold point is not a finite ENU point"
         self.hold.start()
+        self.offboard.release()
         climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
         if target is not None:      # a reposition: fly to the point and hold there
             self.hold.point_m = target
             return True, "flying to the hold point" + (" after the takeoff climb" if climbing else "")
         return True, "holding at MIS_TAKEOFF_ALT once the climb ends" if climbing else "holding position"
+
+    # -- offboard -------------------------------------------------------------------------------
+    def _heading_rad(self) -> float:
+        """The heading (ENU rad) body-frame set-points turn with: the quad's estimate, else the steered one."""
+        est = self.attitude.estimate if self.attitude is not None else None
+        return float(est.euler_enu[2]) if est is not None else self.offboard.heading_rad
+
+    def _offboard_setpoint(self, t_s: float, cmd: Command) -> None:
+        sp = cmd.setpoint
+        if sp is None or (sp.attitude_q is not None and self.attitude is None):
+            return      # the point mass has no attitude to set (the edge refuses it with a reason)
+        sol = self.nav.solution
+        self.offboard.receive(t_s, sp, sol.pos_m if sol is not None and sol.initialised else None,
+                              self._heading_rad())
+
+    def _offboard(self, t_s: float, state: State) -> tuple[bool, str]:
+        """PX4's switch into OFFBOARD: a fresh set-point, a usable estimate, a phase offboard may fly."""
+        loss_s = self.params["COM_OF_LOSS_T"]
+        if state not in OFFBOARD_ENTRY:
+            return False, f"rejected: offboard flies from ARMED, TAKEOFF, CRUISE or WAYPOINT_TRACK, not {state.name}"
+        if not self.offboard.available(t_s, loss_s):
+            return False, f"rejected: no offboard set-point in the last {loss_s:g} s (COM_OF_LOSS_T)"
+        sol = self.nav.solution
+        if sol is None or not sol.initialised or not sol.healthy:
+            return False, "rejected: no valid local position estimate"
+        if self.offboard.active and state in OFFBOARD_PHASES:
+            return True, "already offboard"
+        if state is State.ARMED:       # a takeoff under offboard control: the machine's row and guards
+            record = self._hand(Event.TAKEOFF, t_s, "command offboard")
+            if not record.accepted:
+                return False, record.reason
+        self.hold.release()
+        self.offboard.engage(self._heading_rad())
+        return True, "offboard control"
+
+    def _check_offboard_loss(self, t_s: float) -> None:
+        loss_s = self.params["COM_OF_LOSS_T"]
+        if not self.offboard.lost(t_s, loss_s):
+            return
+        self.offboard.release()
+        action = int(self.params["COM_OBL_RC_ACT"])
+        silence_s = t_s - (self.offboard.last_rx_s or 0.0)
+        cause = f"offboard set-points lost ({silence_s:.2f} s > COM_OF_LOSS_T {loss_s:g} s)"
+        self.events.add(FswEvent(t_s, "offboard_loss", cause, {
+            "action": OBL_ACTIONS.get(action, "Hold"), "silence_s": silence_s, "cause": cause}))
+        if action == OBL_RETURN:
+            self._hand(Event.RTL, t_s, cause)
+        elif action == OBL_LAND:
+            self._hand(Event.LAND, t_s, cause)
+        elif action == OBL_TERMINATE:
+            self.recover(t_s, ActionKind.TERMINATE, cause)
+        else:       # OBL_HOLD (the table refuses any other value)
+            if self.machine.state in HOLDABLE:
+                self.hold.start()
 
     def _set_mission(self, waypoints_m: tuple, leg_speeds_mps: tuple = (),
                      end_action: str = "rtl") -> tuple[bool, str]:

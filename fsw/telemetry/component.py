@@ -55,9 +55,12 @@ class TelemetryAssembly:
         self.quad_actuate = quad_actuate    # fsw.control.quad_actuate.QuadActuate (its ``last`` step)
         self._imu = self._baro = self._mag = None    # the latest frames seen (ImuSample, BaroSample, MagSample)
         self.scheduler = None       # the RateGroupDriver, set once the topology has built it
+        self.offboard = None        # the OffboardLatch (``Telemetry.offboard``), set by the topology
 
     def assemble(self) -> Telemetry:
         telemetry = replace(self._assemble(), **self._sensor_fields())
+        if self.offboard is not None and self.offboard.active:
+            telemetry = replace(telemetry, offboard=True)
         if self.attitude is None:
             return telemetry
         est = self.attitude.estimate

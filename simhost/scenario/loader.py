@@ -13,7 +13,8 @@ from simhost.metrics import METRICS
 from simhost.scenario.errors import ScenarioError
 from fsw.interface import COMMAND_NAMES, DEFAULT_ORIGIN_LLA
 
-OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current", "set_speed"))  # no arguments
+OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current", "set_speed",
+                                                                 "offboard_setpoint"))  # no arguments
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
