@@ -220,7 +220,8 @@ def _quat(value) -> tuple[float, float, float, float] | None:
 
 def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[tuple[int, str]]:
     """The STATUSTEXTs of one tick (MAV_SEVERITY, text): every accepted transition, every fault and
-    recovery action, a flight termination, and PX4's own words where a script may wait for them:
+    recovery action, a flight termination, and PX4's own words where a script may wait for them
+(an offboard loss: "Failsafe activated: <COM_OBL_RC_ACT's action>, <why>"):
     "Failsafe activated" (CRITICAL) on entering EMERGENCY or SAFE_MODE, fsil's detail after it; "Landing
     detected" at a touchdown; "Disarmed by landing" when the vehicle disarms on the ground (``before``: the
     last tick's telemetry). A takeoff by MAVLink ends in a hold at the takeoff altitude, which is what the
@@ -235,10 +236,12 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
         elif ev.kind == "touchdown":
             texts.append((SEV_INFO, "Landing detected"))
         elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
-            texts.append(_transition_text(ev.data, primary, terminated, tm.holding))
+            texts.append(_transition_text(ev.data, primary, terminated, tm.holding, tm.offboard))
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
+        elif ev.kind == "offboard_loss":       # PX4's failsafe words, then what it does and why
+            texts.append((SEV_CRITICAL, f"Failsafe activated: {ev.data['action']}, {ev.data['cause']}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
             texts.append((SEV_WARNING, f"Failsafe {ev.data['action']} after {ev.data.get('fault_id')}"))
     if before is not None and before.armed and not tm.armed and tm.landed:
@@ -246,13 +249,18 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
     return texts
 
 
-def _transition_text(data: dict, primary: str | None, terminated: bool, holding: bool) -> tuple[int, str]:
+def _transition_text(data: dict, primary: str | None, terminated: bool, holding: bool,
+                     offboard: bool = False) -> tuple[int, str]:
     dst = data["dst"]
     if dst == "SAFE_MODE":
         return SEV_CRITICAL, (f"Failsafe activated: SAFE_MODE, {primary or 'fault'}, "
                               + ("motors cut (flight termination)" if terminated else "controlled descent"))
     if dst == "EMERGENCY":
         return SEV_CRITICAL, f"Failsafe activated: EMERGENCY, {data.get('reason', '')}"
+    if dst == "TAKEOFF" and offboard:
+        return SEV_INFO, "Offboard control: taking off on the set-points"
+    if dst == "CRUISE" and data.get("src") == "TAKEOFF" and offboard:
+        return SEV_INFO, "Airborne under offboard control"
     if dst == "CRUISE" and data.get("src") == "TAKEOFF" and holding:
         return SEV_INFO, "Takeoff complete: holding at the takeoff altitude"
     return SEV_INFO, f"{dst}: {data.get('reason', '')}"
