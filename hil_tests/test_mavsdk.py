@@ -31,11 +31,11 @@ class Served:
     """A running ``fsil serve``; ``stop()`` sends SIGTERM and returns its exit status and output."""
 
     def __init__(self, tmp: Path, *extra: str, scenario: str = "scenarios/mission_single.toml",
-                 speed: float = SPEED) -> None:
+                 speed: float = SPEED, gcs_port: int = GCS_PORT, bind_port: int = BIND_PORT) -> None:
         self.summary_path = tmp / "summary.json"
         self.proc = subprocess.Popen(
-            FSIL + ["serve", scenario, "--speed", str(speed), "--gcs-port", str(GCS_PORT),
-                    "--bind-port", str(BIND_PORT), "--json", str(self.summary_path), *extra],
+            FSIL + ["serve", scenario, "--speed", str(speed), "--gcs-port", str(gcs_port),
+                    "--bind-port", str(bind_port), "--json", str(self.summary_path), *extra],
             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self.pids: list[int] = []
@@ -63,8 +63,8 @@ class Served:
         return json.loads(self.summary_path.read_text())
 
 
-def run_script(name: str, *args: str, timeout_s: float = 240.0) -> tuple[int, list[str]]:
-    where = ["--base-port", str(GCS_PORT)] if name == "multi_vehicle.py" else ["--url", f"udpin://127.0.0.1:{GCS_PORT}"]
+def run_script(name: str, *args: str, timeout_s: float = 240.0, gcs_port: int = GCS_PORT) -> tuple[int, list[str]]:
+    where = ["--base-port", str(gcs_port)] if name == "multi_vehicle.py" else ["--url", f"udpin://127.0.0.1:{gcs_port}"]
     proc = subprocess.run([sys.executable, f"tools/missions/{name}", *where, *args],
                           cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
     return proc.returncode, (proc.stdout + proc.stderr).splitlines()
