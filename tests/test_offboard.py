@@ -304,22 +304,30 @@ def test_offboard_switch_in_flight_and_loss_failsafe(loop):
     assert np.linalg.norm(_pos(flight) - held) < 1.0
 
 
-@pytest.mark.parametrize("loop", [{"COM_OBL_RC_ACT": 4, "COM_OF_LOSS_T": 0.5}], indirect=True)
-def test_offboard_loss_with_com_obl_rc_act_land_lands(loop):
-    """With COM_OBL_RC_ACT = 4 (Land) and COM_OF_LOSS_T = 0.5 s, losing the stream in flight lands the vehicle
-    (LAND, AUTO.LAND 4.6) more than 0.5 s and within 0.5 s + one tick after the last set-point arrived."""
+LOSS_ACTIONS = {3: ("Return", "RETURN_TO_HOME", (4, 5)), 4: ("Land", "LAND", (4, 6)),
+                6: ("Terminate", "SAFE_MODE", (4, 6))}
+
+
+@pytest.mark.parametrize("loop", [{"COM_OBL_RC_ACT": a, "COM_OF_LOSS_T": 0.5} for a in LOSS_ACTIONS], indirect=True,
+                         ids=[name for name, _, _ in LOSS_ACTIONS.values()])
+def test_offboard_loss_carries_out_com_obl_rc_act(loop):
+    """With COM_OF_LOSS_T = 0.5 s, losing the stream in flight carries out COM_OBL_RC_ACT more than 0.5 s and
+    within 0.5 s + one tick after the last set-point arrived: 3 Return -> RETURN_TO_HOME (AUTO.RTL 4.5), 4 Land
+    -> LAND (AUTO.LAND 4.6), 6 Terminate -> motors cut, SAFE_MODE (AUTO.LAND 4.6)."""
     flight, gcs, stream = loop
+    action, state, mode = LOSS_ACTIONS[int(flight.case.params["COM_OBL_RC_ACT"])]
     _armed(flight, gcs)
-    stream.message = lambda: _local(LOCAL_NED, POS_YAW, z=-5.0)
+    stream.message = lambda: _local(LOCAL_NED, POS_YAW, x=6.0, z=-5.0)     # away from home: a return has a way
     stream.on = True
     flight.await_time(flight.t_s + 0.2)
     assert gcs.set_mode(6, 0).result == ACCEPTED
-    flight.await_until("5 m up", lambda: True if _pos(flight)[2] > 4.7 else None, 15.0)
+    flight.await_until("6 m north, 5 m up", lambda: True if np.linalg.norm(_pos(flight) - (0, 6, 5)) < 0.3 else None,
+                       15.0)
     stream.on = False
     loss = flight.await_event("offboard_loss", within_s=1.0)
-    assert loss.data["action"] == "Land" and 0.5 < loss.t_s - stream.last_sent_s <= 0.5 + TICK_S + 1e-9
-    flight.await_state("LAND", within_s=0.1)
-    gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (4, 6), fresh=True)
+    assert loss.data["action"] == action and 0.5 < loss.t_s - stream.last_sent_s <= 0.5 + TICK_S + 1e-9
+    flight.await_state(state, within_s=0.1)
+    gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == mode, fresh=True)
     assert not flight.runner.telemetry[0].offboard
 
 
@@ -341,3 +349,4 @@ def test_a_geofence_breach_in_offboard_ends_it_in_the_fence_recovery(loop):
     flight.await_state("RETURN_TO_HOME", within_s=1.0)
     gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (4, 5), fresh=True)
     assert not flight.runner.telemetry[0].offboard and stream.on
+
