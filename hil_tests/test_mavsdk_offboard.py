@@ -9,7 +9,6 @@ software in its own process. Wall-clock timeouts here only bound a hung test.
 """
 from __future__ import annotations
 
-import pytest
 
 from test_mavsdk import Served, assert_gone, assert_in_order, run_script
 
