@@ -169,6 +169,44 @@ def test_heartbeat_sensor_gets_a_grace_and_a_link_arms_on_first_beat():
     assert [f.source for f in hb.check(110.0 + 1e-6)] == ["gcs"]
 
 
+def _beats_at(hb: HeartbeatMonitor, source: str, times) -> list:
+    """Beat at each time (counter = index) and check on the 100 Hz grid up to it; every fault raised."""
+    faults = []
+    for k, t in enumerate(times):
+        hb.beat(source, t, k)
+        faults += hb.check(t)
+    return faults
+
+
+def test_a_sensor_at_a_fifth_of_its_rate_is_rate_low_after_0_625_windows():
+    """An IMU due at 100 Hz (FD_RATE_WIN 1 s, FD_RATE_MIN 0.5) delivers every frame for 2 s, then one in
+    five (20 Hz: every gap, 50 ms, under its 60 ms timeout, so no HB_TIMEOUT): HB_RATE_LOW once the window
+    holds fewer than 50 frames, i.e. when 0.8·x > 0.5 s, x = 0.625 s after the change; once only."""
+    hb = HeartbeatMonitor(HeartbeatConfig(grace_s=0.0, rate_window_s=1.0, rate_min_frac=0.5))
+    hb.register("imu1", 0.01, 0.05, 0.0)
+    times = [k * 0.01 for k in range(200)] + [2.0 + k * 0.05 for k in range(40)]
+    faults = _beats_at(hb, "imu1", times)
+    assert [(f.fault_id, f.detector, f.source) for f in faults] == [("HB_RATE_LOW", "heartbeat", "imu1")]
+    assert faults[0].t_s == pytest.approx(2.65)     # the first 20 Hz beat after 2.625 s
+
+
+def test_the_rate_check_needs_a_whole_window_and_spares_slow_sensors_and_links():
+    """No rate fault in the first window after the first beat (no history), nor for a 1 Hz sensor (due
+    fewer than FD_RATE_FRAMES times a window), nor for a link; a sensor at its full rate raises nothing."""
+    def monitor(source: str, period_s: float, jitter_s: float, link: bool = False) -> HeartbeatMonitor:
+        hb = HeartbeatMonitor(HeartbeatConfig(grace_s=0.0, rate_window_s=1.0, rate_min_frac=0.5))
+        hb.register(source, period_s, jitter_s, 0.0, arm_on_first_beat=link)
+        return hb
+
+    assert _beats_at(monitor("gps1", 0.1, 0.15), "gps1", [k * 0.1 for k in range(100)]) == []
+    # 1 Hz, then one beat every 1.4 s (under its 2.5 s timeout): a third fewer, but due too few times to judge
+    assert _beats_at(monitor("battery1", 1.0, 1.5), "battery1", [1.0 * k for k in range(5)] + [5.4, 6.8, 8.2]) == []
+    # a link at a quarter of its rate, under its timeout: links are not rate-checked
+    assert _beats_at(monitor("radio:v2", 0.02, 0.1, link=True), "radio:v2", [k * 0.08 for k in range(30)]) == []
+    # an IMU slow from its first frame on: under a window of history it is not judged yet
+    assert _beats_at(monitor("imu1", 0.01, 0.05), "imu1", [k * 0.05 for k in range(20)]) == []
+
+
 # -- watchdog ------------------------------------------------------------------------------
 
 def test_watchdog_fires_after_exactly_n_missed_deadlines_and_names_the_group():

@@ -87,6 +87,9 @@ LIVE = {
     # FDIR
     "FD_WDG_MISSES": (lambda sw: sw.fdir.watchdog.config.misses, lambda sw, v: int(v)),
     "FD_HB_GRACE": (lambda sw: sw.fdir.heartbeat.config.grace_s, lambda sw, v: v),
+    "FD_RATE_WIN": (lambda sw: sw.fdir.heartbeat.config.rate_window_s, lambda sw, v: v),
+    "FD_RATE_MIN": (lambda sw: sw.fdir.heartbeat.config.rate_min_frac, lambda sw, v: v),
+    "FD_RATE_FRAMES": (lambda sw: sw.fdir.heartbeat.config.rate_min_frames, lambda sw, v: v),
     **{name: (lambda sw: sw.fdir.heartbeat.jitter_s("gps1"),
               lambda sw, v: max(sw.params["FD_SNS_JIT_K"] * 0.1, sw.params["FD_SNS_JIT_MIN"]))
        for name in ("FD_SNS_JIT_K", "FD_SNS_JIT_MIN")},

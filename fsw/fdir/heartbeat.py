@@ -19,15 +19,28 @@ lost (a vehicle flown without a ground station raises no link-loss fault).
 One fault per outage: a source in outage raises nothing more until a fresh beat ends the
 outage, which re-arms it for the next one.
 
+Update rate (sensor sources only, and only those due at least FD_RATE_FRAMES (``rate_min_frames``, 5)
+times a window: with a handful of frames a window's count is too coarse, one late frame a 20 % drop,
+and the heartbeat timeout covers them): a
+sensor can keep every gap under its timeout and still deliver too few frames (PX4's sensor-rate
+checks: a driver publishing at a fifth of its rate starves the estimator; measured here, an IMU at
+20 Hz instead of 100 left the navigator's GPS velocity innovations to fail 27 s later and end the
+flight in SAFE_MODE). ``check`` raises one ``HB_RATE_LOW`` fault naming the source when, over the
+last FD_RATE_WIN seconds (``rate_window_s``), it was heard fresh fewer than FD_RATE_MIN
+(``rate_min_frac``) of the window / period times due. Counting starts at its first fresh beat and
+again after each outage, so a source needs a whole window of history before it can be judged; one
+fault per low-rate spell (a window at the full rate again re-arms it).
+
 Interface: ``HeartbeatMonitor(config)``; ``register(source, period_s, jitter_s, t_s,
-arm_on_first_beat=False)``; ``beat(source, t_s, counter=None)``; ``check(t_s) -> list[Fault]``;
+arm_on_first_beat=False)`` (a sensor, rate-checked, or with True a link, not rate-checked); ``beat(source, t_s, counter=None)``; ``check(t_s) -> list[Fault]``;
 queries ``in_outage(source)``, ``last_fresh_s(source)``, ``repeats(source)``, ``jitter_s(source)``.
 :class:`HeartbeatConfig` also carries the settings the manager uses to register sensors
 (``sensor_jitter_s``) and the GCS link (``gcs_timeout_s``, PX4's COM_DL_LOSS_T).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 from typing import Mapping
 
 from fsw.fdir.fault import Fault
@@ -45,13 +58,18 @@ class HeartbeatConfig:
     sensor_jitter_periods: float = 1.5
     sensor_jitter_min_s: float = 0.05
     gcs_timeout_s: float = 10.0
+    rate_window_s: float = 1.0
+    rate_min_frac: float = 0.5
+    rate_min_frames: int = 5
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> HeartbeatConfig:
         return cls(grace_s=float(params["FD_HB_GRACE"]),
                    sensor_jitter_periods=float(params["FD_SNS_JIT_K"]),
                    sensor_jitter_min_s=float(params["FD_SNS_JIT_MIN"]),
-                   gcs_timeout_s=float(params["COM_DL_LOSS_T"]))
+                   gcs_timeout_s=float(params["COM_DL_LOSS_T"]),
+                   rate_window_s=float(params["FD_RATE_WIN"]), rate_min_frac=float(params["FD_RATE_MIN"]),
+                   rate_min_frames=int(params["FD_RATE_FRAMES"]))
 
     def sensor_jitter_s(self, period_s: float) -> float:
         """Jitter allowed for a sensor of ``period_s``. The floor covers the monitor's own
@@ -71,6 +89,10 @@ class _Source:
     repeats: int = 0
     in_outage: bool = False
     active: bool = True
+    rate_checked: bool = False
+    beats: deque = field(default_factory=deque)   # fresh-beat times of the rate window (rate-checked only)
+    counting_since_s: float | None = None          # the start of the rate history (first beat, outage end)
+    rate_low: bool = False
 
 
 class HeartbeatMonitor:
@@ -85,7 +107,8 @@ class HeartbeatMonitor:
         """Monitor ``source`` (period and jitter in s) from ``t_s`` (or from its first beat)."""
         if period_s <= 0.0 or jitter_s < 0.0:
             raise ValueError(f"{source}: period must be > 0 and jitter >= 0, got {period_s}, {jitter_s}")
-        self._sources[source] = _Source(period_s, jitter_s, t_s, armed=not arm_on_first_beat)
+        self._sources[source] = _Source(period_s, jitter_s, t_s, armed=not arm_on_first_beat,
+                                        rate_checked=not arm_on_first_beat)
 
     def period_s(self, source: str) -> float:
         return self._sources[source].period_s
@@ -122,6 +145,11 @@ class HeartbeatMonitor:
         s.last_counter = counter
         s.last_fresh_s = t_s
         s.armed = True
+        if s.rate_checked:
+            if s.in_outage or s.counting_since_s is None:
+                s.beats.clear()
+                s.counting_since_s = t_s
+            s.beats.append(t_s)
         s.in_outage = False
         return True
 
@@ -143,7 +171,32 @@ class HeartbeatMonitor:
                 faults.append(self._fault(name, s, t_s, (
                     f"{name} silent for {t_s - s.last_fresh_s:.3f} s "
                     f"(period {s.period_s:.3f} s + jitter {s.jitter_s:.3f} s)")))
+            elif s.rate_checked and s.counting_since_s is not None:
+                fault = self._check_rate(name, s, t_s)
+                if fault is not None:
+                    faults.append(fault)
         return faults
+
+    def _check_rate(self, name: str, s: _Source, t_s: float) -> Fault | None:
+        """HB_RATE_LOW once the source's fresh beats over the last window fall below the minimum."""
+        window = self.config.rate_window_s
+        due = window / s.period_s
+        if due < self.config.rate_min_frames:
+            return None
+        while s.beats and s.beats[0] <= t_s - window:
+            s.beats.popleft()
+        if t_s - s.counting_since_s < window:
+            return None                   # not a whole window of history yet
+        heard, needed = len(s.beats), self.config.rate_min_frac * due
+        if heard >= needed:
+            s.rate_low = False
+            return None
+        if s.rate_low:
+            return None
+        s.rate_low = True
+        return Fault("HB_RATE_LOW", "heartbeat", name, t_s,
+                     f"{name} heard {heard} times in the last {window:.2f} s, {due:.0f} due "
+                     f"(at least {needed:.0f}: FD_RATE_MIN {self.config.rate_min_frac:g})")
 
     @staticmethod
     def _fault(name: str, s: _Source, t_s: float, reason: str) -> Fault:

@@ -17,6 +17,11 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FD_HB_GRACE", 2.0, "s", 0.0, 60.0, "Start-up grace before a sensor that was never heard times out"),
     ParamDef("FD_SNS_JIT_K", 1.5, "-", 0.0, 20.0, "Sensor heartbeat jitter allowance, in sensor periods"),
     ParamDef("FD_SNS_JIT_MIN", 0.05, "s", 0.0, 10.0, "Minimum sensor heartbeat jitter allowance"),
+    ParamDef("FD_RATE_WIN", 1.0, "s", 0.1, 60.0, "Sensor update-rate check: the window its fresh frames are counted over"),
+    ParamDef("FD_RATE_MIN", 0.5, "-", 0.0, 1.0,
+             "Sensor update-rate check: fraction of the frames due in the window below which the rate is low"),
+    ParamDef("FD_RATE_FRAMES", 5, "-", 1, 1000,
+             "Sensor update-rate check: sensors due fewer frames than this in a window are not checked", integer=True),
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
     ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True,
              values=(0, 2, 3)),   # PX4's 1 (hold), 5 (terminate) and 6 (lockdown) have no flight phase here

@@ -111,6 +111,16 @@ def _heartbeat(sources: tuple[str, ...], bound_s: float | None) -> Detection:
     return Detection("heartbeat", ("HB_TIMEOUT",), sources, bound_s) if sources else UNDETECTED
 
 
+def _rate_low(sources: tuple[str, ...], period_s: float, rates: _Rates) -> Detection:
+    """The heartbeat monitor's update-rate check (fsw/fdir/heartbeat.py): HB_RATE_LOW once a window of
+    FD_RATE_WIN holds fewer than FD_RATE_MIN of the frames due, within one window of the injection; a
+    sensor due fewer than FD_RATE_FRAMES times a window is not rate-checked."""
+    window = rates.params["FD_RATE_WIN"]
+    if not sources or window / period_s < rates.params["FD_RATE_FRAMES"]:
+        return UNDETECTED
+    return Detection("heartbeat", ("HB_RATE_LOW",), sources, window + SLACK_S)
+
+
 def _first_outage_s(spec: FaultSpec, frame_kind: str, instance: int, seed: int, gap_s: float) -> float | None:
     """When the intermittent pattern of ``spec`` on one instance first drops frames for longer than
     ``gap_s`` (s after the start), from the effect's own seeded stream (the fault's definition), or None
@@ -136,7 +146,9 @@ def _sensor_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
         return _heartbeat(sources, lag + p + timeout + SLACK_S)
     if shows == "slow":
         gap = InjectorConfig().slow_divisor * p
-        return _heartbeat(sources, lag + 2 * p + timeout + SLACK_S) if gap > timeout else UNDETECTED
+        if gap > timeout:
+            return _heartbeat(sources, lag + 2 * p + timeout + SLACK_S)
+        return _rate_low(sources, p, rates)
     if shows == "delayed":
         hold = InjectorConfig().delay_s
         return _heartbeat(sources, lag + p + timeout + SLACK_S) if hold + p > timeout else UNDETECTED
