@@ -360,41 +360,42 @@ class AttitudeEstimator:
         that a tilt error of the estimate does not leak the field's large vertical part into
         the heading: east_b = m × up_b, rotated into ENU with q̂, against the reference east."""
         up, acc_var = measured_up
-        mx, my, mz = mag
-        ex, ey, ez = my * up[2] - mz * up[1], mz * up[0] - mx * up[2], mx * up[1] - my * up[0]
-        total = math.sqrt(mx * mx + my * my + mz * mz)
-        horizontal = math.sqrt(ex * ex + ey * ey + ez * ez)     # |m × up| = |m|·sin(angle to up)
-        if total == 0.0 or horizontal < 0.05 * total:   # field (nearly) vertical: no heading in it
+        heading = self._heading_residual(q, mag, up)
+        if heading is None:
             self._heading.propagate(0.0, 0.0)
             return None
-        wx, wy, _ = quat.rotate(q, (ex, ey, ez))
-        rx, ry = self._mag_east
-        residual = math.atan2(wx * ry - wy * rx, wx * rx + wy * ry)
+        residual, ratio2 = heading
         # Noise: the field's own, over its horizontal part, and the accelerometer's tilt noise
         # times the vertical-to-horizontal ratio of the field (it turns m × up).
-        ratio2 = (total * total) / (horizontal * horizontal)
         rel = self.config.mag_noise_rel
         noise_var = rel * rel * ratio2 + acc_var * (ratio2 - 1.0)
         variance = noise_var + self._heading.ee
         self._heading.propagate(self.config.w_mag, noise_var)
         return HeadingInnovation(residual, variance)
 
+    def _heading_residual(self, q: Quat, mag: Vec3, up: Vec3) -> tuple[float, float] | None:
+        """(reference minus measured magnetic heading, rad; |m|²/|m_h|²): the magnetic east m × up (body),
+        rotated into ENU with q̂, against the reference east. None for a zero or (nearly) vertical field,
+        which holds no heading."""
+        mx, my, mz = mag
+        ex, ey, ez = my * up[2] - mz * up[1], mz * up[0] - mx * up[2], mx * up[1] - my * up[0]
+        total = math.sqrt(mx * mx + my * my + mz * mz)
+        horizontal = math.sqrt(ex * ex + ey * ey + ez * ez)     # |m × up| = |m|·sin(angle to up)
+        if total == 0.0 or horizontal < 0.05 * total:
+            return None
+        wx, wy, _ = quat.rotate(q, (ex, ey, ez))
+        rx, ry = self._mag_east
+        return math.atan2(wx * ry - wy * rx, wx * rx + wy * ry), (total * total) / (horizontal * horizontal)
+
     def _heading_test(self, q: Quat, mag: Vec3) -> HeadingInnovation | None:
         """The heading test for FDIR (module docstring): the magnetic east m × up with the *predicted* up,
         rotated into ENU with q̂, against the reference east; its variance the field's noise, the predicted
         heading's and tilt's (the tilt error turns the field's vertical part into heading) and the
         calibration floor. None for a zero or (nearly) vertical field."""
-        up = quat.world_z_in_body(q)
-        mx, my, mz = mag
-        ex, ey, ez = my * up[2] - mz * up[1], mz * up[0] - mx * up[2], mx * up[1] - my * up[0]
-        total = math.sqrt(mx * mx + my * my + mz * mz)
-        horizontal = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if total == 0.0 or horizontal < 0.05 * total:
+        heading = self._heading_residual(q, mag, quat.world_z_in_body(q))
+        if heading is None:
             return None
-        wx, wy, _ = quat.rotate(q, (ex, ey, ez))
-        rx, ry = self._mag_east
-        residual = math.atan2(wx * ry - wy * rx, wx * rx + wy * ry)
-        ratio2 = (total * total) / (horizontal * horizontal)
+        residual, ratio2 = heading
         c = self.config
         variance = (c.mag_noise_rel * c.mag_noise_rel * ratio2 + self._heading.ee + self._tilt.ee * (ratio2 - 1.0)
                     + c.heading_test_floor_rad * c.heading_test_floor_rad)

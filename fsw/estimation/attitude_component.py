@@ -204,6 +204,8 @@ class EstimateAttitude:
     def _check_mags(self, t_s: float, samples: tuple[MagSample, ...]) -> None:
         """Book every fresh, finite frame of every enabled magnetometer with the field check, against the
         estimate's world up; its faults to FDIR."""
+        if not samples:
+            return
         up = world_z_in_body(self.out.estimate.q)
         for s in samples:
             if s.instance in self._disabled_mag or self._mag_check_counter.get(s.instance) == s.counter:

@@ -150,6 +150,7 @@ class HeartbeatMonitor:
                 s.beats.clear()
                 s.counting_since_s = t_s
             s.beats.append(t_s)
+            self._trim(s, t_s)
         s.in_outage = False
         return True
 
@@ -180,11 +181,10 @@ class HeartbeatMonitor:
     def _check_rate(self, name: str, s: _Source, t_s: float) -> Fault | None:
         """HB_RATE_LOW once the source's fresh beats over the last window fall below the minimum."""
         window = self.config.rate_window_s
+        self._trim(s, t_s)
         due = window / s.period_s
         if due < self.config.rate_min_frames:
             return None
-        while s.beats and s.beats[0] <= t_s - window:
-            s.beats.popleft()
         if t_s - s.counting_since_s < window:
             return None                   # not a whole window of history yet
         heard, needed = len(s.beats), self.config.rate_min_frac * due
@@ -197,6 +197,12 @@ class HeartbeatMonitor:
         return Fault("HB_RATE_LOW", "heartbeat", name, t_s,
                      f"{name} heard {heard} times in the last {window:.2f} s, {due:.0f} due "
                      f"(at least {needed:.0f}: FD_RATE_MIN {self.config.rate_min_frac:g})")
+
+    def _trim(self, s: _Source, t_s: float) -> None:
+        """Drop the beats older than the rate window (kept bounded for every sensor, checked or not)."""
+        horizon = t_s - self.config.rate_window_s
+        while s.beats and s.beats[0] <= horizon:
+            s.beats.popleft()
 
     @staticmethod
     def _fault(name: str, s: _Source, t_s: float, reason: str) -> Fault:

@@ -34,8 +34,8 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mavlink2
 
 from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, OffboardSetpoint, Telemetry
-from fsw.mavlink.endpoint import (RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING,
-                                  MavlinkEndpoint, Tap, Vec3, VehicleSnapshot)
+from fsw.mavlink.endpoint import MavlinkEndpoint
+from fsw.mavlink.link import RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, Tap, Vec3, VehicleSnapshot
 from fsw.params import ParamStore
 
 KEEPALIVE_PERIOD_S = 0.2      # wall seconds between keepalive checks

@@ -32,13 +32,12 @@ from typing import Any
 from fsw.mavlink import frames
 from fsw.mavlink.commands import Commands
 from fsw.mavlink.geo import GeoOrigin
-from fsw.mavlink.link import (RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RESULT_TEMP_REJECTED,  # noqa: F401
-                              RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, EndpointCounters, Link,
-                              Tap, Vec3, VehiclePort, VehicleSnapshot)
+from fsw.mavlink.link import (RESULT_DENIED, EndpointCounters, Link, Tap, Vec3, VehiclePort,  # noqa: F401
+                              VehicleSnapshot)     # VehiclePort, VehicleSnapshot: re-exported with the endpoint
 from fsw.mavlink.mission import MissionItem, MissionProtocol
 from fsw.mavlink.offboard import OffboardInput
 from fsw.mavlink.parameters import Parameters
-from fsw.mavlink.streams import STREAM_RATES_HZ, Streams  # noqa: F401
+from fsw.mavlink.streams import Streams
 
 KEEPALIVE_S = 0.5            # wall seconds without a HEARTBEAT before keepalive() sends one
 

@@ -223,9 +223,6 @@ class Link:
     def snapshot(self) -> VehicleSnapshot:
         return self._last if self._last is not None else self.take_snapshot()
 
-    def last_snapshot(self) -> VehicleSnapshot | None:
-        return self._last
-
     def queue_text(self, severity: int, text: str) -> None:
         self._pending_texts.append((severity, text))
 

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from fsw import quaternion as quat
 from fsw.interface import GRAVITY_MPS2
 from fsw.mavlink import frames, modes
 from fsw.mavlink.geo import enu_to_ned
@@ -109,15 +110,6 @@ def isa_pressure_pa(alt_amsl_m: float) -> float:
 def isa_temperature_c(alt_amsl_m: float) -> float:
     """The ISA temperature (°C) at an altitude above mean sea level (m): 15 °C at sea level, −6.5 K/km."""
     return 15.0 - 0.0065 * alt_amsl_m
-
-
-def quat_from_euler_zyx(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of the ZYX Euler angles (NED/FRD, MAVLink's ATTITUDE convention)."""
-    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 @dataclass(slots=True)
@@ -289,7 +281,8 @@ class Streams:
             return attitude
         yaw_rad = self._heading_ned(snap)
         roll_rad, pitch_rad = frames.heading_attitude(snap.thrust_enu_n, yaw_rad)
-        return quat_from_euler_zyx(roll_rad, pitch_rad, yaw_rad), (0.0, 0.0, 0.0)
+        # fsw.quaternion's Euler composition q_z ⊗ q_y ⊗ q_x is the ZYX one whatever the frames' names
+        return quat.from_euler_enu(roll_rad, pitch_rad, yaw_rad), (0.0, 0.0, 0.0)
 
     def _send_attitude_quaternion(self, snap: VehicleSnapshot) -> None:
         attitude = self._attitude_ned_frd(snap)
@@ -328,7 +321,7 @@ class Streams:
             return
         x, y, z = enu_to_ned(snap.pos_enu_m)
         q, (p, q_rate, r) = self._orientation_ned_frd(snap)
-        v_body = _rotate_inverse(q, enu_to_ned(snap.vel_enu_mps or (0.0, 0.0, 0.0)))
+        v_body = quat.rotate_inverse(q, enu_to_ned(snap.vel_enu_mps or (0.0, 0.0, 0.0)))   # NED -> FRD
         pose_cov = [math.nan] * 21
         vel_cov = [math.nan] * 21
         if snap.nav_pos_var_m2 is not None:
@@ -475,15 +468,6 @@ class Streams:
         self.link.mav.battery_status_send(0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO,
                                           32767, voltages, -1, -1, -1, remaining_pct(snap))
 
-
-def _rotate_inverse(q: tuple[float, float, float, float], v: Vec3) -> Vec3:
-    """q*·v·q: a world (NED) vector in the body (FRD) frame of the attitude q (w, x, y, z)."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # R(q)ᵀ·v
-    return ((1 - 2 * (y * y + z * z)) * vx + 2 * (x * y + w * z) * vy + 2 * (x * z - w * y) * vz,
-            2 * (x * y - w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z + w * x) * vz,
-            2 * (x * z + w * y) * vx + 2 * (y * z - w * x) * vy + (1 - 2 * (x * x + y * y)) * vz)
 
 
 def _test_ratios(nis_ratios: tuple[tuple[str, float], ...]) -> dict[str, float]:

@@ -18,8 +18,6 @@ the attitude set-point, the rate set-point and the collective thrust of the last
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 from fsw.fdir.manager import FdirManager
 from fsw.fsm import motors_armed
 from fsw.guidance.mission_flight import MissionFlight
@@ -58,16 +56,16 @@ class TelemetryAssembly:
         self.offboard = None        # the OffboardLatch (``Telemetry.offboard``), set by the topology
 
     def assemble(self) -> Telemetry:
-        telemetry = replace(self._assemble(), **self._sensor_fields())
+        extra = self._sensor_fields()       # one Telemetry a tick: every optional field gathered first
         if self.offboard is not None and self.offboard.active:
-            telemetry = replace(telemetry, offboard=True)
-        if self.attitude is None:
-            return telemetry
-        est = self.attitude.estimate
-        return replace(telemetry, attitude_q=est.q if est is not None else None,
-                       body_rates_rps=est.rate_rps if est is not None else None,
-                       motor_outputs=tuple(float(u) for u in self.motors.cmd.value) if self.motors else (),
-                       **self._attitude_target())
+            extra["offboard"] = True
+        if self.attitude is not None:
+            est = self.attitude.estimate
+            extra.update(attitude_q=est.q if est is not None else None,
+                         body_rates_rps=est.rate_rps if est is not None else None,
+                         motor_outputs=tuple(float(u) for u in self.motors.cmd.value) if self.motors else (),
+                         **self._attitude_target())
+        return self._assemble(extra)
 
     def _sensor_fields(self) -> dict:
         """The latest raw frames (held from tick to tick), the aiding fix's accuracies and the variances."""
@@ -98,7 +96,7 @@ class TelemetryAssembly:
         return {"attitude_target_q": sp.q_desired, "body_rate_target_rps": last.attitude.rate_sp_rps,
                 "thrust_target": sp.collective_n / (4.0 * self.quad_actuate.chain.mixer.geometry.thrust_max_n)}
 
-    def _assemble(self) -> Telemetry:
+    def _assemble(self, extra: dict) -> Telemetry:
         sol = self.nav.solution
         ready = sol is not None and sol.initialised
         g = self.guidance
@@ -122,7 +120,7 @@ class TelemetryAssembly:
             gps_fix_type=fix.fix_type if fix is not None else 0,
             gps_satellites=fix.satellites if fix is not None else 0,
             sensors_healthy=self._sensors_healthy(),
-            nis_ratios=self._nis_ratios(), **self._scheduler())
+            nis_ratios=self._nis_ratios(), **self._scheduler(), **extra)
 
     def _nis_ratios(self) -> tuple[tuple[str, float], ...]:
         """Each channel's latest windowed NIS sum / threshold (0 until its window first fills)."""
