@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, BinaryIO
 
 import can
+from can.interfaces.socketcand.socketcand import SocketCanDaemonBus, convert_can_message_to_ascii_message
 
 from fsw.interface import (Command, Corridor, FailureAnswer, FailureRequest, FswOutputs, NeighborMsg, RecoveryRuleSpec,
                            SphereObstacle, VehicleConfig)
@@ -77,10 +78,35 @@ class CanSpec:
 
     def open(self) -> can.BusABC:
         if self.interface == "socketcand":
-            return can.Bus(interface="socketcand", channel=self.channel, host=self.host, port=self.port)
+            return SocketcandBus(channel=self.channel, host=self.host, port=self.port)
         if self.interface == "virtual":
             return can.Bus(interface="virtual", channel=self.channel, receive_own_messages=False)
         return can.Bus(interface="socketcan", channel=self.channel)
+
+
+class SocketcandBus(SocketCanDaemonBus):
+    """python-can's socketcand client that can also write several frames in one TCP write (:func:`send_frames`).
+
+    Why: python-can writes each frame with its own ``sendall``. A lockstep tick's frames (a vehicle's sensor
+    frames and SYNC one way, ACT_CMD and ACK the other) are one burst whose round trip gates the tick, and
+    each separate write is a wake-up of the hub and of the reader, and of the hub's thread, which shares the
+    simulator's interpreter: written at once they cost one. The bytes on the wire are the same
+    ``< send ... >`` commands, in the same order."""
+
+    def send_many(self, messages: list[can.Message]) -> None:
+        if messages:
+            self._tcp_send("".join([convert_can_message_to_ascii_message(msg) for msg in messages]))
+
+
+def send_frames(bus: can.BusABC, messages: list[can.Message]) -> None:
+    """Every frame of ``messages`` on ``bus``, in order: one write on a :class:`SocketcandBus`, one
+    ``send`` per frame on any other bus."""
+    send_many = getattr(bus, "send_many", None)
+    if send_many is not None:
+        send_many(messages)
+        return
+    for msg in messages:
+        bus.send(msg)
 
 
 def require_loopback_ipv4(host: str) -> str:

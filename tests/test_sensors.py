@@ -343,3 +343,16 @@ def test_config_from_params_reads_the_declared_names():
     assert len(defaults) == len(PARAMS)
     assert SensorSuiteConfig.from_params(defaults) == SensorSuiteConfig()
     assert SensorSuiteConfig.from_params({**defaults, "SIM_GPS_LAG": 0.2}).gps.latency_s == 0.2
+
+
+@pytest.mark.parametrize("shape", [(1025,), (7, 1025)])
+def test_ar1_is_scipys_first_order_filter_to_the_bit(shape):
+    """simhost.rng.ar1 (the Gauss-Markov recursion, written out to spare every simulator process scipy.signal's
+    import) gives exactly the doubles of scipy.signal.lfilter([1], [1, -a]) along the last axis, for any pole:
+    the golden summaries were drawn with lfilter."""
+    from scipy.signal import lfilter
+    from simhost.rng import ar1
+    rng = np.random.default_rng(7)
+    for a in (0.0, 0.5, float(np.exp(-0.01 / 300.0)), 0.999999):
+        drive = rng.standard_normal(shape) * 3.7
+        assert np.array_equal(ar1(drive, a), lfilter([1.0], [1.0, -a], drive, axis=-1))

@@ -47,6 +47,7 @@ from typing import Protocol, Sequence
 import can
 
 from fsw.icd.codec import Icd, IcdCodec, IcdError, Sync
+from fsw.rig import send_frames
 from fsw.interface import (BaroSample, BatterySample, Command, EscSample, FswInputs, FswOutputs, GpsFix, ImuSample,
                            MagSample, NeighborMsg, SensorFrames)
 
@@ -129,9 +130,9 @@ class CanNode:
         if sync is None:
             return False
         self.last_sync_tick = sync.tick
-        self._tick(sync.t_s, radio_rx, commands, gcs_heartbeats)
-        for msg in self._codec.encode_ack(sync.tick, self.node_id):
-            self._bus.send(msg)
+        outputs = self._tick(sync.t_s, radio_rx, commands, gcs_heartbeats)
+        # ACT_CMD then ACK(t), in one write (fsw.rig.send_frames): the simulator steps the plant at the ACK
+        send_frames(self._bus, self._codec.encode_actuator(outputs.actuator) + self._codec.encode_ack(sync.tick, self.node_id))
         return True
 
     def set_reference_tick(self, tick: int) -> None:
@@ -148,15 +149,15 @@ class CanNode:
             if msg is None:
                 break
             self._take(msg)
-        return self._tick(t_s, radio_rx, commands, gcs_heartbeats)
+        outputs = self._tick(t_s, radio_rx, commands, gcs_heartbeats)
+        send_frames(self._bus, self._codec.encode_actuator(outputs.actuator))
+        return outputs
 
     def _tick(self, t_s: float, radio_rx: Sequence[NeighborMsg], commands: Sequence[Command],
               gcs_heartbeats: int) -> FswOutputs:
         inputs = FswInputs(t_s, self._pending.take(), tuple(radio_rx), tuple(commands), gcs_heartbeats)
         outputs = self._fsw.tick(inputs)
         self.last_outputs = outputs
-        for msg in self._codec.encode_actuator(outputs.actuator):
-            self._bus.send(msg)
         self._ticks += 1
         return outputs
 

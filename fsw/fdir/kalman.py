@@ -37,7 +37,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Mapping
 
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from fsw.fdir.fault import Fault, source_instance, source_kind
 
@@ -55,9 +55,10 @@ class KalmanConfig:
 
 
 def chi2_threshold(window: int, dof: int, p_fa: float) -> float:
-    """The (1 − p_fa) quantile of χ²(window·dof). ``isf`` is ``ppf(1 − p)`` without the
-    rounding of 1 − p for tiny p."""
-    return float(chi2.isf(p_fa, window * dof))
+    """The (1 − p_fa) quantile of χ²(window·dof): the inverse survival function, ``ppf(1 − p)`` without the
+    rounding of 1 − p for tiny p. ``scipy.special.chdtri`` is what ``scipy.stats.chi2.isf`` evaluates (the
+    same double); importing scipy.stats would cost each flight-computer process about a second of start-up."""
+    return float(chdtri(window * dof, p_fa))
 
 
 def nis_fault_id(source: str) -> str:

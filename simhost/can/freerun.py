@@ -77,8 +77,7 @@ class CanFreeRun(SimulatorBuses):
         if len(frames_per_vehicle) != len(self._links):
             raise ValueError(f"{len(frames_per_vehicle)} sensor frame sets for {len(self._links)} vehicle buses")
         for i, (link, frames) in enumerate(zip(self._links, frames_per_vehicle)):
-            for msg in self._encode_frames(link.codec, frames):
-                self._send(i, msg)
+            self._send_all(i, self._encode_frames(link.codec, frames))
 
     def collect(self) -> list[ActuatorArrival]:
         """Drain every bus (no wait); each vehicle's latest actuator command and this drain's count."""

@@ -49,6 +49,7 @@ import numpy as np
 
 from fsw.icd.codec import Ack, Icd, IcdCodec, IcdError
 from fsw.interface import ActuatorCmd, Command, NeighborMsg, SensorFrames
+from fsw.rig import send_frames
 
 
 class ServedNode(Protocol):
@@ -145,11 +146,13 @@ class SimulatorBuses:
         # (a corrupted multiplexer the ICD's checks let through) is refused as malformed, as an ESC would.
         self.actuator_mode: str | None = None
 
-    def _send(self, index: int, msg: can.Message) -> None:
-        self._links[index].bus.send(msg)
-        self._sent += 1
+    def _send_all(self, index: int, messages: list[can.Message]) -> None:
+        """A tick's frames on one bus at once (:func:`fsw.rig.send_frames`: one write on a socketcand bus)."""
+        send_frames(self._links[index].bus, messages)
+        self._sent += len(messages)
         if self.tap is not None:
-            self.tap(index, "tx", msg)
+            for msg in messages:
+                self.tap(index, "tx", msg)
 
     def _encode_frames(self, codec: IcdCodec, frames: SensorFrames) -> list[can.Message]:
         messages, errors = encode_samples(codec, frames)
@@ -229,8 +232,7 @@ class CanLockstep(SimulatorBuses):
             faults = self.faults[i]
             if faults is not None and faults.has_can_fault:
                 messages = faults.can_frames(tick, SIM_TO_FC, messages)
-            for msg in messages + link.codec.encode_sync(tick):
-                self._send(i, msg)
+            self._send_all(i, messages + link.codec.encode_sync(tick))
 
     def collect(self, tick: int, wait_s: float = 1.0) -> list[ActuatorCmd]:
         """Each vehicle's latest actuator command once every bus carried ACK(tick); LockstepTimeout otherwise."""

@@ -116,10 +116,5 @@ def open_bus(config: BusConfig) -> can.BusABC:
         return can.Bus(interface="virtual", channel=config.channel, receive_own_messages=False)
     if config.interface == "socketcand":
         assert config.host is not None and config.port is not None
-        return can.Bus(
-            interface="socketcand",
-            channel=config.channel,
-            host=require_loopback_ipv4(config.host),
-            port=config.port,
-        )
+        return CanSpec("socketcand", config.channel, require_loopback_ipv4(config.host), config.port).open()
     return can.Bus(interface=config.interface, channel=config.channel)

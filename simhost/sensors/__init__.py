@@ -21,7 +21,7 @@ Randomness: every sensor instance draws from its own stream
 
 Speed: errors do not depend on the true state, so each instance draws them in blocks
 of :data:`BLOCK_LEN` samples (a few numpy calls per block, the Gauss-Markov parts by
-``lfilter``) and a sample costs one row lookup and one add.
+:func:`simhost.rng.ar1`) and a sample costs one row lookup and one add.
 
 This module holds the two noise primitives the sensors share:
 :class:`GaussMarkov` (exactly discretised first-order Gauss-Markov paths) and
@@ -32,7 +32,8 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from scipy.signal import lfilter
+
+from simhost.rng import ar1
 
 BLOCK_LEN = 1024
 
@@ -64,7 +65,7 @@ class GaussMarkov:
         out = np.empty((n, self.sigma.size))
         for j in range(self.sigma.size):
             # y[0] = state, y[k] = a·y[k−1] + c·n[k−1]: the recursion as an IIR filter.
-            y = lfilter([1.0], [1.0, -self.a[j]], np.concatenate([[self.state[j]], drive[:, j]]))
+            y = ar1(np.concatenate([[self.state[j]], drive[:, j]]), float(self.a[j]))
             out[:, j] = y[:n]
             self.state[j] = y[n]
         return out

@@ -10,9 +10,7 @@ adding a vehicle changes no other vehicle's wind.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import lfilter
-
-from simhost.rng import stream
+from simhost.rng import ar1, stream
 
 _BLOCK = 1024
 
@@ -53,7 +51,7 @@ class GaussMarkovWind:
             noise = self._noise[:, self._cursor:self._cursor + take]  # N×take×3
             for axis in range(3):
                 drive = np.concatenate([self.state[:, None, axis], self.c[axis] * noise[:, :, axis]], axis=1)
-                filtered, _ = lfilter([1.0], [1.0, -self.a[axis]], drive, axis=1, zi=np.zeros((drive.shape[0], 1)))
+                filtered = ar1(drive, float(self.a[axis]))
                 out[k:k + take, :, axis] = filtered[:, :take].T
                 self.state[:, axis] = filtered[:, take]
             self._cursor += take
