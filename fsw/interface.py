@@ -234,7 +234,7 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current", "set_speed", "offboard", "offboard_setpoint")
+                 "set_current", "set_speed", "offboard", "offboard_setpoint", "orbit", "follow", "follow_target")
 
 
 @dataclass(frozen=True, slots=True)
@@ -263,6 +263,40 @@ class OffboardSetpoint:
 
 
 @dataclass(frozen=True, slots=True)
+class OrbitRequest:
+    """MAV_CMD_DO_ORBIT as the MAVLink edge decoded it, in fsw's frames; None: not given (PX4's NaN: the current
+    orbit's value, else the default, :mod:`fsw.mode.orbit`). ``radius_m``: signed, positive clockwise seen from
+    above (m); ``velocity_mps``: tangential speed (m/s); ``yaw_behaviour``: ORBIT_YAW_BEHAVIOUR 0-4;
+    ``centre_xy_m``: (east, north) about home (m; None: the current position); ``centre_up_m``: the centre's
+    height above home (m; None: the current altitude)."""
+
+    radius_m: float | None = None
+    velocity_mps: float | None = None
+    yaw_behaviour: int | None = None
+    centre_xy_m: tuple[float, float] | None = None
+    centre_up_m: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class FollowTargetFix:
+    """One FOLLOW_TARGET message as the edge decoded it: the target's position (ENU m about home) and, when sent,
+    its velocity (ENU m/s)."""
+
+    pos_m: Vec3
+    vel_mps: Vec3 | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class OrbitStatus:
+    """The orbit flown, as ORBIT_EXECUTION_STATUS reports it: ``radius_m`` signed (positive clockwise seen from
+    above, m), ``centre_m`` (ENU m about home), ``yaw_behaviour`` (ORBIT_YAW_BEHAVIOUR)."""
+
+    radius_m: float
+    centre_m: Vec3
+    yaw_behaviour: int
+
+
+@dataclass(frozen=True, slots=True)
 class Command:
     """An operator command (a GCS or a scenario's operator script): one of COMMAND_NAMES.
 
@@ -286,6 +320,8 @@ class Command:
     speed_mps: float = 0.0
     end_action: str = "rtl"
     setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
+    orbit: OrbitRequest | None = None           # ``orbit``: DO_ORBIT's parameters (None: PX4's defaults)
+    target: FollowTargetFix | None = None       # ``follow_target``: one fix of the followed target (a stream)
 
 
 @dataclass(frozen=True, slots=True)
@@ -404,6 +440,9 @@ class Telemetry:
     body_rate_target_rps: Vec3 | None = None  # the attitude loop's rate set-point (FLU, rad/s)
     thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
     offboard: bool = False                    # flying the offboard set-points (PX4's OFFBOARD, main mode 6)
+    orbit: OrbitStatus | None = None          # orbiting (PX4's POSCTL.ORBIT 3.1): the orbit flown
+    follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET 4.8)
+    heading_sp_rad: float | None = None       # the heading an orbit or follow steers (ENU rad; the point mass's ATTITUDE)
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,7 +13,7 @@ rg_100hz  ingest     sensor frames -> heartbeats (quad_x: mag1 too), battery mon
           motor_check  (quad_x only) ESC frames -> heartbeats; rpm vs the lag-filtered motor
                      commands -> MOTOR_FAILURE -> recovery (default: flight termination)
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
-          mode       commands (hold, offboard and its set-points, mission upload and set-current
+          mode       commands (hold, offboard and its set-points, orbit, follow-me and its target, mission upload and set-current
                      here, the rest as machine events), queued machine events (guidance, touchdown,
                      recovery RTL/LAND), the offboard-loss check (COM_OF_LOSS_T -> COM_OBL_RC_ACT)
                      and a TICK -> the flight-phase machine
@@ -50,14 +50,17 @@ from fsw.formation.neighbors import NeighborTable
 from fsw.formation.radio_out import RadioOut
 from fsw.fsm import State
 from fsw.guidance.component import Guidance
+from fsw.guidance.guided import GuidedSources
 from fsw.guidance.mission import WaypointSequencer
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.ingest.component import Ingest
 from fsw.interface import FswInputs, FswOutputs, VehicleConfig
 from fsw.mode.commander import Commander
+from fsw.mode.follow import FollowLatch
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.mode.offboard import OffboardLatch
+from fsw.mode.orbit import OrbitLatch
 from fsw.mode.termination import TerminationLatch
 from fsw.param_watch import ParamWatch
 from fsw.params import ParamStore
@@ -89,6 +92,8 @@ class FlightSoftware:
         self.commands, self.machine_events, self.events = CommandQueue(), MachineEvents(), EventLog()
         self.hold = HoldLatch()
         self.offboard = OffboardLatch()
+        self.orbit, self.follow = OrbitLatch(), FollowLatch()     # PX4's orbit and follow-me
+        self.guided = GuidedSources(self.orbit, self.follow)
         self.termination = TerminationLatch()
         self.home = Home(self.nav_port, self.events)
         # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
@@ -109,7 +114,8 @@ class FlightSoftware:
                                             self.machine_events, self.events)
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
-                                   self.mission_flight, self.termination, self.offboard, self.attitude)
+                                   self.mission_flight, self.termination, self.offboard, self.attitude,
+                                   self.orbit, self.follow, self.home)
         self.mission_flight.offboard = self.offboard
         self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
@@ -128,11 +134,11 @@ class FlightSoftware:
                                                       self.fdir, self.recovery)
             self.recovery.attitude = self.estimate_attitude     # its magnetometer switch
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator,
-                                            offboard=self.offboard, phase=self.phase)
+                                            offboard=self.offboard, phase=self.phase, guided=self.guided)
             self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
                                           self.inputs, self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
-                                 self.machine_events, self.guide, self.offboard)
+                                 self.machine_events, self.guide, self.offboard, self.guided)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
                                   self.mission_flight.in_formation)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
@@ -143,7 +149,8 @@ class FlightSoftware:
                                            self.inputs, self.quad_actuate if self.quad else None)
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
-                                         self.offboard.on_transition, self.guidance.on_transition)
+                                         self.offboard.on_transition, self.orbit.on_transition,
+                                         self.follow.on_transition, self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)
@@ -164,6 +171,7 @@ class FlightSoftware:
         self.driver = RateGroupDriver(BASE_RATE_HZ, groups)
         self.telemetry.scheduler = self.driver
         self.telemetry.offboard = self.offboard
+        self.telemetry.guided = self.guided
         for group in groups:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
         for instance, period_s in self.sensor_periods_s.items():

@@ -20,6 +20,9 @@ Interface: :class:`QuadActuate` ``(params, force_sp, attitude, out)``.
   a yaw rate, which also feeds the attitude loop forward); an attitude set-point (SET_ATTITUDE_TARGET)
   replaces the thrust mapping: its quaternion is the desired attitude and its thrust the collective
   (:meth:`~fsw.control.attitude.ControlChain.step_attitude`). When offboard ends the heading it left is held.
+- Orbit and follow-me (``guided``, a :class:`~fsw.guidance.guided.GuidedSources`): the yaw set-point is the
+  heading their law steers (ORBIT_YAW_BEHAVIOUR; toward the target), with its rate fed forward; none
+  (uncontrolled) keeps the last.
 - ``reconfigure(params)``: the chain is built again from MC_*, MPC_THR_MIN, MPC_TILTMAX_AIR, CA_*,
   MOT_W_MAX, THR_MDL_FAC, MC_AIRMODE (its integrators start empty), and the design figures below
   follow (``design``, from the VEH_* model too).
@@ -75,8 +78,9 @@ class QuadActuate:
 
     def __init__(self, params: ParamStore, force_sp: ActuatorPort, attitude: AttitudePort, out: ActuatorPort,
                  dt_s: float = BASE_TICK_S, offboard: OffboardLatch | None = None,
-                 phase: PhasePort | None = None) -> None:
+                 phase: PhasePort | None = None, guided=None) -> None:
         self.offboard = offboard
+        self.guided = guided        # fsw.guidance.guided.GuidedSources
         self.phase = phase
         self.force_sp = force_sp
         self.attitude = attitude
@@ -103,6 +107,12 @@ class QuadActuate:
         ob = self.offboard
         if ob is not None and ob.active and self.phase is not None and self.phase.state in OFFBOARD_PHASES:
             self.last = out = self._offboard_step(ob, force, est)
+        elif self.guided is not None and self.phase is not None and self.guided.flies(self.phase.state):
+            yaw = self.guided.yaw_setpoint(self.phase.state)
+            if yaw is not None:
+                self.yaw_sp_rad = yaw[0]
+            self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,
+                                              est.q, est.rate_rps, yaw[1] if yaw is not None else 0.0)
         else:
             self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,
                                               est.q, est.rate_rps)

@@ -17,6 +17,8 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   (:func:`fsw.guidance.offboard.offboard_velocity`) in place of the phase's; in TAKEOFF, once the vehicle
   is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the machine on
   to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
+- Orbit and follow-me (:class:`~fsw.guidance.guided.GuidedSources`, when given and one is active in its phases):
+  their law's set-point in place of the phase's, handed on from TAKEOFF once airborne as for offboard.
 - ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
   take effect at once; the phase laws read their gains from the table at every use.
 """
@@ -26,6 +28,7 @@ import numpy as np
 
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
 from fsw.fsm.machine import TransitionRecord
+from fsw.guidance.guided import GuidedSources
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
@@ -71,9 +74,10 @@ class Guidance:
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
                  mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
-                 offboard: OffboardLatch | None = None) -> None:
+                 offboard: OffboardLatch | None = None, guided: GuidedSources | None = None) -> None:
         self.params = params
         self.offboard = offboard
+        self.guided = guided
         self.nav = nav
         self.phase = phase
         self.hold = hold
@@ -91,6 +95,12 @@ class Guidance:
     def on_transition(self, rec: TransitionRecord) -> None:
         self.anchor.on_transition(rec)
 
+    def _hand_on_when_airborne(self, pos, reason: str) -> None:
+        """A set-point source flying TAKEOFF hands the machine on to CRUISE once airborne."""
+        airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
+        if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
+            self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, reason)
+
     def run(self, t_s: float) -> None:
         sol = self.nav.solution
         if sol is None or not sol.initialised:
@@ -103,9 +113,11 @@ class Guidance:
         if ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES:
             self.anchor.clear()
             v_des = offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params)
-            airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
-            if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
-                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, "airborne in offboard")
+            self._hand_on_when_airborne(pos, "airborne in offboard")
+        elif self.guided is not None and self.guided.flies(self.phase.state):
+            self.anchor.clear()
+            v_des = self.guided.velocity(t_s, self.phase.state, pos, self.home.or_here(pos)[2], self.params)
+            self._hand_on_when_airborne(pos, "airborne in orbit or follow-me")
         elif directive is GuidanceDirective.VERTICAL_CLIMB:
             anchor = self.anchor.at(pos)
             v_des, reached = self.phase_guidance.climb(pos, anchor, self.home.or_here(pos)[2]

@@ -33,7 +33,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, OffboardSetpoint, Telemetry
+from fsw.interface import (Command, FailureAnswer, FailureRequest, FollowTargetFix, FswOutputs, OffboardSetpoint,
+                           OrbitRequest, Telemetry)
 from fsw.mavlink.endpoint import MavlinkEndpoint
 from fsw.mavlink.link import RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, Tap, Vec3, VehicleSnapshot
 from fsw.params import ParamStore
@@ -151,7 +152,8 @@ class MavlinkBridge:
             nav_pos_var_m2=_vec(tm.nav_pos_var_m2), nav_vel_var_m2ps2=_vec(tm.nav_vel_var_m2ps2),
             nis_ratios=tm.nis_ratios, v_cmd_enu_mps=_vec(tm.v_cmd_mps),
             attitude_target_q=_quat(tm.attitude_target_q), body_rate_target_rps=_vec(tm.body_rate_target_rps),
-            thrust_target=tm.thrust_target, offboard=tm.offboard)
+            thrust_target=tm.thrust_target, offboard=tm.offboard, orbit=tm.orbit, follow=tm.follow,
+            heading_sp_rad=tm.heading_sp_rad)
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -194,6 +196,15 @@ class MavlinkBridge:
 
     def gcs_heartbeat(self) -> None:
         self._gcs_heartbeats += 1
+
+    def orbit(self, request: OrbitRequest) -> int:
+        """Queue DO_ORBIT for the next tick; its seq is the endpoint's ticket."""
+        return self._queue_ticketed(lambda seq: Command("orbit", seq, orbit=request))
+
+    def follow_target(self, fix: FollowTargetFix) -> None:
+        """One FOLLOW_TARGET fix, for the next tick (a stream: no ticket, no ack)."""
+        self._next_seq += 1
+        self._queued.append(Command("follow_target", self._next_seq, target=fix))
 
     def offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
         """One set-point of the offboard stream, for the next tick (a stream: no ticket, no ack)."""
@@ -240,6 +251,8 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
+        elif ev.kind == "follow_target_lost":
+            texts.append((SEV_WARNING, f"Follow target lost: {ev.data['cause']}, holding"))
         elif ev.kind == "offboard_loss":       # PX4's failsafe words, then what it does and why
             texts.append((SEV_CRITICAL, f"Failsafe activated: {ev.data['action']}, {ev.data['cause']}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):

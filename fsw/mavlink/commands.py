@@ -13,7 +13,8 @@ The commands: ARM_DISARM, NAV_TAKEOFF (to MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN
 (PX4's main/sub modes, :mod:`fsw.mavlink.modes`; main mode 6 OFFBOARD is decided by the flight software,
 whose refusal reads as PX4's "Switching to Offboard is currently not available"), REQUEST_MESSAGE and SET_MESSAGE_INTERVAL (the streams),
 REQUEST_AUTOPILOT_CAPABILITIES, INJECT_FAILURE (DENIED unless SYS_FAILURE_EN = 1), DO_REPOSITION (COMMAND_LONG
-in degrees, COMMAND_INT in degE7; fly there and hold) and DO_CHANGE_SPEED. Any other id is UNSUPPORTED.
+in degrees, COMMAND_INT in degE7; fly there and hold), DO_CHANGE_SPEED and DO_ORBIT (decoded by
+:mod:`fsw.mavlink.guided`, decided by the flight software). Any other id is UNSUPPORTED.
 A refused command's ack follows a STATUSTEXT with the reason.
 """
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.mavlink import modes
 from fsw.mavlink.geo import enu_to_lla, lla_to_enu
+from fsw.mavlink.guided import decode_orbit
 from fsw.mavlink.link import (RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO,
                               SEV_WARNING, Link, Vec3)
 from fsw.mavlink.mission import (FRAME_GLOBAL_ABS, FRAME_GLOBAL_REL, SPEED_DEFAULT, SPEED_NO_CHANGE,
@@ -76,7 +78,7 @@ class Commands:
 
     def _on_command_long(self, msg: Any) -> None:
         lat, lon = msg.param5, msg.param6
-        if msg.command == M.MAV_CMD_DO_REPOSITION:    # COMMAND_LONG carries degrees, COMMAND_INT degE7
+        if msg.command in (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_DO_ORBIT):  # COMMAND_LONG carries degrees, _INT degE7
             lat, lon = lat * 1e7, lon * 1e7
         self._dispatch_command(msg, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.param7))
 
@@ -108,6 +110,7 @@ class Commands:
             M.MAV_CMD_INJECT_FAILURE: self._cmd_inject_failure,
             M.MAV_CMD_DO_REPOSITION: self._cmd_reposition,
             M.MAV_CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
+            M.MAV_CMD_DO_ORBIT: self._cmd_orbit,
         }
 
     def _dispatch_command(self, msg: Any, params: tuple[float, ...]) -> None:
@@ -162,6 +165,17 @@ class Commands:
             return RESULT_DENIED, None
         alt = alt_m if math.isfinite(alt_m) else here_alt
         return self._cmd_port("goto", lla_to_enu(self.link.origin, lat, lon, alt))
+
+    def _cmd_orbit(self, p: tuple[float, ...]) -> tuple[Any, None]:
+        """DO_ORBIT: decoded at the edge (bad coordinates DENIED here), decided by the flight software."""
+        request = decode_orbit(p, self.link.origin)
+        if isinstance(request, str):
+            self.link.queue_text(SEV_WARNING, f"Orbit refused: {request}")
+            return RESULT_DENIED, None
+        answer = self.link.port.orbit(request)
+        if isinstance(answer, int) and not isinstance(answer, bool):
+            return _Deferred(answer, "orbit"), None
+        return (RESULT_ACCEPTED if answer[0] else RESULT_DENIED), None
 
     def _cmd_change_speed(self, p: tuple[float, ...]) -> tuple[Any, None]:
         """DO_CHANGE_SPEED: the cruise speed from now until the mission's next change (PX4 in a mission).

@@ -15,8 +15,9 @@ The protocols, one module each, with the PX4 source each follows named in its do
 :mod:`fsw.mavlink.link` (the UDP link, the encoder, the snapshot and STATUSTEXTs), :mod:`fsw.mavlink.streams`
 (telemetry at PX4's rates, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE), :mod:`fsw.mavlink.commands` (COMMAND_LONG
 and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress),
-:mod:`fsw.mavlink.parameters` (the parameter microservice) and :mod:`fsw.mavlink.offboard` (the offboard
-set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET).
+:mod:`fsw.mavlink.parameters` (the parameter microservice), :mod:`fsw.mavlink.offboard` (the offboard
+set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET) and :mod:`fsw.mavlink.guided`
+(DO_ORBIT's parameters, FOLLOW_TARGET, ORBIT_EXECUTION_STATUS).
 
 Link: plain UDP bound on 127.0.0.1:``bind_port`` (0 = ephemeral, see ``bound_port``), sending every
 datagram to ``gcs_host:gcs_port`` (PX4 SITL's 14580+i -> 14540+i). System id ``vehicle_id + 1``,
@@ -34,6 +35,7 @@ from fsw.mavlink.commands import Commands
 from fsw.mavlink.geo import GeoOrigin
 from fsw.mavlink.link import (RESULT_DENIED, EndpointCounters, Link, Tap, Vec3, VehiclePort,  # noqa: F401
                               VehicleSnapshot)     # VehiclePort, VehicleSnapshot: re-exported with the endpoint
+from fsw.mavlink.guided import FollowTargetInput
 from fsw.mavlink.mission import MissionItem, MissionProtocol
 from fsw.mavlink.offboard import OffboardInput
 from fsw.mavlink.parameters import Parameters
@@ -58,9 +60,10 @@ class MavlinkEndpoint:
         self.commands = Commands(self.link, self.streams)
         self.parameters = Parameters(self.link)
         self.offboard = OffboardInput(self.link)
+        self.follow_target = FollowTargetInput(self.link)
         self._handlers: dict[str, Callable[[Any], None]] = {
             **self.commands.handlers(), **self.mission.handlers(), **self.parameters.handlers(),
-            **self.streams.handlers(), **self.offboard.handlers()}
+            **self.streams.handlers(), **self.offboard.handlers(), **self.follow_target.handlers()}
 
     # ---- public ------------------------------------------------------------------------------
     @property

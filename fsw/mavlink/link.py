@@ -89,6 +89,9 @@ class VehicleSnapshot:
     body_rate_target_rps: Vec3 | None = None  # FLU, rad/s (the quad)
     thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
     offboard: bool = False                    # flying offboard set-points (PX4's OFFBOARD)
+    orbit: Any = None                         # orbiting: the fsw.interface.OrbitStatus flown (PX4's POSCTL.ORBIT)
+    follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET)
+    heading_sp_rad: float | None = None       # the heading an orbit or follow-me steers (ENU rad)
 
 
 class VehiclePort(Protocol):
@@ -114,6 +117,10 @@ class VehiclePort(Protocol):
     def gcs_heartbeat(self) -> None: ...
 
     def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
+
+    def orbit(self, request: Any) -> tuple[bool, str] | int: ...   # an fsw.interface.OrbitRequest (DO_ORBIT)
+
+    def follow_target(self, fix: Any) -> None: ...   # an fsw.interface.FollowTargetFix, for the next tick
 
 
 @dataclass(slots=True)

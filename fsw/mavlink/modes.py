@@ -13,6 +13,9 @@ Choices (documented because PX4 has no exact equivalent):
 - CRUISE (transit to the mission) and WAYPOINT_TRACK -> AUTO.MISSION (4.4).
 - Offboard (``VehicleSnapshot.offboard``) in TAKEOFF, CRUISE or WAYPOINT_TRACK -> OFFBOARD (6.0,
   :data:`OFFBOARD_ROW`): the set-point source, not the phase, is what PX4's mode names.
+- An orbit (``VehicleSnapshot.orbit``) -> POSCTL.ORBIT (3.1, :data:`ORBIT_ROW`) with PX4's base_mode for it
+  (:data:`BASE_MODE_ORBIT`: MANUAL_INPUT | STABILIZE | GUIDED, no AUTO); follow-me -> AUTO.FOLLOW_TARGET (4.8,
+  :data:`FOLLOW_ROW`). DO_SET_MODE 3/1 (PX4 accepts it: an orbit with its defaults) and 4/8 switch to them.
 - EMERGENCY and SAFE_MODE -> AUTO.LAND (4.6), what the vehicle does in them; the
   difference shows in system_status: EMERGENCY -> MAV_STATE_EMERGENCY (6),
   SAFE_MODE -> MAV_STATE_CRITICAL (5).
@@ -28,6 +31,8 @@ PX4_MAIN_AUTO = 4
 PX4_SUB_READY, PX4_SUB_TAKEOFF, PX4_SUB_LOITER = 1, 2, 3
 PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 4, 5, 6
 PX4_MAIN_OFFBOARD = 6
+PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT = 3, 1
+PX4_SUB_FOLLOW_TARGET = 8
 
 # MAV_STATE
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, MAV_STATE_EMERGENCY = 3, 4, 5, 6
@@ -67,6 +72,10 @@ HOLD_SHOWN_IN = frozenset({"CRUISE", "WAYPOINT_TRACK"})
 # Offboard control shows as OFFBOARD (main mode 6) in every phase it flies.
 OFFBOARD_ROW = ModeRow(PX4_MAIN_OFFBOARD, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR)
 OFFBOARD_SHOWN_IN = frozenset({"TAKEOFF", "CRUISE", "WAYPOINT_TRACK"})
+# An orbit and follow-me show as PX4's modes in every phase they fly.
+ORBIT_ROW = ModeRow(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+FOLLOW_ROW = ModeRow(_A, PX4_SUB_FOLLOW_TARGET, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+GUIDED_SHOWN_IN = OFFBOARD_SHOWN_IN
 
 # DO_SET_MODE param2/param3 -> VehiclePort command.
 SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
@@ -76,12 +85,17 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_RTL): "rtl",
     (_A, PX4_SUB_LAND): "land",
     (PX4_MAIN_OFFBOARD, 0): "offboard",
+    (PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT): "orbit",
+    (_A, PX4_SUB_FOLLOW_TARGET): "follow",
 })
 
 
 # HEARTBEAT base_mode as PX4 sets it in its auto modes and OFFBOARD (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
 # | GUIDED_ENABLED | STABILIZE_ENABLED = 29; SAFETY_ARMED (128) is added while armed.
 BASE_MODE_AUTO = 1 | 4 | 8 | 16
+# PX4's in NAVIGATION_STATE_ORBIT (commander/ModeUtil get_px4_custom_mode): CUSTOM_MODE_ENABLED | MANUAL_INPUT_ENABLED
+# | STABILIZE_ENABLED | GUIDED_ENABLED = 89.
+BASE_MODE_ORBIT = 1 | 64 | 16 | 8
 
 
 def custom_mode(main: int, sub: int) -> int:

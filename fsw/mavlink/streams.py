@@ -35,6 +35,7 @@ from fsw import quaternion as quat
 from fsw.interface import GRAVITY_MPS2
 from fsw.mavlink import frames, modes
 from fsw.mavlink.geo import enu_to_ned
+from fsw.mavlink.guided import send_orbit_status
 from fsw.mavlink.link import (RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMP_REJECTED, RESULT_UNSUPPORTED, Link,
                               Vec3, VehicleSnapshot, clamp_int, remaining_pct, time_boot_ms)
 
@@ -74,6 +75,7 @@ STREAM_RATES_HZ: Mapping[int, float] = MappingProxyType({
     M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 10.0,
+    M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS: 2.0,     # while orbiting only (fsw.mavlink.guided)
     # The 6-DOF vehicle only (nothing goes out for the point mass). PX4's onboard-mode defaults
     # (mavlink_main.cpp, the mode of SITL's MAVSDK link): ATTITUDE_QUATERNION 50 Hz,
     # SERVO_OUTPUT_RAW_0 10 Hz. PX4 streams ACTUATOR_OUTPUT_STATUS in no mode by default; MAVSDK's
@@ -147,6 +149,7 @@ class Streams:
             M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: self._send_estimator_status,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._send_system_time,
             M.MAVLINK_MSG_ID_ATTITUDE_TARGET: self._send_attitude_target,
+            M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS: lambda snap: send_orbit_status(self.link, snap),
         }
 
     def handlers(self) -> dict[str, Callable[[Any], None]]:
@@ -188,6 +191,8 @@ class Streams:
             return RESULT_UNSUPPORTED, None
         if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION and snap.home_enu_m is None:
             return RESULT_TEMP_REJECTED, None
+        if msg_id == M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS and snap.orbit is None:
+            return RESULT_DENIED, None      # not orbiting: nothing to report
         if msg_id in SIX_DOF_ONLY and not self._has(msg_id, snap):
             return RESULT_DENIED, None      # this vehicle has no attitude / no motors to report
         return RESULT_ACCEPTED, lambda: self._senders[msg_id](snap)
@@ -201,7 +206,9 @@ class Streams:
             row = modes.HOLD_ROW
         if snap.offboard and snap.state in modes.OFFBOARD_SHOWN_IN:
             row = modes.OFFBOARD_ROW
-        base_mode = modes.BASE_MODE_AUTO
+        if snap.state in modes.GUIDED_SHOWN_IN and (snap.orbit is not None or snap.follow):
+            row = modes.ORBIT_ROW if snap.orbit is not None else modes.FOLLOW_ROW
+        base_mode = modes.BASE_MODE_ORBIT if row is modes.ORBIT_ROW else modes.BASE_MODE_AUTO
         if snap.armed:
             base_mode |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
         self.link.mav.heartbeat_send(mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4, base_mode,
@@ -247,6 +254,9 @@ class Streams:
         attitude = self._attitude_ned_frd(snap)
         if attitude is not None:
             return frames.euler_zyx(attitude[0])[2]
+        if snap.heading_sp_rad is not None:     # an orbit or follow-me steers the point mass's heading
+            self._point_mass_heading_rad = math.remainder(math.pi / 2 - snap.heading_sp_rad, 2 * math.pi)
+            return self._point_mass_heading_rad
         v = snap.vel_enu_mps
         if v is not None and all(map(math.isfinite, v)) and math.hypot(v[0], v[1]) >= HEADING_MIN_SPEED_MPS:
             self._point_mass_heading_rad = math.atan2(v[0], v[1])

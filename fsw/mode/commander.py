@@ -15,6 +15,10 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   COM_OF_LOSS_T is lost: the latch is released and COM_OBL_RC_ACT carried out (3 RTL and 4 LAND as
   machine events, 5 a hold where the vehicle is, 6 a flight termination through ``recover``), with an
   ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick).
+- Orbit and follow-me (:class:`~fsw.mode.guided.GuidedCommands`: :mod:`fsw.mode.orbit`, :mod:`fsw.mode.follow`):
+  ``orbit`` (DO_ORBIT) and ``follow`` (DO_SET_MODE 4/8) are decided there, ``follow_target`` fixes are a stream
+  (stored, never acked), and before the TICK a follow-me without a fix for 3 s ends in a hold. A ``hold``, a
+  ``mission_start`` or ``offboard`` ends them; each releases the others.
 - ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
   EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
@@ -48,9 +52,12 @@ from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.interface import Command, CommandAck, FswEvent
+from fsw.mode.follow import FollowLatch
+from fsw.mode.guided import GuidedCommands
 from fsw.mode.hold import HOLDABLE, HoldLatch
 from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
                                OFFBOARD_PHASES, OffboardLatch)
+from fsw.mode.orbit import OrbitLatch
 from fsw.mode.termination import TerminationLatch
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor
@@ -80,7 +87,8 @@ class Commander:
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
                  termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
-                 attitude: AttitudePort | None = None) -> None:
+                 attitude: AttitudePort | None = None, orbit: OrbitLatch | None = None,
+                 follow: FollowLatch | None = None, home=None) -> None:
         self.params = params
         self.offboard = offboard if offboard is not None else OffboardLatch()
         self.attitude = attitude          # the quad's estimate: the heading body-frame set-points turn with
@@ -102,6 +110,9 @@ class Commander:
         self.transition_out: Sequence[TransitionObserver] = ()
         self._history_seen = 0
         self._landing_at_home = False                     # LAND began at the end of a return home
+        self.guided = GuidedCommands(params, orbit if orbit is not None else OrbitLatch(),
+                                     follow if follow is not None else FollowLatch(), hold, self.offboard, nav,
+                                     home, events, self._heading_rad)
 
     @property
     def state(self) -> State:
@@ -116,11 +127,15 @@ class Commander:
             if cmd.name == "offboard_setpoint":     # a stream, not a command: stored, never acked
                 self._offboard_setpoint(t_s, cmd)
                 continue
+            if cmd.name == "follow_target":         # a stream too
+                self.guided.target(t_s, cmd.target)
+                continue
             accepted, reason = self._command(t_s, cmd)
             self.acks.acks.append(CommandAck(cmd.seq, cmd.name, accepted, reason))
         for event, reason in self.machine_events.take():
             self._hand(event, t_s, reason)
         self._check_offboard_loss(t_s)
+        self.guided.check_loss(t_s, self.machine.state)
         self._hand(Event.TICK, t_s)
         self._log_transitions()
 
@@ -183,12 +198,17 @@ class Commander:
             return self._hold(state, cmd)
         if cmd.name == "offboard":
             return self._offboard(t_s, state)
+        if cmd.name == "orbit":
+            return self.guided.orbit(t_s, state, cmd.orbit)
+        if cmd.name == "follow":
+            return self.guided.follow(t_s, state)
         if cmd.name == "mission_start" and self.mission.waypoint_count == 0:
             return False, "rejected: no mission loaded"
-        if cmd.name == "mission_start" and self.offboard.active and state in HOLDABLE:
+        if cmd.name == "mission_start" and (self.offboard.active or self.guided.active) and state in HOLDABLE:
             self.offboard.release()
+            self.guided.release()
             self.hold.release()
-            return True, "mission resumed after offboard"
+            return True, "mission resumed after offboard, orbit or follow-me"
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
             self.hold.release()
             return True, "mission resumed"
@@ -214,6 +234,7 @@ class Commander:
             return False, "rejected: the hold point is not a finite ENU point"
         self.hold.start()
         self.offboard.release()
+        self.guided.release()
         climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
         if target is not None:      # a reposition: fly to the point and hold there
             self.hold.point_m = target
@@ -251,6 +272,7 @@ class Commander:
             if not record.accepted:
                 return False, record.reason
         self.hold.release()
+        self.guided.release()
         self.offboard.engage(self._heading_rad())
         return True, "offboard control"
 

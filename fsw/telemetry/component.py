@@ -54,11 +54,16 @@ class TelemetryAssembly:
         self._imu = self._baro = self._mag = None    # the latest frames seen (ImuSample, BaroSample, MagSample)
         self.scheduler = None       # the RateGroupDriver, set once the topology has built it
         self.offboard = None        # the OffboardLatch (``Telemetry.offboard``), set by the topology
+        self.guided = None          # the GuidedSources (``Telemetry.orbit``, ``follow``, ``heading_sp_rad``), likewise
 
     def assemble(self) -> Telemetry:
         extra = self._sensor_fields()       # one Telemetry a tick: every optional field gathered first
         if self.offboard is not None and self.offboard.active:
             extra["offboard"] = True
+        if self.guided is not None and self.guided.orbit.active:
+            extra.update(orbit=self.guided.orbit.status(), heading_sp_rad=self.guided.heading_sp_rad)
+        elif self.guided is not None and self.guided.follow.active:
+            extra.update(follow=True, heading_sp_rad=self.guided.heading_sp_rad)
         if self.attitude is not None:
             est = self.attitude.estimate
             extra.update(attitude_q=est.q if est is not None else None,
