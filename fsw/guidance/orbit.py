@@ -80,7 +80,7 @@ def orbit_command(setting: OrbitSetting, pos_m: np.ndarray, params) -> OrbitComm
     v_cmd = np.zeros(3)
     on_circle = abs(d - r) < APPROACH_M
     if on_circle:
-        v_cmd[:2] = v * tangent(setting, radial) + (RADIAL_GAIN * (r - d) - LEAD_S * v * v / r) * radial
+        v_cmd[:2] = abs(v) * tangent(setting, radial) + (RADIAL_GAIN * (r - d) - LEAD_S * v * v / r) * radial
         yaw, rate = heading(setting, radial)
     else:       # PX4's circle approach: to the closest point of the circle, facing the centre
         closest = setting.centre_m[:2] + r * radial
