@@ -254,7 +254,8 @@ def test_orbit_then_follow_me_in_the_loop(loop):
     """Taken off (MAVLink takeoff, then its hold), a DO_ORBIT of radius 0.5 m is DENIED with the reason; one of
     5 m at 2 m/s about a point 5 m east is ACCEPTED: HEARTBEAT shows POSCTL.ORBIT (3.1) with PX4's base_mode 89
     (+128 armed), ORBIT_EXECUTION_STATUS streams the signed radius, the centre (degE7) and its altitude AMSL,
-    and the vehicle's own estimate stays within 0.3 m of the radius at 2 ± 0.3 m/s. DO_SET_MODE 4/8 then
+    the vehicle's own estimate stays within 0.3 m of the radius at 2 ± 0.3 m/s, and ATTITUDE's yaw faces the
+    centre (yaw behaviour 0, the point mass's steered heading). DO_SET_MODE 4/8 then
     follows a target 14 m north that FOLLOW_TARGET reports at 1 Hz: AUTO.FOLLOW_TARGET (4.8), ORBIT_EXECUTION_STATUS
     stops, and the vehicle flies to FLW_TGT_DST behind it (on its side) at FLW_TGT_HT (8 m). The fixes stop:
     after 3 s "Follow target lost", and the vehicle holds (AUTO.LOITER 4.3)."""
@@ -280,6 +281,10 @@ def test_orbit_then_follow_me_in_the_loop(loop):
         tm = flight.runner.telemetry[0]
         p, v = np.asarray(tm.nav_pos_m), np.asarray(tm.nav_vel_mps)
         assert abs(math.hypot(p[0] - 5.0, p[1]) - 5.0) < 0.3 and abs(math.hypot(v[0], v[1]) - 2.0) < 0.3
+    att = gcs.await_message("ATTITUDE", 0.1, fresh=True)     # the point mass's steered heading: at the centre
+    p = np.asarray(flight.runner.telemetry[0].nav_pos_m)
+    to_centre_ned = math.atan2(5.0 - p[0], 0.0 - p[1])       # from north, clockwise
+    assert abs(math.remainder(att.yaw - to_centre_ned, 2 * math.pi)) < 0.1
 
     target = (0.0, 14.0, 0.0)
     lat, lon, alt = enu_to_lla(GeoOrigin(*ORIGIN), *target)

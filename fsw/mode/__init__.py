@@ -8,4 +8,7 @@ Modules:
   machine's transitions to the components that follow them.
 - :mod:`fsw.mode.hold`: :class:`~fsw.mode.hold.HoldLatch`, the pause in place (PX4's AUTO.LOITER).
 - :mod:`fsw.mode.home`: :class:`~fsw.mode.home.Home`, the one place home is written.
+- :mod:`fsw.mode.offboard`, :mod:`fsw.mode.orbit`, :mod:`fsw.mode.follow`: the set-point sources beside the
+  hold (PX4's OFFBOARD, POSCTL.ORBIT, AUTO.FOLLOW_TARGET); :mod:`fsw.mode.guided`: the commander's decisions for
+  the orbit and follow-me.
 """

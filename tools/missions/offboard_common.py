@@ -1,4 +1,4 @@
-"""What the offboard scripts share: the session, the arm-and-start of PX4's offboard examples, waits on the
+"""What the offboard scripts (and orbit.py, follow_me.py) share: the session, the arm-and-start of PX4's offboard examples, waits on the
 vehicle's own telemetry, and the landing at the end. MAVSDK-Python classic API (``mavsdk>=3.17,<4``) and the
 standard library only; nothing from fsil.
 
