@@ -99,6 +99,14 @@ LIVE = {
     # offboard: the commander reads both at every use (its loss check and its switch-in rule)
     "COM_OF_LOSS_T": (lambda sw: sw.commander.params["COM_OF_LOSS_T"], lambda sw, v: v),
     "COM_OBL_RC_ACT": (lambda sw: sw.commander.params["COM_OBL_RC_ACT"], lambda sw, v: v),
+    "MC_ORBIT_RAD_MAX": (lambda sw: sw.commander.guided.params["MC_ORBIT_RAD_MAX"], lambda sw, v: v),   # read at every use
+    "MC_ORBIT_YAW_MOD": (lambda sw: sw.commander.guided.params["MC_ORBIT_YAW_MOD"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_HT": (lambda sw: sw.commander.guided.params["FLW_TGT_HT"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_DST": (lambda sw: sw.commander.guided.params["FLW_TGT_DST"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_FA": (lambda sw: sw.commander.guided.params["FLW_TGT_FA"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_RS": (lambda sw: sw.commander.guided.params["FLW_TGT_RS"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_ALT_M": (lambda sw: sw.commander.guided.params["FLW_TGT_ALT_M"], lambda sw, v: v),   # read at every use
+    "FLW_TGT_MAX_VEL": (lambda sw: sw.commander.guided.params["FLW_TGT_MAX_VEL"], lambda sw, v: v),   # read at every use
     "FD_NIS_WIN": (lambda sw: sw.fdir.kalman.config.window, lambda sw, v: int(v)),
     "FD_NIS_PFA": (lambda sw: sw.fdir.kalman.config.p_fa, lambda sw, v: v),
     **{name: (lambda sw, wp=wp: sw.fdir.limits.status(wp).threshold, lambda sw, v: v)
