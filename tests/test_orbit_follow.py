@@ -316,3 +316,57 @@ def test_orbit_then_follow_me_in_the_loop(loop):
     assert _mode(gcs.await_message("HEARTBEAT", 1.5, fresh=True)) == (4, 3)
     assert flight.runner.telemetry[0].holding and flight.state() == "CRUISE"
     flight.on_step.remove(stream)
+
+
+class _Port:
+    def __init__(self) -> None:
+        self.fixes: list[FollowTargetFix] = []
+
+    def follow_target(self, fix: FollowTargetFix) -> None:
+        self.fixes.append(fix)
+
+
+class _Link:
+    """What FollowTargetInput uses of a Link: the port, the time, STATUSTEXTs and the origin."""
+
+    def __init__(self) -> None:
+        self.port, self.now_s, self.origin, self.texts = _Port(), 0.0, GeoOrigin(*ORIGIN), []
+
+    def text(self, severity: int, text: str) -> None:
+        self.texts.append(text)
+
+
+def test_follow_target_becomes_an_enu_fix_and_bad_ones_are_ignored_with_the_reason():
+    """A FOLLOW_TARGET with the position bit (MAVSDK's est_capabilities 1) becomes an ENU fix about home, its NED
+    velocity turned to ENU; NaN velocities leave it out; no position bit, or a latitude out of range, is
+    ignored with a STATUSTEXT naming why, once per reason per simulated second."""
+    from pymavlink.dialects.v20 import common as mavlink2
+    from fsw.mavlink.guided import FollowTargetInput
+    link = _Link()
+    edge = FollowTargetInput(link)
+    handle = edge.handlers()["FOLLOW_TARGET"]
+    lat, lon, alt = enu_to_lla(link.origin, 3.0, 4.0, 2.0)
+
+    def msg(caps, lat_e7, vel):
+        return mavlink2.MAVLink_follow_target_message(0, caps, lat_e7, round(lon * 1e7), alt, vel, [math.nan] * 3,
+                                                      [1, 0, 0, 0], [math.nan] * 3, [math.nan] * 3, 0)
+    handle(msg(1, round(lat * 1e7), [1.0, 2.0, -0.5]))
+    handle(msg(1, round(lat * 1e7), [math.nan] * 3))
+    (fix, still) = link.port.fixes
+    assert fix.pos_m == pytest.approx((3.0, 4.0, 2.0), abs=0.02) and fix.vel_mps == (2.0, 1.0, 0.5)
+    assert still.vel_mps is None
+    handle(msg(0, round(lat * 1e7), [0.0] * 3))
+    handle(msg(0, round(lat * 1e7), [0.0] * 3))
+    handle(msg(1, 95 * 10**7, [0.0] * 3))
+    assert len(link.port.fixes) == 2 and edge.refused == 3
+    assert link.texts == ["FOLLOW_TARGET ignored: no position (est_capabilities bit 0 clear)",
+                          f"FOLLOW_TARGET ignored: lat {95 * 10**7} / lon {round(lon * 1e7)} out of range"]
+
+
+def test_px4s_mode_numbers_for_orbit_and_follow_me():
+    """POSCTL.ORBIT is main 3 sub 1 (custom_mode 0x01030000) with base_mode 89, AUTO.FOLLOW_TARGET main 4 sub 8;
+    DO_SET_MODE 3/1 starts an orbit with PX4's defaults and 4/8 follow-me."""
+    from fsw.mavlink import modes
+    assert modes.custom_mode(modes.ORBIT_ROW.main, modes.ORBIT_ROW.sub) == (3 << 16) | (1 << 24)
+    assert (modes.FOLLOW_ROW.main, modes.FOLLOW_ROW.sub) == (4, 8) and modes.BASE_MODE_ORBIT == 89
+    assert modes.SET_MODE_COMMANDS[(3, 1)] == "orbit" and modes.SET_MODE_COMMANDS[(4, 8)] == "follow"
