@@ -126,7 +126,8 @@ def test_do_orbit_decodes_to_enu_with_nan_and_unused_coordinates_as_not_given():
     lat, lon, _ = enu_to_lla(origin, 30.0, -20.0, 0.0)
     req = decode_orbit((-12.0, 3.0, 3.0, 5.0, lat * 1e7, lon * 1e7, 508.0), origin)
     assert req.radius_m == -12.0 and req.velocity_mps == 3.0 and req.yaw_behaviour == 3
-    assert req.centre_xy_m == pytest.approx((30.0, -20.0), abs=0.01) and req.centre_up_m == pytest.approx(20.0, abs=0.01)
+    assert req.centre_xy_m == pytest.approx((30.0, -20.0), abs=0.01)
+    assert req.centre_up_m == pytest.approx(20.0, abs=0.01)
     for unused in (math.nan, INT32_MAX, INT32_MIN):
         blank = decode_orbit((math.nan,) * 4 + (unused, unused, math.nan), origin)
         assert blank == OrbitRequest()

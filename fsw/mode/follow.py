@@ -49,9 +49,11 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FLW_TGT_FA", 180.0, "deg", -180.0, 180.0,
              "Follow-me angle from the target's course, clockwise seen from above: 0 in front, 90 right, 180 behind"),
     ParamDef("FLW_TGT_RS", 0.1, "-", 0.0, 1.0,
-             "Follow-me responsiveness: each fix moves the target estimate by 1 - FLW_TGT_RS of its error (lower: closer)"),
+             "Follow-me responsiveness: each fix moves the target estimate by 1 - FLW_TGT_RS of its error "
+             "(lower: closer)"),
     ParamDef("FLW_TGT_ALT_M", ALT_2D, "-", ALT_2D, ALT_3D,
-             "Follow-me altitude mode: 0 constant above home, 1 above terrain (flat: as 0), 2 track the target's altitude",
+             "Follow-me altitude mode: 0 constant above home, 1 above terrain (flat: as 0), "
+             "2 track the target's altitude",
              integer=True),
     ParamDef("FLW_TGT_MAX_VEL", 5.0, "m/s", 0.0, 20.0,
              "Follow-me: fastest speed around the target (the tangential part of the command)"),

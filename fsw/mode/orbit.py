@@ -127,7 +127,8 @@ def describe(setting: OrbitSetting) -> str:
     """The ack's reason: what the vehicle will fly."""
     c = setting.centre_m
     text = (f"orbit r {setting.radius_m:g} m {'clockwise' if setting.clockwise else 'counter-clockwise'} at "
-            f"{abs(setting.velocity_mps):.3g} m/s about E {c[0]:.1f} N {c[1]:.1f} U {c[2]:.1f}, yaw {setting.yaw_behaviour}")
+            f"{abs(setting.velocity_mps):.3g} m/s about E {c[0]:.1f} N {c[1]:.1f} U {c[2]:.1f}, "
+            f"yaw {setting.yaw_behaviour}")
     if setting.slowed_from_mps is not None:
         text += f" (slowed from {setting.slowed_from_mps:g} m/s: v²/r within {ACCEL_MAX_MPS2:g} m/s²)"
     return text
