@@ -117,6 +117,7 @@ class FlightSoftware:
                                    self.mission_flight, self.termination, self.offboard, self.attitude,
                                    self.orbit, self.follow, self.home)
         self.mission_flight.offboard = self.offboard
+        self.mission_flight.guided = self.guided
         self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --

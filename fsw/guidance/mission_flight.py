@@ -76,6 +76,7 @@ class MissionFlight:
         self.phase = phase
         self.hold = hold
         self.offboard = None        # the OffboardLatch, once the topology hands it over
+        self.guided = None          # the GuidedSources (orbit, follow-me), likewise
         self.neighbors = neighbors
         self.machine_events = machine_events
         self.events = events
@@ -113,7 +114,8 @@ class MissionFlight:
     def in_formation(self, t_s: float) -> bool:
         """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
         offboard = self.offboard is not None and self.offboard.active     # flying someone else's set-points
-        return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard
+        guided = self.guided is not None and self.guided.flies(self.phase.state)      # an orbit, follow-me
+        return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard and not guided
 
     def wp_index(self, t_s: float) -> int:
         if self.flies_own_mission:
