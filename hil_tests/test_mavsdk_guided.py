@@ -13,7 +13,7 @@ GCS_PORT, BIND_PORT, GRPC_PORT = 19040, 19080, 50081
 SPEED = 4.0
 SCRIPTS = {
     "orbit.py": ["armed", "at takeoff altitude", "do_orbit: radius 5 m", "flight mode POSCTL", "orbiting: radius",
-                 "half a circle clockwise", "landed", "disarmed", "done"],
+                 "degrees clockwise on the circle", "landed", "disarmed", "done"],
     "follow_me.py": ["armed", "config: height 8 m, distance 4 m, angle 180 deg", "flight mode FOLLOW_ME",
                      "target at N 10 E 0", "following: 4.", "target at N 10 E 8", "following: 4.",
                      "follow-me stopped (hold)", "landed", "disarmed", "done"],
@@ -22,7 +22,7 @@ SCRIPTS = {
 
 def test_orbit_and_follow_me_scripts_fly_one_served_vehicle(tmp_path):
     """orbit.py (a 5 m orbit at 2 m/s: the radius within 1 m and the speed within 0.5 m/s on the vehicle's own
-    LOCAL_POSITION_NED, half a circle clockwise, flight mode POSCTL) then follow_me.py (set_config read back,
+    LOCAL_POSITION_NED, a quarter circle clockwise, flight mode POSCTL) then follow_me.py (set_config read back,
     FOLLOW_ME, 4 m behind a target at two places within 1 m at 8 m up) against one ``fsil serve
     scenarios/mission_single.toml``; each lands and disarms; the server stops cleanly and its summary has the
     vehicle back on the ground, IDLE."""

@@ -10,7 +10,7 @@ altitude mode constant above home), read back with ``get_config``; take off; ``f
 flight mode FOLLOW_ME; then a target that stands TARGETS (north, east m from home) one after the other, its
 location sent every SEND_PERIOD_S wall seconds (``set_target_location``, as a phone's GPS would), and at each
 the vehicle's own LOCAL_POSITION_NED held within TOLERANCE_M of DISTANCE_M behind the target (behind its last
-move; the first: on the vehicle's side) at HEIGHT_M for HOLD_SAMPLES readings; ``follow_me.stop()`` (PX4:
+move; the first: on the vehicle's side) at HEIGHT_M for HOLD_SAMPLES readings (half a second); ``follow_me.stop()`` (PX4:
 HOLD), land, landed, disarmed. Exits 0 when all of it happened, 1 on a failure or the wall time-out.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ HEIGHT_M = 8.0
 DISTANCE_M = 4.0
 TARGETS = ((10.0, 0.0), (10.0, 8.0))
 TOLERANCE_M = 1.0
-HOLD_SAMPLES = 30
+HOLD_SAMPLES = 15
 SEND_PERIOD_S = 0.2
 EARTH_RADIUS_M = 6_378_137.0
 

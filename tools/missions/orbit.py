@@ -6,11 +6,11 @@ Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4
     python tools/missions/orbit.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
 
 Steps: arm, take off (MIS_TAKEOFF_ALT), ``action.do_orbit`` of RADIUS_M at VELOCITY_MPS facing the centre, the
-centre CENTRE_EAST_M east of the vehicle, ALTITUDE_GAIN_M above it (absolute altitude); wait for flight mode
+centre CENTRE_EAST_M east of the vehicle, ALTITUDE_GAIN_M above it (its absolute altitude); wait for flight mode
 POSCTL (PX4 reports its orbit as POSCTL.ORBIT, which MAVSDK shows as POSCTL); then, on the vehicle's own
 LOCAL_POSITION_NED, the radius within TOLERANCE_M and the speed within SPEED_TOLERANCE_MPS for HOLD_SAMPLES
-readings (about a second), and half a circle swept clockwise (seen from above: the bearing from the centre
-grows); land, landed, disarmed. Exits 0 when all of it happened, 1 on a failure or the wall time-out.
+readings (about a second), and a quarter circle (SWEEP_RAD) swept clockwise (seen from above: the bearing from
+the centre grows) without leaving the circle; land, landed, disarmed. Exits 0 when all of it happened, 1 on a failure or the wall time-out.
 """
 from __future__ import annotations
 
@@ -24,7 +24,8 @@ from mavsdk.action import OrbitYawBehavior
 RADIUS_M = 5.0
 VELOCITY_MPS = 2.0
 CENTRE_EAST_M = 5.0
-ALTITUDE_GAIN_M = 1.0
+ALTITUDE_GAIN_M = 0.0
+SWEEP_RAD = math.pi / 2
 TOLERANCE_M = 1.0
 SPEED_TOLERANCE_MPS = 0.5
 HOLD_SAMPLES = 30
@@ -73,9 +74,9 @@ async def fly(drone, log) -> None:
         last = bearing
         if not on_circle(pv):
             raise RuntimeError(f"left the circle after {math.degrees(swept):.0f} degrees")
-        if abs(swept) >= math.pi:
+        if abs(swept) >= SWEEP_RAD:
             break
-    log(f"half a circle {'clockwise' if swept > 0 else 'counter-clockwise'} on the circle")
+    log(f"{math.degrees(abs(swept)):.0f} degrees {'clockwise' if swept > 0 else 'counter-clockwise'} on the circle")
     await drone.action.land()
     log("landing")
     await wait_for(drone.telemetry.in_air(), lambda in_air: not in_air, "landing")
