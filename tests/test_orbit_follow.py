@@ -199,6 +199,22 @@ def test_orbit_and_follow_switch_in_only_in_flight_and_release_each_other():
     assert guided.orbit(3.0, State.CRUISE, None)[0] and not guided.follow_latch.active
 
 
+def test_any_transition_out_of_the_flying_phases_ends_both():
+    """RETURN_TO_HOME, LAND, EMERGENCY, SAFE_MODE and IDLE end an orbit and a follow-me (FDIR and the machine rule);
+    CRUISE -> WAYPOINT_TRACK does not."""
+    from fsw.fsm import Event
+    from fsw.fsm.machine import TransitionRecord
+    for dst, ends in ((State.WAYPOINT_TRACK, False), (State.RETURN_TO_HOME, True), (State.LAND, True),
+                      (State.EMERGENCY, True), (State.SAFE_MODE, True), (State.IDLE, True)):
+        orbit, follow = OrbitLatch(), FollowLatch()
+        orbit.engage(_plan(radius_m=5.0))
+        follow.engage(0.0, HERE)
+        record = TransitionRecord(1.0, State.CRUISE, Event.TICK, dst, (), "", True)
+        orbit.on_transition(record)
+        follow.on_transition(record)
+        assert orbit.active is not ends and follow.active is not ends and (orbit.status() is None) is ends
+
+
 def test_target_loss_after_three_seconds_ends_in_a_hold_with_an_event():
     """No FOLLOW_TARGET for more than PX4's 3 s (from the switch-in, then from the latest fix): follow-me ends,
     the vehicle holds, and a follow_target_lost event names the silence."""
@@ -256,7 +272,7 @@ def test_orbit_then_follow_me_in_the_loop(loop):
     5 m at 2 m/s about a point 5 m east is ACCEPTED: HEARTBEAT shows POSCTL.ORBIT (3.1) with PX4's base_mode 89
     (+128 armed), ORBIT_EXECUTION_STATUS streams the signed radius, the centre (degE7) and its altitude AMSL,
     the vehicle's own estimate stays within 0.3 m of the radius at 2 ± 0.3 m/s, and ATTITUDE's yaw faces the
-    centre (yaw behaviour 0, the point mass's steered heading). DO_SET_MODE 4/8 then
+    centre (yaw behaviour 0, the point mass's steered heading). A hold (4/3) ends it. DO_SET_MODE 4/8 then
     follows a target 14 m north that FOLLOW_TARGET reports at 1 Hz: AUTO.FOLLOW_TARGET (4.8), ORBIT_EXECUTION_STATUS
     stops, and the vehicle flies to FLW_TGT_DST behind it (on its side) at FLW_TGT_HT (8 m). The fixes stop:
     after 3 s "Follow target lost", and the vehicle holds (AUTO.LOITER 4.3)."""
@@ -286,6 +302,10 @@ def test_orbit_then_follow_me_in_the_loop(loop):
     p = np.asarray(flight.runner.telemetry[0].nav_pos_m)
     to_centre_ned = math.atan2(5.0 - p[0], 0.0 - p[1])       # from north, clockwise
     assert abs(math.remainder(att.yaw - to_centre_ned, 2 * math.pi)) < 0.1
+
+    assert gcs.set_mode(4, 3).result == 0       # a hold ends the orbit
+    assert _mode(gcs.await_message("HEARTBEAT", 1.5, fresh=True)) == (4, 3)
+    assert flight.runner.telemetry[0].orbit is None and flight.runner.telemetry[0].holding
 
     target = (0.0, 14.0, 0.0)
     lat, lon, alt = enu_to_lla(GeoOrigin(*ORIGIN), *target)
