@@ -234,7 +234,21 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current", "set_speed", "offboard", "offboard_setpoint")
+                 "set_current", "set_speed", "offboard", "offboard_setpoint", "set_geofence", "set_rally")
+
+
+@dataclass(frozen=True, slots=True)
+class FenceZone:
+    """One geofence zone as a ground station uploaded it (MAVLink mission_type FENCE), in ENU metres about
+    home: a polygon (``vertices_m``, (east, north) in order, not closed) or a circle (``center_m``,
+    ``radius_m``); ``inclusion`` True: the vehicle must stay inside (one of the inclusion zones), False:
+    outside. Altitudes are not part of a zone (PX4's fence is horizontal; GF_MAX_VER_DIST is the ceiling)."""
+
+    shape: str                                          # "polygon" or "circle"
+    inclusion: bool
+    vertices_m: tuple[tuple[float, float], ...] = ()
+    center_m: tuple[float, float] = (0.0, 0.0)
+    radius_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -276,6 +290,8 @@ class Command:
     waypoint is reached: ``"rtl"`` return home (the scenarios' missions, and a MAVLink mission ending
     in NAV_RTL), ``"land"`` land there (one ending in NAV_LAND), ``"hold"`` hold there (any other
     MAVLink mission: PX4 loiters).
+    ``set_geofence`` replaces the geofence with ``fence`` (:class:`FenceZone`; empty clears it);
+    ``set_rally`` replaces the rally points with ``waypoints_m`` (ENU m; empty clears them).
     """
 
     name: str
@@ -286,6 +302,7 @@ class Command:
     speed_mps: float = 0.0
     end_action: str = "rtl"
     setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
+    fence: tuple[FenceZone, ...] = ()           # ``set_geofence``: the zones (empty clears the fence)
 
 
 @dataclass(frozen=True, slots=True)

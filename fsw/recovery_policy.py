@@ -8,8 +8,12 @@ what a fault must end in evaluates the same rows with the same functions (nothin
 Interface (plain data and pure functions, no fsw internals):
 
 - :data:`DLL_ACTIONS`: PX4's NAV_DLL_ACT values implemented here → the step (0 none, 2 rtl, 3 land).
-- :func:`default_rule_specs` ``(nav_dll_act=2) -> tuple[RecoveryRuleSpec, ...]``: the default rows in
-  order (first match wins); :data:`DEFAULT_RULE_NOTES` says why each row is there (same order).
+- :data:`GF_ACTIONS`: PX4's GF_ACTION values → the step (0 none, 1 warning: none, the fault's STATUSTEXT is
+  the warning; 2 hold, 3 rtl, 4 terminate, 5 land), for :data:`GEOFENCE_FAULT_IDS` (PX4's three fences:
+  the uploaded zones, GF_MAX_HOR_DIST, GF_MAX_VER_DIST; PX4 src/modules/navigator/navigator_main.cpp
+  geofence_breach_check, the commander's failsafe on geofence_result).
+- :func:`default_rule_specs` ``(nav_dll_act=2, gf_action=3) -> tuple[RecoveryRuleSpec, ...]``: the default
+  rows in order (first match wins); :data:`DEFAULT_RULE_NOTES` says why each row is there (same order).
 - :func:`source_instance`, :func:`source_kind`: a fault source's instance and kind (``"gps1:pos"`` →
   ``"gps1"``, ``"gps"``).
 - :func:`first_rule` ``(rules, detector, fault_id, source) -> RecoveryRuleSpec | None``.
@@ -34,13 +38,21 @@ from fsw.interface import RecoveryRuleSpec
 # counterpart in its flight phases).
 DLL_ACTIONS: dict[int, str] = {0: "none", 2: "rtl", 3: "land"}
 
+# PX4's GF_ACTION values (geofence_result GF_ACTION_*): 1 Warning is "none" here, since every fault is
+# announced in a STATUSTEXT anyway; 2 Hold is a hold where the vehicle is (AUTO.LOITER).
+GF_ACTIONS: dict[int, str] = {0: "none", 1: "none", 2: "hold", 3: "rtl", 4: "terminate", 5: "land"}
+GEOFENCE_FAULT_IDS = ("LIMIT_FENCE", "LIMIT_GEOFENCE", "LIMIT_ALT_MAX")
+
 _FAILOVER_CHAIN = ("failover", "isolate", "emergency")
 
 
-def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
-    """The default rows, first match wins (``nav_dll_act``: the GCS-loss answer, NAV_DLL_ACT)."""
+def default_rule_specs(nav_dll_act: int = 2, gf_action: int = 3) -> tuple[RecoveryRuleSpec, ...]:
+    """The default rows, first match wins (``nav_dll_act``: the GCS-loss answer, NAV_DLL_ACT; ``gf_action``:
+    the geofence breach's, GF_ACTION)."""
     if nav_dll_act not in DLL_ACTIONS:
         raise ValueError(f"NAV_DLL_ACT {nav_dll_act} is not supported (use 0 none, 2 RTL, 3 land)")
+    if gf_action not in GF_ACTIONS:
+        raise ValueError(f"GF_ACTION {gf_action} is not one of PX4's 0-5")
     R = RecoveryRuleSpec
     return (
         R("limit", "LIMIT_BAT_CRIT", None, ("land",)),
@@ -48,6 +60,7 @@ def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
         R("motor", "MOTOR_FAILURE", None, ("terminate",)),
         R("heartbeat", None, "esc", ("emergency",)),
         R("limit", "LIMIT_TILT", None, ("emergency",)),
+        *(R("limit", fault_id, None, (GF_ACTIONS[gf_action],)) for fault_id in GEOFENCE_FAULT_IDS),
         R("limit", None, None, ("rtl",)),
         R("watchdog", None, None, ("emergency",)),
         R("heartbeat", None, "gcs", (DLL_ACTIONS[nav_dll_act],)),
@@ -63,7 +76,9 @@ def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
 
 DEFAULT_RULE_NOTES: tuple[str, ...] = (
     "battery critical: land", "battery low: return", "motor lost: flight termination",
-    "ESC telemetry lost: the motor may still run", "loss of attitude control", "envelope or fence breach: return",
+    "ESC telemetry lost: the motor may still run", "loss of attitude control",
+    "geofence zone breach: GF_ACTION", "GF_MAX_HOR_DIST breach: GF_ACTION", "GF_MAX_VER_DIST breach: GF_ACTION",
+    "envelope breach (floor, speed): return",
     "software hang", "GCS link lost: NAV_DLL_ACT", "neighbour silent: formation drops it", "GPS lost",
     "IMU lost: coast on GPS and baro", "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on",
     "battery monitor lost", "unforeseen fault",

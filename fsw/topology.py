@@ -42,6 +42,7 @@ from fsw.estimation.attitude_component import EstimateAttitude
 from fsw.estimation.component import Navigate
 from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
+from fsw.fdir.geofence import GeofenceStore
 from fsw.fdir.limit_values import LimitValues
 from fsw.fdir.manager import FdirManager
 from fsw.fdir.motor import ESC_PERIOD_S, MotorCheck, MotorCheckConfig, MotorFailureCheck
@@ -52,6 +53,7 @@ from fsw.fsm import State
 from fsw.guidance.component import Guidance
 from fsw.guidance.mission import WaypointSequencer
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.rally import RallyStore
 from fsw.ingest.component import Ingest
 from fsw.interface import FswInputs, FswOutputs, VehicleConfig
 from fsw.mode.commander import Commander
@@ -91,6 +93,8 @@ class FlightSoftware:
         self.offboard = OffboardLatch()
         self.termination = TerminationLatch()
         self.home = Home(self.nav_port, self.events)
+        self.geofence = GeofenceStore()            # the uploaded fence (empty: nothing is checked)
+        self.rally = RallyStore(p, self.nav_port, self.home, self.events)
         # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
         # motor commands to self.actuator; the attitude estimate has a port of its own.
         self.quad = config.airframe == "quad_x"
@@ -109,7 +113,8 @@ class FlightSoftware:
                                             self.machine_events, self.events)
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
-                                   self.mission_flight, self.termination, self.offboard, self.attitude)
+                                   self.mission_flight, self.termination, self.offboard, self.attitude,
+                                   geofence=self.geofence, rally=self.rally)
         self.mission_flight.offboard = self.offboard
         self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
@@ -119,7 +124,7 @@ class FlightSoftware:
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
                                  self.recovery)
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
-                                        self.actuator, self.attitude)
+                                        self.actuator, self.attitude, self.geofence)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
                                self.events, self.machine_events, self.termination, self.inputs, self.attitude)
@@ -132,7 +137,7 @@ class FlightSoftware:
             self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
                                           self.inputs, self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
-                                 self.machine_events, self.guide, self.offboard)
+                                 self.machine_events, self.guide, self.offboard, self.rally)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
                                   self.mission_flight.in_formation)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
@@ -143,7 +148,8 @@ class FlightSoftware:
                                            self.inputs, self.quad_actuate if self.quad else None)
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
-                                         self.offboard.on_transition, self.guidance.on_transition)
+                                         self.offboard.on_transition, self.rally.on_transition,
+                                         self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)

@@ -12,7 +12,7 @@ Interface:
   ``recovery``), then applies the action. FAILOVER and ISOLATE switch the sources of the estimator
   that fuses them — the navigator's for IMU, GPS and baro, the attitude filter's (``attitude``, the
   6-DOF quad's ``EstimateAttitude``) for the magnetometer (FAILOVER: the faulted instance off, the
-  alternate on; ISOLATE of a kind: every instance of it off); RTL, LAND, EMERGENCY and TERMINATE (flight termination) go to the flight-phase machine through one path,
+  alternate on; ISOLATE of a kind: every instance of it off); RTL, LAND, HOLD (GF_ACTION 2), EMERGENCY and TERMINATE (flight termination) go to the flight-phase machine through one path,
   :meth:`fsw.mode.commander.Commander.recover` (see there when each is applied); NONE does nothing.
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from fsw.ports import EventLog
 
 _FUSED_KINDS = ("imu", "gps", "baro")     # fused by the navigator
 _ATTITUDE_KINDS = ("mag",)                # fused by the attitude filter (the 6-DOF quad)
-_PHASE_ACTIONS = (ActionKind.RTL, ActionKind.LAND, ActionKind.EMERGENCY, ActionKind.TERMINATE)
+_PHASE_ACTIONS = (ActionKind.RTL, ActionKind.LAND, ActionKind.HOLD, ActionKind.EMERGENCY, ActionKind.TERMINATE)
 
 
 class SourceSwitch(Protocol):

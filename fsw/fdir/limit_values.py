@@ -1,6 +1,6 @@
 """The limit values: what FDIR's limit checker watches, assembled in one place.
 
-Interface: :class:`LimitValues` ``(nav, battery, land, phase, home, actuator, attitude=None)``; ``values()`` is
+Interface: :class:`LimitValues` ``(nav, battery, land, phase, home, actuator, attitude=None, fence=None)``; ``values()`` is
 the mapping :meth:`fsw.fdir.manager.FdirManager.check` takes, by the names of
 :mod:`fsw.fdir.limits`, None (STALE) where a limit does not apply:
 
@@ -13,6 +13,8 @@ the mapping :meth:`fsw.fdir.manager.FdirManager.check` takes, by the names of
                        the estimated body z axis from world up
 ``ground_speed_mps``   horizontal speed of the solution (m/s), in flight
 ``home_dist_m``        horizontal distance from home (m), in flight
+``fence_violation_m``  how far the solution's position breaks the uploaded geofence (m; ``fence``, a
+                       :class:`~fsw.fdir.geofence.GeofenceStore`), in flight; None when none is uploaded
 =====================  ==========================================================================
 
 In flight means: not landed and a phase that flies (:func:`fsw.fsm.behavior_for`); a vehicle on the
@@ -26,6 +28,7 @@ import math
 
 import numpy as np
 
+from fsw.fdir.geofence import GeofenceStore
 from fsw.fsm import State, behavior_for
 from fsw.mode.home import Home
 from fsw.power.battery import BatteryMonitor
@@ -36,7 +39,8 @@ class LimitValues:
     """The values the limit checker watches; see the module docstring."""
 
     def __init__(self, nav: NavPort, battery: BatteryMonitor, land: LandPort, phase: PhasePort, home: Home,
-                 actuator: ActuatorPort, attitude: AttitudePort | None = None) -> None:
+                 actuator: ActuatorPort, attitude: AttitudePort | None = None,
+                 fence: GeofenceStore | None = None) -> None:
         self.nav = nav
         self.battery = battery
         self.land = land
@@ -44,6 +48,7 @@ class LimitValues:
         self.home = home
         self.actuator = actuator
         self.attitude = attitude
+        self.fence = fence
 
     def values(self) -> dict[str, float | None]:
         sol = self.nav.solution
@@ -62,6 +67,8 @@ class LimitValues:
             "ground_speed_mps": float(np.hypot(sol.vel_mps[0], sol.vel_mps[1])),
             "home_dist_m": float(np.hypot(*(sol.pos_m[:2] - home[:2]))),
         })
+        if self.fence is not None and self.fence.zones:      # an empty fence adds nothing (STALE)
+            values["fence_violation_m"] = self.fence.violation_m((float(sol.pos_m[0]), float(sol.pos_m[1])))
         return values
 
     def _tilt_deg(self) -> float | None:

@@ -28,7 +28,13 @@ Value names of the default table (:func:`default_watchpoints`), all SI:
 ``tilt_deg``           angle between body up and world up (deg); None when it does not apply
 ``ground_speed_mps``   horizontal speed over ground (m/s)
 ``home_dist_m``        horizontal distance from home (m)
+``fence_violation_m``  how far the position breaks the uploaded geofence zones (m, > 0 outside;
+                       :func:`fsw.fdir.geofence.fence_violation_m`; None with no fence uploaded)
 =====================  =====================================================================
+
+The three geofence watchpoints (GEOFENCE, ALT_MAX and FENCE, PX4's max-distance, max-altitude and
+polygon/circle fences) raise LIMIT_GEOFENCE, LIMIT_ALT_MAX and LIMIT_FENCE, whose answer is GF_ACTION's
+(:mod:`fsw.recovery_policy`).
 
 Persistence is a number of evaluations; :func:`persistence_samples` converts a duration at the
 rate the checker runs (tilt: 0.3 s, PX4's FD_FAIL_R_TTRI; the others FD_LIM_TTRI).
@@ -49,8 +55,9 @@ FLIGHT_ALT_M = "flight_alt_m"
 TILT_DEG = "tilt_deg"
 GROUND_SPEED_MPS = "ground_speed_mps"
 HOME_DIST_M = "home_dist_m"
+FENCE_VIOLATION_M = "fence_violation_m"
 VALUE_NAMES: tuple[str, ...] = (BATTERY_REMAINING, ALT_M, FLIGHT_ALT_M, TILT_DEG,
-                                GROUND_SPEED_MPS, HOME_DIST_M)
+                                GROUND_SPEED_MPS, HOME_DIST_M, FENCE_VIOLATION_M)
 
 
 class WpState(Enum):
@@ -135,6 +142,8 @@ def default_watchpoints(config: LimitConfig, rate_hz: float) -> tuple[WatchPoint
                    "ground speed above the maximum"),
         WatchPoint("GEOFENCE", HOME_DIST_M, ">", "GF_MAX_HOR_DIST", n, active, "LIMIT_GEOFENCE",
                    "horizontal distance from home beyond the geofence"),
+        WatchPoint("FENCE", FENCE_VIOLATION_M, ">", "GF_FENCE_MARGIN", n, active, "LIMIT_FENCE",
+                   "Geofence violation", "fence"),
     )
 
 

@@ -4,7 +4,10 @@ PX4 names where PX4 has the concept (BAT_LOW_THR, BAT_CRIT_THR, COM_DL_LOSS_T, N
 GF_MAX_HOR_DIST, GF_MAX_VER_DIST); FD_ for the rest. FD_TILT_MAX and FD_TILT_TTRI stand for
 PX4's FD_FAIL_R / FD_FAIL_P and FD_FAIL_R_TTRI, folded into one tilt angle. PX4's defaults
 of 0 for GF_MAX_HOR_DIST / GF_MAX_VER_DIST disable its fence; here the fence is always on
-(300 m suits missions of ~120 m; the 120 m ceiling is the usual regulatory limit).
+(300 m suits missions of ~120 m; the 120 m ceiling is the usual regulatory limit). GF_ACTION is PX4's
+(0 none, 1 warning, 2 hold, 3 return, 4 terminate, 5 land), answering all three fences; its default here
+is 3 (return), which fsil flew before the parameter existed, where PX4's is 2 (hold). GF_FENCE_MARGIN is
+fsil's (PX4 has none): the uploaded zones' breach distance, 0 = any.
 """
 from __future__ import annotations
 
@@ -34,6 +37,11 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("BAT_CRIT_THR", 0.07, "-", 0.05, 0.5, "Battery remaining fraction below which it is critical (land)"),
     ParamDef("GF_MAX_VER_DIST", 120.0, "m", 1.0, 10000.0, "Geofence ceiling: maximum altitude above home"),
     ParamDef("GF_MAX_HOR_DIST", 300.0, "m", 1.0, 10000.0, "Geofence: maximum horizontal distance from home"),
+    ParamDef("GF_ACTION", 3, "-", 0, 5,
+             "Geofence violation action: 0 none, 1 warning, 2 hold, 3 return (RTL), 4 terminate, 5 land",
+             integer=True),   # PX4's values; PX4's default is 2 (hold), fsil's 3 keeps the return it always flew
+    ParamDef("GF_FENCE_MARGIN", 0.0, "m", 0.0, 100.0,
+             "Geofence: how far beyond an uploaded zone's edge the position may be before the breach"),
     ParamDef("FD_ALT_MIN", 2.0, "m", 0.0, 1000.0, "Minimum altitude above home while in flight"),
     ParamDef("FD_TILT_MAX", 60.0, "deg", 1.0, 180.0, "Tilt angle beyond which attitude control is lost"),
     ParamDef("FD_TILT_TTRI", 0.3, "s", 0.0, 10.0, "Time the tilt must stay beyond FD_TILT_MAX to trigger"),

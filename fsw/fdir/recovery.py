@@ -12,7 +12,9 @@ the escalation, an ordered tuple of :class:`ActionKind` steps that :func:`plan` 
   kind remains, the plan is FAILOVER(to=alternate) and ends (the lowest-numbered healthy
   alternate is chosen). Otherwise the escalation goes on to its next step.
 - ISOLATE: ISOLATE(kind): stop fusing every instance of that kind and dead-reckon without it.
-- RTL, LAND, EMERGENCY, TERMINATE, NONE: emitted as they are (NONE records that no action was chosen).
+- RTL, LAND, HOLD, EMERGENCY, TERMINATE, NONE: emitted as they are (NONE records that no action was
+  chosen). HOLD (GF_ACTION 2) holds where the vehicle is (PX4's AUTO.LOITER), ending offboard; it does
+  nothing in a phase a hold cannot pause (a return or a landing already under way).
   TERMINATE is flight termination (PX4's): the motors are cut at once and stay at zero for the rest
   of the flight, and the machine goes EMERGENCY → SAFE_MODE (its terminal state in flight) with them
   cut; the vehicle falls (with a parachute, it is PX4's answer to a failure it cannot fly through).
@@ -34,8 +36,10 @@ motor      MOTOR_FAILURE     any      rpm < FD_ESC_RPM_FRAC of     TERMINATE (PX
 heartbeat  any               esc      ESC telemetry silent         EMERGENCY (the motor may still
                                                                    run: SAFE_MODE's descent)
 limit      LIMIT_TILT        any      tilt > FD_TILT_MAX           EMERGENCY (PX4 failure detector)
-limit      any               any      ceiling, floor, speed,       RTL (ArduPilot's fence action;
-                                      geofence                     the return climbs to RTL alt)
+limit      LIMIT_FENCE       any      outside the uploaded zones   GF_ACTION: 0/1 NONE, 2 HOLD, 3 RTL
+limit      LIMIT_GEOFENCE    any      beyond GF_MAX_HOR_DIST       (default), 4 TERMINATE, 5 LAND
+limit      LIMIT_ALT_MAX     any      above GF_MAX_VER_DIST        (PX4's three fences, one action)
+limit      any               any      floor, speed                 RTL (the return climbs to RTL alt)
 watchdog   any               any      FD_WDG_MISSES missed         EMERGENCY (software hang)
 heartbeat  any               gcs      GCS silent COM_DL_LOSS_T     NAV_DLL_ACT: 0 NONE, 2 RTL, 3 LAND
 heartbeat  any               radio    neighbour silent             NONE (formation drops it itself)
@@ -77,7 +81,8 @@ from typing import Mapping, Sequence
 
 from fsw.fdir.fault import Fault, instance_number, source_kind
 from fsw.interface import RecoveryRuleSpec
-from fsw.recovery_policy import DEFAULT_RULE_NOTES, DLL_ACTIONS, default_rule_specs, plan_steps, rule_matches
+from fsw.recovery_policy import (DEFAULT_RULE_NOTES, DLL_ACTIONS, GF_ACTIONS, default_rule_specs, plan_steps,
+                                 rule_matches)
 
 
 class ActionKind(Enum):
@@ -85,6 +90,7 @@ class ActionKind(Enum):
     ISOLATE = "isolate"
     RTL = "rtl"
     LAND = "land"
+    HOLD = "hold"
     EMERGENCY = "emergency"
     TERMINATE = "terminate"
     NONE = "none"
@@ -129,16 +135,21 @@ _DLL_ACTIONS = {code: ActionKind(step) for code, step in DLL_ACTIONS.items()}
 
 @dataclass(frozen=True, slots=True)
 class RecoveryConfig:
-    """``dll_action``: the answer to GCS link loss (NAV_DLL_ACT 0 none, 2 RTL, 3 land)."""
+    """``dll_action``: the answer to GCS link loss (NAV_DLL_ACT 0 none, 2 RTL, 3 land); ``gf_action``: PX4's
+    GF_ACTION code answering a geofence breach (0-5, :data:`fsw.recovery_policy.GF_ACTIONS`)."""
 
     dll_action: ActionKind = ActionKind.RTL
+    gf_action: int = 3
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> RecoveryConfig:
         code = int(params["NAV_DLL_ACT"])
         if code not in _DLL_ACTIONS:
             raise ValueError(f"NAV_DLL_ACT {code} is not supported (use 0 none, 2 RTL, 3 land)")
-        return cls(dll_action=_DLL_ACTIONS[code])
+        gf_action = int(params["GF_ACTION"])
+        if gf_action not in GF_ACTIONS:
+            raise ValueError(f"GF_ACTION {gf_action} is not one of PX4's 0-5")
+        return cls(dll_action=_DLL_ACTIONS[code], gf_action=gf_action)
 
 
 def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
@@ -149,7 +160,8 @@ def default_policy(config: RecoveryConfig) -> RecoveryPolicy:
         raise ValueError(f"dll_action {config.dll_action} is not one of NAV_DLL_ACT's {sorted(DLL_ACTIONS)}")
     return RecoveryPolicy(tuple(RecoveryRule(r.detector, r.fault_id, r.source_kind,
                                              tuple(ActionKind(step) for step in r.escalation), note)
-                                for r, note in zip(default_rule_specs(code), DEFAULT_RULE_NOTES)))
+                                for r, note in zip(default_rule_specs(code, config.gf_action), DEFAULT_RULE_NOTES,
+                                                   strict=True)))
 
 
 def policy_from_specs(specs: Sequence[RecoveryRuleSpec] | None) -> RecoveryPolicy | None:

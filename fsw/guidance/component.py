@@ -7,8 +7,9 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   (raising TAKEOFF_ALT_REACHED); a mission phase holds at the hold point if the
   :class:`~fsw.mode.hold.HoldLatch` is latched, else flies the mission
   (:class:`~fsw.guidance.mission_flight.MissionFlight`); RETURN_TO_HOME climbs to home +
-  RTL_RETURN_ALT and flies home (raising HOME_REACHED); LAND descends at MPC_LAND_SPEED over its
-  anchor. Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing before the estimate
+  RTL_RETURN_ALT and flies home, or to the rally point RTL_TYPE chose (``rally``, a
+  :class:`~fsw.guidance.rally.RallyStore`), raising HOME_REACHED; LAND descends at MPC_LAND_SPEED over its
+  anchor (after a return: its destination). Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing before the estimate
   is initialised.
 - ``anchor``: the :class:`PhaseAnchor`, where TAKEOFF and LAND hold x, y (ENU m);
   ``on_transition(record)`` re-takes it when the machine enters TAKEOFF or LAND.
@@ -29,6 +30,7 @@ from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
+from fsw.guidance.rally import RallyStore
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
@@ -44,9 +46,10 @@ class PhaseAnchor:
     """Where TAKEOFF and LAND hold x, y (ENU m): home for a landing after RTL, the last waypoint for
     a mission that ends in a landing, else where the phase began (taken at guidance's first step)."""
 
-    def __init__(self, home: Home, mission: MissionFlight) -> None:
+    def __init__(self, home: Home, mission: MissionFlight, rally: RallyStore | None = None) -> None:
         self.home = home
         self.mission = mission
+        self.rally = rally
         self.point_m: np.ndarray | None = None
 
     def at(self, pos: np.ndarray) -> np.ndarray:
@@ -61,7 +64,8 @@ class PhaseAnchor:
         if rec.dst in (State.TAKEOFF, State.LAND) and rec.src is not rec.dst:
             self.point_m = None
             if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home.position_m is not None:
-                self.point_m = self.home.position_m.copy()
+                home = self.home.position_m
+                self.point_m = (self.rally.destination(home) if self.rally is not None else home).copy()
             elif rec.dst is State.LAND and self.mission.lands_at_mission_end:
                 self.point_m = self.mission.last_waypoint_m   # on the point, not short of it
 
@@ -71,8 +75,9 @@ class Guidance:
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
                  mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
-                 offboard: OffboardLatch | None = None) -> None:
+                 offboard: OffboardLatch | None = None, rally: RallyStore | None = None) -> None:
         self.params = params
+        self.rally = rally
         self.offboard = offboard
         self.nav = nav
         self.phase = phase
@@ -83,7 +88,7 @@ class Guidance:
         self.out = out
         self.phase_guidance = PhaseGuidance(params)
         self.phases = PhaseConfig.from_params(params)
-        self.anchor = PhaseAnchor(home, mission)
+        self.anchor = PhaseAnchor(home, mission, rally)
 
     def reconfigure(self, params: ParamStore) -> None:
         self.phases = PhaseConfig.from_params(params)
@@ -123,10 +128,11 @@ class Guidance:
         elif directive is GuidanceDirective.RETURN_HOME:
             self.anchor.clear()
             home = self.home.or_here(pos)
-            v_des, reached = self.phase_guidance.return_home(pos, home, home[2] + self.phases.rtl_return_alt_m)
+            goal = self.rally.destination(home) if self.rally is not None else home
+            v_des, reached = self.phase_guidance.return_home(pos, goal, home[2] + self.phases.rtl_return_alt_m)
             v_des = v_des + self.mission.repulsion(pos)
             if reached:
-                self.machine_events.raise_once(Event.HOME_REACHED, "over home")
+                self.machine_events.raise_once(Event.HOME_REACHED, "over home" if goal is home else "over the rally point")
         elif directive is GuidanceDirective.VERTICAL_DESCENT:
             v_des = self.phase_guidance.descend(pos, self.anchor.at(pos), self.phases.land_speed_mps)
         else:

@@ -33,7 +33,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, OffboardSetpoint, Telemetry
+from fsw.interface import (Command, FailureAnswer, FailureRequest, FenceZone, FswOutputs, OffboardSetpoint,
+                           Telemetry)
 from fsw.mavlink.endpoint import MavlinkEndpoint
 from fsw.mavlink.link import RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, Tap, Vec3, VehicleSnapshot
 from fsw.params import ParamStore
@@ -195,6 +196,16 @@ class MavlinkBridge:
     def gcs_heartbeat(self) -> None:
         self._gcs_heartbeats += 1
 
+    def set_geofence(self, zones: tuple[FenceZone, ...]) -> None:
+        """The uploaded geofence (ENU zones), for the next tick; the edge has already acked it."""
+        self._next_seq += 1
+        self._queued.append(Command("set_geofence", self._next_seq, fence=tuple(zones)))
+
+    def set_rally(self, points_enu_m: tuple[Vec3, ...]) -> None:
+        """The uploaded rally points (ENU m), for the next tick."""
+        self._next_seq += 1
+        self._queued.append(Command("set_rally", self._next_seq, tuple(points_enu_m)))
+
     def offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
         """One set-point of the offboard stream, for the next tick (a stream: no ticket, no ack)."""
         self._next_seq += 1
@@ -240,6 +251,8 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
+        elif ev.kind == "return_destination":
+            texts.append((SEV_INFO, f"RTL: returning to {ev.data['destination']}, {ev.data['distance_m']:.0f} m away"))
         elif ev.kind == "offboard_loss":       # PX4's failsafe words, then what it does and why
             texts.append((SEV_CRITICAL, f"Failsafe activated: {ev.data['action']}, {ev.data['cause']}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):

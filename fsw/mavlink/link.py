@@ -115,6 +115,10 @@ class VehiclePort(Protocol):
 
     def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
 
+    def set_geofence(self, zones: tuple[Any, ...]) -> None: ...   # fsw.interface.FenceZone s (ENU m); () clears
+
+    def set_rally(self, points_enu_m: tuple[Vec3, ...]) -> None: ...   # rally points (ENU m); () clears
+
 
 @dataclass(slots=True)
 class EndpointCounters:

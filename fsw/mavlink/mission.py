@@ -12,8 +12,12 @@ Interface: :class:`MissionProtocol` ``(link)``:
   change, MISSION_ITEM_REACHED for every item up to the waypoint reached, DO items included: MAVSDK waits
   for every seq).
 
-Only mission_type 0 (MISSION) is stored; FENCE and RALLY are refused (MAV_MISSION_UNSUPPORTED). A bad
-item refuses the upload with its MAV_MISSION_RESULT and a STATUSTEXT, and keeps the previous mission.
+Each mission_type is stored on its own: 0 MISSION here, 1 FENCE and 2 RALLY in
+:mod:`fsw.mavlink.fence_rally` (uploading one leaves the others alone; MISSION_CLEAR_ALL with
+MAV_MISSION_TYPE_ALL 255 clears all three). Every MISSION_ACK, MISSION_COUNT, MISSION_REQUEST_INT and
+MISSION_ITEM_INT carries the transfer's mission_type; an item of another type than its upload is refused
+(MAV_MISSION_ERROR), as PX4 does. A bad item refuses the upload with its MAV_MISSION_RESULT and a
+STATUSTEXT, and keeps what was stored before.
 An accepted mission reaches the flight software as ENU waypoints, per-leg cruise speeds (DO_CHANGE_SPEED)
 and an end action (NAV_RTL: return, NAV_LAND: land, else hold at the last waypoint, as PX4).
 """
@@ -22,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.mavlink.geo import enu_to_lla, lla_to_enu
@@ -45,6 +49,7 @@ SPEED_TYPES_CRUISE, SPEED_TYPES = frozenset({0, 1}), frozenset({0, 1, 2, 3})
 SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0      # the flight software limits the rest to MPC_XY_VEL_MAX
 MISSION_STATE_NONE, MISSION_STATE_NOT_STARTED, MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE = 1, 2, 3, 5
 MISSION_TRANSFER_TIMEOUT_S = 5.0
+MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MISSION_TYPE_ALL = 0, 1, 2, 255
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,20 +66,64 @@ class MissionItem:
     z: float
 
 
+class ItemStore(Protocol):
+    """One mission_type's stored items: the per-item check (MAV_MISSION_RESULT and the STATUSTEXT, or None),
+    the whole list's check once the last item arrived, and the commit of an accepted list."""
+
+    mission_type: int
+    items: tuple[MissionItem, ...]
+
+    def item_error(self, item: MissionItem) -> tuple[int, str] | None: ...
+
+    def list_error(self, items: tuple[MissionItem, ...]) -> tuple[int, str] | None: ...
+
+    def commit(self, items: tuple[MissionItem, ...]) -> None: ...
+
+
 @dataclass(slots=True)
 class _Upload:
     sender: tuple[int, int]
     count: int
     items: list[MissionItem] = field(default_factory=list)
     last_rx_s: float = 0.0
+    mission_type: int = MISSION_TYPE_MISSION
+
+
+class _MissionStore:
+    """mission_type 0: the mission itself (the checks and commit of :class:`MissionProtocol`)."""
+
+    mission_type = MISSION_TYPE_MISSION
+
+    def __init__(self, protocol: MissionProtocol) -> None:
+        self.protocol = protocol
+
+    @property
+    def items(self) -> tuple[MissionItem, ...]:
+        return self.protocol.items
+
+    def item_error(self, item: MissionItem) -> tuple[int, str] | None:
+        error = _item_error(item)
+        return None if error is None else (error, f"Mission item {item.seq} rejected (error {error})")
+
+    def list_error(self, items: tuple[MissionItem, ...]) -> tuple[int, str] | None:
+        return None
+
+    def commit(self, items: tuple[MissionItem, ...]) -> None:
+        self.protocol._commit_mission(items)
 
 
 class MissionProtocol:
     """The mission microservice of one endpoint; see the module docstring."""
 
     def __init__(self, link: Link) -> None:
+        from fsw.mavlink.fence_rally import FenceItems, RallyItems   # they import this module's items
+
         self.link = link
         self.items: tuple[MissionItem, ...] = ()
+        self.fence = FenceItems(link)
+        self.rally = RallyItems(link)
+        self.stores: dict[int, ItemStore] = {MISSION_TYPE_MISSION: _MissionStore(self),
+                                             MISSION_TYPE_FENCE: self.fence, MISSION_TYPE_RALLY: self.rally}
         self._upload: _Upload | None = None
         self._reached_sent: set[int] = set()
         self._last_mission_seq: int | None = None
@@ -150,54 +199,70 @@ class MissionProtocol:
         self.link.mav.mission_ack_send(sender[0], sender[1], result, mission_type)
 
     def _on_mission_count(self, msg: Any) -> None:
-        sender = message_sender(msg)
-        if msg.mission_type != 0:
-            self._mission_ack(sender, MISSION_UNSUPPORTED, msg.mission_type)
+        sender, mtype = message_sender(msg), msg.mission_type
+        store = self.stores.get(mtype)
+        if store is None:
+            self._mission_ack(sender, MISSION_UNSUPPORTED, mtype)
         elif msg.count > MISSION_MAX_ITEMS:
-            self._mission_ack(sender, MISSION_NO_SPACE)
+            self._mission_ack(sender, MISSION_NO_SPACE, mtype)
         elif msg.count == 0:
             self._upload = None
-            self._commit_mission(())
-            self._mission_ack(sender, MISSION_ACCEPTED)
+            store.commit(())
+            self._mission_ack(sender, MISSION_ACCEPTED, mtype)
         else:
-            self._upload = _Upload(sender, msg.count, last_rx_s=self.link.now_s)
-            self.link.mav.mission_request_int_send(sender[0], sender[1], 0, 0)
+            self._upload = _Upload(sender, msg.count, last_rx_s=self.link.now_s, mission_type=mtype)
+            self.link.mav.mission_request_int_send(sender[0], sender[1], 0, mtype)
 
     def _on_mission_item_int(self, msg: Any) -> None:
         upload = self._upload
         if upload is None or message_sender(msg) != upload.sender:
             return
         upload.last_rx_s = self.link.now_s
+        mtype = upload.mission_type
         expected = len(upload.items)
+        if msg.mission_type != mtype:
+            self._refuse(upload, (MISSION_ERROR, f"Mission item {msg.seq} of mission_type {msg.mission_type} "
+                                                 f"in an upload of mission_type {mtype}"))
+            return
         if msg.seq != expected:
             # A repeated item (our request was lost or late): ask again for the one we need.
-            self.link.mav.mission_request_int_send(upload.sender[0], upload.sender[1], expected, 0)
+            self.link.mav.mission_request_int_send(upload.sender[0], upload.sender[1], expected, mtype)
             return
         item = MissionItem(msg.seq, msg.frame, msg.command, msg.autocontinue,
                            (msg.param1, msg.param2, msg.param3, msg.param4), msg.x, msg.y, msg.z)
-        error = _item_error(item)
+        store = self.stores[mtype]
+        error = store.item_error(item)
         if error is not None:
-            self._upload = None     # the previous mission stays
-            self.link.text(SEV_WARNING, f"Mission item {item.seq} rejected (error {error})")
-            self._mission_ack(upload.sender, error)
+            self._refuse(upload, error)
             return
         upload.items.append(item)
         if len(upload.items) < upload.count:
-            self.link.mav.mission_request_int_send(upload.sender[0], upload.sender[1], len(upload.items), 0)
+            self.link.mav.mission_request_int_send(upload.sender[0], upload.sender[1], len(upload.items), mtype)
             return
         self._upload = None
-        self._commit_mission(tuple(upload.items))
-        self._mission_ack(upload.sender, MISSION_ACCEPTED)
+        items = tuple(upload.items)
+        error = store.list_error(items)
+        if error is not None:
+            self._refuse(upload, error)
+            return
+        store.commit(items)
+        self._mission_ack(upload.sender, MISSION_ACCEPTED, mtype)
+
+    def _refuse(self, upload: _Upload, error: tuple[int, str]) -> None:
+        """End the upload with its MAV_MISSION_RESULT and a STATUSTEXT; what was stored stays."""
+        self._upload = None
+        self.link.text(SEV_WARNING, error[1])
+        self._mission_ack(upload.sender, error[0], upload.mission_type)
 
     def _on_mission_item(self, msg: Any) -> None:
         """Legacy float MISSION_ITEM: PX4 and MAVSDK use MISSION_ITEM_INT only."""
         if self._upload is not None and message_sender(msg) == self._upload.sender:
-            self._upload = None
-            self._mission_ack(message_sender(msg), MISSION_UNSUPPORTED)
+            mtype, self._upload = self._upload.mission_type, None
+            self._mission_ack(message_sender(msg), MISSION_UNSUPPORTED, mtype)
 
     def check_upload_timeout(self, t_s: float) -> None:
         if self._upload is not None and t_s - self._upload.last_rx_s > MISSION_TRANSFER_TIMEOUT_S:
-            self._mission_ack(self._upload.sender, MISSION_ERROR)
+            self._mission_ack(self._upload.sender, MISSION_ERROR, self._upload.mission_type)
             self._upload = None
 
     def _commit_mission(self, items: tuple[MissionItem, ...]) -> None:
@@ -212,33 +277,36 @@ class MissionProtocol:
         return lla_to_enu(self.link.origin, item.x * 1e-7, item.y * 1e-7, alt_m)
 
     def _on_mission_request_list(self, msg: Any) -> None:
-        sender = message_sender(msg)
-        if msg.mission_type != 0:
-            self.link.mav.mission_count_send(sender[0], sender[1], 0, msg.mission_type)
-            return
-        self.link.mav.mission_count_send(sender[0], sender[1], len(self.items), 0)
+        sender, store = message_sender(msg), self.stores.get(msg.mission_type)
+        self.link.mav.mission_count_send(sender[0], sender[1], len(store.items) if store is not None else 0,
+                                         msg.mission_type)
 
     def _on_mission_request_int(self, msg: Any) -> None:
-        sender = message_sender(msg)
-        if msg.mission_type != 0 or not 0 <= msg.seq < len(self.items):
-            self._mission_ack(sender, MISSION_INVALID_SEQUENCE, msg.mission_type)
+        sender, mtype = message_sender(msg), msg.mission_type
+        store = self.stores.get(mtype)
+        if store is None or not 0 <= msg.seq < len(store.items):
+            self._mission_ack(sender, MISSION_INVALID_SEQUENCE, mtype)
             return
-        item = self.items[msg.seq]
-        current = 1 if item.seq == self._item_seq(self.link.snapshot(), self.link.snapshot().mission_seq) else 0
+        item = store.items[msg.seq]
+        current = 1 if mtype == MISSION_TYPE_MISSION and item.seq == self._item_seq(
+            self.link.snapshot(), self.link.snapshot().mission_seq) else 0
         self.link.mav.mission_item_int_send(sender[0], sender[1], item.seq, item.frame, item.command, current,
-                                        item.autocontinue, *item.params, item.x, item.y, item.z, 0)
+                                        item.autocontinue, *item.params, item.x, item.y, item.z, mtype)
 
     def _on_mission_request(self, msg: Any) -> None:
         """Legacy MISSION_REQUEST (float items): refused, as MAVSDK expects MISSION_ITEM_INT."""
         self._mission_ack(message_sender(msg), MISSION_UNSUPPORTED, msg.mission_type)
 
     def _on_mission_clear_all(self, msg: Any) -> None:
-        if msg.mission_type != 0:
-            self._mission_ack(message_sender(msg), MISSION_UNSUPPORTED, msg.mission_type)
+        mtype = msg.mission_type
+        if mtype != MISSION_TYPE_ALL and mtype not in self.stores:
+            self._mission_ack(message_sender(msg), MISSION_UNSUPPORTED, mtype)
             return
         self._upload = None
-        self._commit_mission(())
-        self._mission_ack(message_sender(msg), MISSION_ACCEPTED)
+        for store_type, store in self.stores.items():
+            if mtype in (MISSION_TYPE_ALL, store_type):
+                store.commit(())
+        self._mission_ack(message_sender(msg), MISSION_ACCEPTED, mtype)
 
     def _on_mission_set_current(self, msg: Any) -> None:
         """Jump to item ``seq``: the port flies the first waypoint at or after it; the MISSION_CURRENT

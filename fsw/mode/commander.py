@@ -15,8 +15,11 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   COM_OF_LOSS_T is lost: the latch is released and COM_OBL_RC_ACT carried out (3 RTL and 4 LAND as
   machine events, 5 a hold where the vehicle is, 6 a flight termination through ``recover``), with an
   ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick).
-- ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
-  EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
+- Geofence and rally points (``set_geofence``, ``set_rally``): handed to the
+  :class:`~fsw.fdir.geofence.GeofenceStore` and :class:`~fsw.guidance.rally.RallyStore` when given.
+- ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND, HOLD,
+  EMERGENCY, TERMINATE) enters the machine here and nowhere else; HOLD (GF_ACTION 2) holds where the
+  vehicle is, ending offboard, in a phase a hold pauses (elsewhere it changes nothing). TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
   ``termination``) and is then handed over as EMERGENCY, so the machine ends in SAFE_MODE. RTL and LAND are queued and handed to
   the machine by the next ``run`` (the same tick when FDIR found the fault in rg_100hz, whose
@@ -41,12 +44,14 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from fsw.fdir.geofence import GeofenceStore
 from fsw.fdir.manager import FdirManager
 from fsw.fdir.recovery import ActionKind
 from fsw.fsm import Event, FlightPhaseMachine, GuardInputs, State, motors_armed
 from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.rally import RallyStore
 from fsw.interface import Command, CommandAck, FswEvent
 from fsw.mode.hold import HOLDABLE, HoldLatch
 from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
@@ -80,8 +85,11 @@ class Commander:
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
                  termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
-                 attitude: AttitudePort | None = None) -> None:
+                 attitude: AttitudePort | None = None, geofence: GeofenceStore | None = None,
+                 rally: RallyStore | None = None) -> None:
         self.params = params
+        self.geofence = geofence
+        self.rally = rally
         self.offboard = offboard if offboard is not None else OffboardLatch()
         self.attitude = attitude          # the quad's estimate: the heading body-frame set-points turn with
         self._last_run_s: float | None = None
@@ -129,6 +137,11 @@ class Commander:
         if kind is ActionKind.TERMINATE and not self.termination.terminated:
             self.termination.terminate(t_s, cause)
             self.events.add(FswEvent(t_s, "termination", cause, {"cause": cause}))
+        if kind is ActionKind.HOLD:
+            if self.machine.state in HOLDABLE:
+                self.offboard.release()
+                self.hold.start()
+            return
         if kind in (ActionKind.EMERGENCY, ActionKind.TERMINATE):
             self._hand(Event.FAULT, t_s, cause)
             self._log_transitions()
@@ -171,6 +184,10 @@ class Commander:
         state = self.machine.state
         if cmd.name == "set_mission":
             return self._set_mission(cmd.waypoints_m, cmd.leg_speeds_mps, cmd.end_action)
+        if cmd.name == "set_geofence" and self.geofence is not None:
+            return self.geofence.load(cmd.fence)
+        if cmd.name == "set_rally" and self.rally is not None:
+            return self.rally.load(cmd.waypoints_m)
         if cmd.name == "set_current":
             count = self.mission.waypoint_count
             if not 0 <= cmd.index < count:

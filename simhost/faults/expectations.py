@@ -391,7 +391,7 @@ def _rules(case: Case, rates: _Rates) -> tuple[RecoveryRuleSpec, ...]:
     rows = case.recovery
     if rows is not None:
         return tuple(RecoveryRuleSpec(r.detector, r.fault_id, r.source_kind, tuple(r.escalation)) for r in rows)
-    return default_rule_specs(int(rates.params["NAV_DLL_ACT"]))
+    return default_rule_specs(int(rates.params["NAV_DLL_ACT"]), int(rates.params["GF_ACTION"]))
 
 
 def _final_state(steps: list[str], nominal_end: str) -> str:

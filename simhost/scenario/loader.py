@@ -14,7 +14,8 @@ from simhost.scenario.errors import ScenarioError
 from fsw.interface import COMMAND_NAMES, DEFAULT_ORIGIN_LLA
 
 OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current", "set_speed",
-                                                                 "offboard_setpoint"))  # no arguments
+                                                                 "offboard_setpoint", "set_geofence",
+                                                                 "set_rally"))  # no arguments
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
@@ -22,7 +23,7 @@ from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, Opera
 # corridor's ideal velocity loop, and the 6-DOF quad X (simhost.dynamics.rigid_body, QuadParams).
 PLANTS = ("point_mass", "kinematic", "rigid_body")
 
-RECOVERY_STEPS = ("failover", "isolate", "rtl", "land", "emergency", "terminate", "none")
+RECOVERY_STEPS = ("failover", "isolate", "rtl", "land", "hold", "emergency", "terminate", "none")
 
 _REQUIRED = object()
 CHECK_OPS = ("<=", ">=", "<", ">", "==")
