@@ -86,10 +86,10 @@ def zone_error(zone: FenceZone) -> str | None:
         return f"a polygon needs 3 to {MAX_VERTICES} vertices, got {len(vertices)}"
     if not all(_finite(*v) for v in vertices):
         return "a polygon vertex is not finite"
-    if abs(polygon_area_m2(vertices)) < 1e-6:
-        return "the polygon has no area"
     if _self_intersecting(vertices):
         return "the polygon's edges cross"
+    if abs(polygon_area_m2(vertices)) < 1e-6:
+        return "the polygon has no area"
     return None
 
 
