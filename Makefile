@@ -41,7 +41,7 @@ bench: $(STAMP)
 # what the catalogue derives from the recovery policy)
 campaign: $(STAMP)
 	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
-	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py tests/test_geofence.py
+	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py tests/test_geofence.py hil_tests/test_mavsdk_fence.py
 	$(VENV)/bin/fsil campaign campaigns/nominal.toml --report runs/campaigns/nominal/report --junit runs/campaigns/nominal/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/catalog.toml --report runs/campaigns/catalog/report --junit runs/campaigns/catalog/junit.xml
 

@@ -31,13 +31,15 @@ from fsw.interface import FswInputs, NeighborMsg, VehicleConfig
 from fsw.launch import launch
 from fsw.mavlink.endpoint import MavlinkEndpoint, VehicleSnapshot
 from fsw.params import LAUNCH_ONLY, PARAM_TABLE, ParamStore
+from fsw.recovery_policy import GF_ACTIONS
 
 RATE_HZ = 100.0
 _DLL = {0: ActionKind.NONE, 2: ActionKind.RTL, 3: ActionKind.LAND}
 _GCS_LOST = Fault("HB_TIMEOUT", "heartbeat", "gcs", 0.0, "GCS silent")
 _LIMIT_WATCHPOINT = {"BAT_LOW_THR": "BAT_LOW", "BAT_CRIT_THR": "BAT_CRIT", "GF_MAX_VER_DIST": "ALT_MAX",
                      "FD_ALT_MIN": "ALT_MIN", "FD_TILT_MAX": "TILT", "FD_SPD_MAX": "SPEED",
-                     "GF_MAX_HOR_DIST": "GEOFENCE"}
+                     "GF_MAX_HOR_DIST": "GEOFENCE", "GF_FENCE_MARGIN": "FENCE"}
+_FENCE_BREACH = Fault("LIMIT_FENCE", "limit", "fence", 0.0, "Geofence violation")
 
 
 def _lqr_k(sw):
@@ -96,6 +98,10 @@ LIVE = {
     "COM_DL_LOSS_T": (lambda sw: (sw.fdir.heartbeat.config.gcs_timeout_s, sw.fdir.heartbeat.jitter_s("gcs")),
                       lambda sw, v: (v, v - 1.0)),
     "NAV_DLL_ACT": (lambda sw: sw.fdir.policy.rule_for(_GCS_LOST).escalation, lambda sw, v: (_DLL[int(v)],)),
+    "GF_ACTION": (lambda sw: sw.fdir.policy.rule_for(_FENCE_BREACH).escalation,
+                  lambda sw, v: (ActionKind(GF_ACTIONS[int(v)]),)),
+    # the return's destination: the rally store reads RTL_TYPE when a return begins
+    "RTL_TYPE": (lambda sw: sw.rally.params["RTL_TYPE"], lambda sw, v: v),
     # offboard: the commander reads both at every use (its loss check and its switch-in rule)
     "COM_OF_LOSS_T": (lambda sw: sw.commander.params["COM_OF_LOSS_T"], lambda sw, v: v),
     "COM_OBL_RC_ACT": (lambda sw: sw.commander.params["COM_OBL_RC_ACT"], lambda sw, v: v),

@@ -249,7 +249,8 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
         elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
             texts.append(_transition_text(ev.data, primary, terminated, tm.holding, tm.offboard))
         elif ev.kind == "fault" and ev.data.get("fault_id") == "LIMIT_FENCE":    # PX4's words first
-            texts.append((SEV_CRITICAL, f"Geofence violation: LIMIT_FENCE, {ev.data.get('reason', '')}"))
+            detail = ev.data.get("reason", "").removeprefix("fence: Geofence violation: ")
+            texts.append((SEV_CRITICAL, f"Geofence violation (LIMIT_FENCE): {detail}"))
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))

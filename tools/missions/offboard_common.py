@@ -2,9 +2,10 @@
 vehicle's own telemetry, and the landing at the end. MAVSDK-Python classic API (``mavsdk>=3.17,<4``) and the
 standard library only; nothing from fsil.
 
-- :func:`main` ``(name, body, description)``: argument parsing (``--url``, ``--grpc-port``, ``--timeout``),
-  one mavsdk_server and System for ``body(drone, log)``, exit status 0 (done) or 1 (a failure or the wall
-  time-out); every step printed as ``<name>: <text>``.
+- :func:`main` ``(name, body, description, add_arguments=None)``: argument parsing (``--url``, ``--grpc-port``,
+  ``--timeout``, and a script's own through ``add_arguments(parser)``, whose parsed ``args`` then reach
+  ``body(drone, log, args)``), one mavsdk_server and System for ``body(drone, log)``, exit status 0 (done) or 1
+  (a failure or the wall time-out); every step printed as ``<name>: <text>``.
 - :func:`start_offboard` ``(drone, log, initial)``: arm, send the first set-point (``initial``: a coroutine
   function of the drone, e.g. ``lambda d: d.offboard.set_position_ned(...)``) and start offboard, as
   MAVSDK's examples do (PX4 refuses the switch until a set-point streams).
@@ -111,12 +112,16 @@ async def session(url: str, grpc_port: int, body, log) -> None:
         drone._stop_mavsdk_server()    # mavsdk 3.x has no public close (see failure_injection.py)
 
 
-def main(name: str, body, description: str) -> int:
+def main(name: str, body, description: str, add_arguments=None) -> int:
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
+    if add_arguments is not None:
+        add_arguments(parser)
     args = parser.parse_args()
+    if add_arguments is not None:
+        body = (lambda fly: lambda drone, log: fly(drone, log, args))(body)
 
     def log(text: str) -> None:
         print(f"{name}: {text}", flush=True)
