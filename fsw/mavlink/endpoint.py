@@ -14,7 +14,8 @@ Interface:
 The protocols, one module each, with the PX4 source each follows named in its docstring:
 :mod:`fsw.mavlink.link` (the UDP link, the encoder, the snapshot and STATUSTEXTs), :mod:`fsw.mavlink.streams`
 (telemetry at PX4's rates, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE), :mod:`fsw.mavlink.commands` (COMMAND_LONG
-and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress),
+and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress, for every
+mission_type) with :mod:`fsw.mavlink.fence_rally` (the FENCE and RALLY types' items),
 :mod:`fsw.mavlink.parameters` (the parameter microservice) and :mod:`fsw.mavlink.offboard` (the offboard
 set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET).
 

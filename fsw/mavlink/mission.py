@@ -5,6 +5,7 @@ Interface: :class:`MissionProtocol` ``(link)``:
 - ``handlers()``: the received message types it answers (MISSION_COUNT, MISSION_ITEM_INT,
   MISSION_REQUEST_LIST, MISSION_REQUEST_INT, MISSION_CLEAR_ALL, MISSION_SET_CURRENT, and the legacy float
   MISSION_ITEM / MISSION_REQUEST, refused as PX4 and MAVSDK use the _INT forms);
+- ``stores``: mission_type -> :class:`ItemStore` (0 the mission, 1 ``fence``, 2 ``rally``);
 - ``items``: the mission as last accepted (:class:`MissionItem`, x and y in degE7); ``preload(waypoints)``
   the mission the vehicle was launched with, so a ground station downloads what it flies;
 - ``check_upload_timeout(t_s)``: an upload silent for MISSION_TRANSFER_TIMEOUT_S is refused;
