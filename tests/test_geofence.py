@@ -158,9 +158,25 @@ class FencePort(FakePort):
         self.rallies.append(points)
 
 
+class FastClient(Client):
+    """test_mavlink_endpoint's ground station, reading what loopback has already queued without waiting
+    20 ms a call (this module's transfers make dozens of exchanges)."""
+
+    def drain(self) -> list:
+        messages: list = []
+        self.sock.settimeout(0.002)
+        for _ in range(2000):
+            try:
+                data = self.sock.recv(65535)
+            except TimeoutError:
+                break
+            messages.extend(mavlink2.MAVLink(None).parse_buffer(data) or [])
+        return messages
+
+
 @pytest.fixture
 def rig():
-    client, port = Client(), FencePort()
+    client, port = FastClient(), FencePort()
     endpoint = MavlinkEndpoint(0, port, ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m, gcs_port=client.port,
                                bind_port=0)
     client.endpoint_addr = ("127.0.0.1", endpoint.bound_port)
