@@ -25,7 +25,7 @@ from fsw.fdir.recovery import ActionKind, RecoveryConfig, default_policy  # noqa
 from fsw.guidance.rally import choose_destination  # noqa: E402
 from fsw.interface import FenceZone  # noqa: E402
 from fsw.mavlink.endpoint import MavlinkEndpoint  # noqa: E402
-from fsw.mavlink.geo import GeoOrigin, enu_to_lla  # noqa: E402
+from fsw.mavlink.geo import enu_to_lla  # noqa: E402
 from fsw.params import ParamError, ParamStore  # noqa: E402
 from gcs import Gcs  # noqa: E402
 from harness import Flight  # noqa: E402
@@ -358,8 +358,8 @@ def _pos(flight: Flight) -> np.ndarray:
                          indirect=True)
 def test_a_breach_in_offboard_flight_triggers_gf_action(loop):
     """An inclusion circle of 5 m about home uploaded over MAVLink (mission_type FENCE, ACCEPTED); offboard flight
-    at 3 m, then north at 3 m/s (make test flies GF_ACTION 2, the campaign tier the others): LIMIT_FENCE ("Geofence violation") is raised once the estimate is beyond the
-    circle for FD_LIM_TTRI, and GF_ACTION's answer follows though the set-points keep streaming: 0 none (still
+    at 3 m, then north at 3 m/s (make test flies GF_ACTION 2, the campaign tier the others): LIMIT_FENCE
+    ("Geofence violation") is raised once the estimate is beyond the circle for FD_LIM_TTRI, and GF_ACTION's answer follows though the set-points keep streaming: 0 none (still
     OFFBOARD), 2 hold (AUTO.LOITER, offboard ended, the vehicle stops within 5 m), 5 land (AUTO.LAND), 4
     terminate (SAFE_MODE, motors cut)."""
     radius_m = 5.0

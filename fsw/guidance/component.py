@@ -9,8 +9,8 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   (:class:`~fsw.guidance.mission_flight.MissionFlight`); RETURN_TO_HOME climbs to home +
   RTL_RETURN_ALT and flies home, or to the rally point RTL_TYPE chose (``rally``, a
   :class:`~fsw.guidance.rally.RallyStore`), raising HOME_REACHED; LAND descends at MPC_LAND_SPEED over its
-  anchor (after a return: its destination). Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing before the estimate
-  is initialised.
+  anchor (after a return: its destination). Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing
+  before the estimate is initialised.
 - ``anchor``: the :class:`PhaseAnchor`, where TAKEOFF and LAND hold x, y (ENU m);
   ``on_transition(record)`` re-takes it when the machine enters TAKEOFF or LAND.
 - Offboard (:class:`~fsw.mode.offboard.OffboardLatch`, when given and active in TAKEOFF, CRUISE or
@@ -132,7 +132,8 @@ class Guidance:
             v_des, reached = self.phase_guidance.return_home(pos, goal, home[2] + self.phases.rtl_return_alt_m)
             v_des = v_des + self.mission.repulsion(pos)
             if reached:
-                self.machine_events.raise_once(Event.HOME_REACHED, "over home" if goal is home else "over the rally point")
+                reason = "over home" if goal is home else "over the rally point"
+                self.machine_events.raise_once(Event.HOME_REACHED, reason)
         elif directive is GuidanceDirective.VERTICAL_DESCENT:
             v_des = self.phase_guidance.descend(pos, self.anchor.at(pos), self.phases.land_speed_mps)
         else:

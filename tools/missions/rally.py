@@ -80,7 +80,8 @@ async def fly(drone, log) -> None:
     await drone.action.goto_location(goto_lat, goto_lon, home.absolute_altitude_m + ALTITUDE_M, 90.0)
     log(f"going to {GOTO_EAST_M:g} m east of home")
     await wait_for(drone.telemetry.position(),
-                   lambda p: metres_between(p.latitude_deg, p.longitude_deg, goto_lat, goto_lon) < 1.0, "the goto point")
+                   lambda p: metres_between(p.latitude_deg, p.longitude_deg, goto_lat, goto_lon) < 1.0,
+                   "the goto point")
     await drone.action.return_to_launch()
     log("returning (RTL)")
     await wait_for(drone.telemetry.in_air(), lambda in_air: not in_air, "landing")
