@@ -32,7 +32,8 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
 - ``state`` (also published on the :class:`~fsw.ports.PhasePort` after every event), ``machine``
   (its ``history``; read only: only this class hands it events), ``guards()``.
 - ``transition_out``: the components told of each transition, in order, after it is logged as
-  a ``transition`` event (home on arming, the hold latch, guidance's phase anchor).
+  a ``transition`` event (home on arming, the hold latch, the rally store's return destination, guidance's
+  phase anchor).
 
 Guards: gps_lock (a GPS aiding the solution), ekf_healthy, battery_ok (remaining > BAT_LOW_THR),
 prearm_checks_ok (no FDIR fault latched), landed, armed. Speeds are m/s, points ENU m.
