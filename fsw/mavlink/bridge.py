@@ -33,8 +33,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import (Command, FailureAnswer, FailureRequest, FollowTargetFix, FswOutputs, OffboardSetpoint,
-                           OrbitRequest, Telemetry)
+from fsw.interface import (Command, FailureAnswer, FailureRequest, FenceZone, FollowTargetFix, FswOutputs,
+                           OffboardSetpoint, OrbitRequest, Telemetry)
 from fsw.mavlink.endpoint import MavlinkEndpoint
 from fsw.mavlink.link import RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, Tap, Vec3, VehicleSnapshot
 from fsw.params import ParamStore
@@ -206,6 +206,16 @@ class MavlinkBridge:
         self._next_seq += 1
         self._queued.append(Command("follow_target", self._next_seq, target=fix))
 
+    def set_geofence(self, zones: tuple[FenceZone, ...]) -> None:
+        """The uploaded geofence (ENU zones), for the next tick; the edge has already acked it."""
+        self._next_seq += 1
+        self._queued.append(Command("set_geofence", self._next_seq, fence=tuple(zones)))
+
+    def set_rally(self, points_enu_m: tuple[Vec3, ...]) -> None:
+        """The uploaded rally points (ENU m), for the next tick."""
+        self._next_seq += 1
+        self._queued.append(Command("set_rally", self._next_seq, tuple(points_enu_m)))
+
     def offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
         """One set-point of the offboard stream, for the next tick (a stream: no ticket, no ack)."""
         self._next_seq += 1
@@ -248,11 +258,16 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
             texts.append((SEV_INFO, "Landing detected"))
         elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
             texts.append(_transition_text(ev.data, primary, terminated, tm.holding, tm.offboard))
+        elif ev.kind == "fault" and ev.data.get("fault_id") == "LIMIT_FENCE":    # PX4's words first
+            detail = ev.data.get("reason", "").removeprefix("fence: Geofence violation: ")
+            texts.append((SEV_CRITICAL, f"Geofence violation (LIMIT_FENCE): {detail}"))
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
         elif ev.kind == "follow_target_lost":
             texts.append((SEV_WARNING, f"Follow target lost: {ev.data['cause']}, holding"))
+        elif ev.kind == "return_destination":
+            texts.append((SEV_INFO, f"RTL: returning to {ev.data['destination']}, {ev.data['distance_m']:.0f} m away"))
         elif ev.kind == "offboard_loss":       # PX4's failsafe words, then what it does and why
             texts.append((SEV_CRITICAL, f"Failsafe activated: {ev.data['action']}, {ev.data['cause']}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
