@@ -18,13 +18,16 @@ run: $(STAMP)
 corridor: $(STAMP)
 	$(VENV)/bin/fsil run scenarios/corridor2d.toml --json runs/corridor2d/summary.json --plot runs/corridor2d/trajectories.png
 
-# Two workers, one test file each at a time (a file's tests share its fixed ports); then the
-# wall-clock tests, after the rest, so that no CPU-bound test's load stalls their real-time loops. They
-# are mostly waiting (two real-time flights of a minute each, under half a core each), so two run at once:
-# one test per work unit, handed out in collection order (hil_tests first), so the two flights start
+# Three phases. (1) The CPU-bound tests: two workers, one test file each at a time (a file's tests share its
+# fixed ports and its module-scoped flights). (2) The served tests (-m served: MAVSDK scripts and ground stations
+# against `fsil serve`, paced at a few times real time, so mostly waiting on the wall clock): four files at a time,
+# each on ports of its own. (3) The wall-clock tests, alone, so that no other test's load stalls their real-time
+# loops; they are mostly waiting too (two real-time flights of a minute each, under half a core each), so two run
+# at once: one test per work unit, handed out in collection order (hil_tests first), so the two flights start
 # together, one on each worker.
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign"
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign and not served"
+	$(PY) -m pytest -q -n 4 --dist loadfile -m "served and not campaign and not realtime"
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m realtime hil_tests tests
 
 clean:

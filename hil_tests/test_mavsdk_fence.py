@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import pytest
 
-from test_mavsdk import Served, assert_gone, assert_in_order, run_script
+from served import Served, assert_gone, assert_in_order, run_script
+
+pytestmark = pytest.mark.served
 
 GCS_PORT, BIND_PORT, GRPC_PORT = 19140, 19180, 50091
 SPEED = 4.0

@@ -7,7 +7,11 @@ start. Wall-clock timeouts here only bound a hung test.
 """
 from __future__ import annotations
 
-from test_mavsdk import Served, assert_in_order, run_script
+import pytest
+
+from served import Served, assert_in_order, run_script
+
+pytestmark = pytest.mark.served
 
 GCS_PORT, BIND_PORT, GRPC_PORT = 19040, 19080, 50081
 SPEED = 4.0

@@ -9,8 +9,11 @@ software in its own process. Wall-clock timeouts here only bound a hung test.
 """
 from __future__ import annotations
 
+import pytest
 
-from test_mavsdk import Served, assert_gone, assert_in_order, run_script
+from served import Served, assert_gone, assert_in_order, run_script
+
+pytestmark = pytest.mark.served
 
 GCS_PORT, BIND_PORT, GRPC_PORT = 18640, 18680, 50071
 SPEED = 4.0

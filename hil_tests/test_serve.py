@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.served
+
 ROOT = Path(__file__).resolve().parents[1]
 FSIL = [sys.executable, "-m", "simhost"]
 

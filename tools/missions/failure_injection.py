@@ -3,7 +3,7 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/failure_injection.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/failure_injection.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                                [--timeout 300] [--skip-denied-check]
 
 Steps: connect, wait for health OK, read SYS_FAILURE_EN; with it 0, show that an injection is
@@ -51,7 +51,7 @@ def check_grpc_port_free(port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # a TIME_WAIT is no user
         try:
-            probe.bind(("0.0.0.0", port))
+            probe.bind(("127.0.0.1", port))
         except OSError as error:
             raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
                                f"pass a free --grpc-port ({error.strerror})") from None
@@ -211,7 +211,7 @@ async def fly_and_fail(drone: System, watch: Watch) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     parser.add_argument("--skip-denied-check", action="store_true",

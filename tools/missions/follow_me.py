@@ -3,7 +3,7 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/follow_me.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/follow_me.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
 
 Steps: arm; ``follow_me.set_config`` (FLW_TGT_HT HEIGHT_M, FLW_TGT_DST DISTANCE_M, behind: FLW_TGT_FA 180,
 altitude mode constant above home), read back with ``get_config``; take off; ``follow_me.start()`` and wait for

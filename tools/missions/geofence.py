@@ -4,7 +4,7 @@ inclusion polygon, fly out of it, see the breach and GF_ACTION's answer, land.
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/geofence.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/geofence.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
                                       [--gf-action N]
 
 Steps: read home; upload MAVSDK's example fence (``drone.geofence.upload_geofence``: an inclusion square of

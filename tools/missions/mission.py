@@ -3,7 +3,7 @@
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/mission.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/mission.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
 
 Uses the classic gRPC API of ``mavsdk>=3.17,<4`` (``from mavsdk import System``), whose wheel
 ships ``mavsdk_server``. Prints one line per step; exits 0 when the vehicle has flown the
@@ -61,7 +61,7 @@ def check_grpc_port_free(port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            probe.bind(("0.0.0.0", port))
+            probe.bind(("127.0.0.1", port))
         except OSError as error:
             raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
                                f"pass a free --grpc-port ({error.strerror})") from None
@@ -123,7 +123,7 @@ async def fly(drone: System, url: str) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     args = parser.parse_args()

@@ -4,7 +4,7 @@
 Usage (with a fresh ``fsil serve scenarios/mission_6dof.toml`` running, or PX4 SITL with its failure
 detector enabled)::
 
-    python tools/missions/motor_failure.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/motor_failure.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                            [--timeout 300] [--motor 1] [--expect terminate|safe_mode]
 
 Steps: connect, wait for health OK, set SYS_FAILURE_EN = 1; reconnect (MAVSDK's Failure plugin reads
@@ -88,7 +88,7 @@ async def fly_and_fail(drone: System, motor: int, expect: str) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     parser.add_argument("--motor", type=int, default=1, help="the motor to stop, 1-based (PX4's quad-X order)")

@@ -8,7 +8,7 @@ Usage (with ``fsil serve scenarios/debris3d.toml`` running, 7 vehicles, or PX4 S
 
 One ``System`` per vehicle, as the classic API does several systems: vehicle i gets its own
 ``mavsdk_server`` (gRPC port ``grpc_base_port + i``, started by ``System(port=...)``) listening
-on ``udpin://0.0.0.0:(base_port + i)``, where PX4 SITL instance i (and fsil's vehicle i,
+on ``udpin://127.0.0.1:(base_port + i)``, where PX4 SITL instance i (and fsil's vehicle i,
 MAVLink system i + 1) sends. Steps, each for all vehicles at once (asyncio.gather): wait for
 health OK, arm, take off, wait until every vehicle is above MIS_TAKEOFF_ALT - 0.5 m and print
 the positions, land, wait until every vehicle has landed and disarmed.
@@ -46,7 +46,7 @@ class Link:
 
 
 def links(count: int, base_port: int, grpc_base_port: int) -> tuple[Link, ...]:
-    return tuple(Link(i, f"udpin://0.0.0.0:{base_port + i}", grpc_base_port + i) for i in range(count))
+    return tuple(Link(i, f"udpin://127.0.0.1:{base_port + i}", grpc_base_port + i) for i in range(count))
 
 
 def check_grpc_port_free(port: int) -> None:
@@ -56,7 +56,7 @@ def check_grpc_port_free(port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # a TIME_WAIT is no user
         try:
-            probe.bind(("0.0.0.0", port))
+            probe.bind(("127.0.0.1", port))
         except OSError as error:
             raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
                                f"pass a free --grpc-base-port ({error.strerror})") from None

@@ -4,7 +4,7 @@ attitude: ``fsil serve scenarios/mission_6dof.toml`` (the point mass refuses SET
 
 Usage::
 
-    python tools/missions/offboard_attitude.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/offboard_attitude.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                                [--timeout 300]
 
 Steps: arm, take off to MIS_TAKEOFF_ALT (the attitude set-points alone do not hold a height); the hover

@@ -42,7 +42,7 @@ def check_grpc_port_free(port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            probe.bind(("0.0.0.0", port))
+            probe.bind(("127.0.0.1", port))
         except OSError as error:
             raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
                                f"pass a free --grpc-port ({error.strerror})") from None
@@ -114,7 +114,7 @@ async def session(url: str, grpc_port: int, body, log) -> None:
 
 def main(name: str, body, description: str, add_arguments=None) -> int:
     parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=300.0, help="give up after this many wall seconds")
     if add_arguments is not None:

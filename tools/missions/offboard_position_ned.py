@@ -3,7 +3,7 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/offboard_position_ned.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/offboard_position_ned.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                                    [--timeout 300]
 
 Steps: arm on the ground, send the first set-point (here, 0 m down), start offboard (PX4 refuses until a

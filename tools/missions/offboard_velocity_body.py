@@ -3,7 +3,7 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/offboard_velocity_body.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/offboard_velocity_body.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                                     [--timeout 300]
 
 Steps: arm, a zero-velocity first set-point, start offboard; climb to CLIMB_TO_M above home facing east

@@ -3,7 +3,7 @@
 
 Usage (with a fresh ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/orbit.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/orbit.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
 
 Steps: arm, take off (MIS_TAKEOFF_ALT), ``action.do_orbit`` of RADIUS_M at VELOCITY_MPS facing the centre, the
 centre CENTRE_EAST_M east of the vehicle, ALTITUDE_GAIN_M above it (its absolute altitude); wait for flight mode

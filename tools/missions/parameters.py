@@ -3,7 +3,7 @@
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/parameters.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051]
+    python tools/missions/parameters.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051]
                                         [--timeout 60] [--cruise-mps 5.0]
 
 Steps: list every parameter (count and a few values); read MPC_XY_CRUISE, set it to
@@ -49,7 +49,7 @@ def check_grpc_port_free(port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # a TIME_WAIT is no user
         try:
-            probe.bind(("0.0.0.0", port))
+            probe.bind(("127.0.0.1", port))
         except OSError as error:
             raise RuntimeError(f"gRPC port {port} is in use (another mavsdk_server?): "
                                f"pass a free --grpc-port ({error.strerror})") from None
@@ -133,7 +133,7 @@ async def run(url: str, grpc_port: int, cruise_mps: float) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=60.0, help="give up after this many wall seconds")
     parser.add_argument("--cruise-mps", type=float, default=5.0, help="the MPC_XY_CRUISE value to set (m/s)")

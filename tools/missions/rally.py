@@ -5,7 +5,7 @@ here from a string, then ``mission_raw.upload_rally_points``), a flight, a retur
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/rally.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/rally.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
 
 Steps: read home; import a plan whose one rally point is RALLY_EAST_M east of home and upload it (mission_type
 RALLY), and read it back; read RTL_TYPE (PX4's 0: the closest of home and the rally points); set the takeoff
