@@ -1,17 +1,26 @@
 """Over the CAN ICD the shipped scenarios fly exactly the bus summaries stored under tests/golden/, and one
 flight-software process per vehicle flies the same bytes in the same order, so the same summaries."""
+import dataclasses
 import sys
 from pathlib import Path
 
 import pytest
+
+from simhost.runner import LockstepRunner
+from simhost.scenario import load_scenario
+from simhost.sinks.summary import build_summary, without_wall_clock
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "golden"))
 import golden  # noqa: E402
 
 # Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) and the 6-DOF quad
 # are flown only across processes, the swarm at seed 7 only in one process; the short mission_single cases both ways.
+# The whole swarm flight across seven processes is the campaign tier's (over a minute on two cores); make test flies
+# its first SWARM_CUT_S across processes against the same cut flight over the virtual bus, to the bit.
 ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_6dof_seed1_bus"]
-ACROSS_PROCESSES = ONLY_ACROSS_PROCESSES + ["mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+ACROSS_PROCESSES = [pytest.param("debris3d_seed1_bus", marks=pytest.mark.campaign), "mission_6dof_seed1_bus",
+                    "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+SWARM_CUT_S = 20.0
 BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name not in ONLY_ACROSS_PROCESSES]
 
 
@@ -29,3 +38,18 @@ def test_fsw_process_flight_equals_the_bus_golden_summary(name):
     same order as in one process; the rate-group hang crosses the rig link and lands on the same tick."""
     case = golden.CASES[name]
     assert golden.fly(case, fsw_process=True) == golden.stored(case)
+
+
+def _swarm_flight(**transport) -> dict:
+    scenario = dataclasses.replace(load_scenario(golden.ROOT / "scenarios" / "debris3d.toml"), duration_s=SWARM_CUT_S)
+    return without_wall_clock(build_summary(LockstepRunner(scenario, seed=1, **transport).run()))
+
+
+def test_the_swarm_across_processes_flies_its_virtual_bus_flight_to_the_bit():
+    """debris3d at seed 1, its first 20 s (the take-off, the wedge forming on the radio, the climb into the debris),
+    with seven flight-software processes over the socketcand hub gives the --bus virtual flight's summary: the
+    radio between processes, the seven buses and the operator's commands cross in the same order as in one
+    process. (The whole flight against its golden summary: the campaign tier.)"""
+    across = _swarm_flight(fsw_process=True)
+    assert across["sim_time_s"] >= SWARM_CUT_S - 0.01 and len(across["vehicles"]) == 7
+    assert across == _swarm_flight(bus="virtual")
