@@ -234,7 +234,20 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current", "set_speed", "offboard", "offboard_setpoint")
+                 "set_current", "set_speed", "offboard", "offboard_setpoint", "posctl", "altctl", "manual_control")
+
+
+@dataclass(frozen=True, slots=True)
+class ManualSticks:
+    """One MANUAL_CONTROL message as the MAVLink edge decoded it, PX4's convention (mavlink_receiver.cpp
+    handle_message_manual_control), each axis normalised to [-1, 1]: ``pitch`` forward (+) / back (MAVLink's x),
+    ``roll`` right (+) / left (y), ``throttle`` up (+) / down with 0 the centre (z 0..1000, 500 the centre),
+    ``yaw`` clockwise seen from above (+, r)."""
+
+    pitch: float = 0.0
+    roll: float = 0.0
+    throttle: float = 0.0
+    yaw: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -286,6 +299,7 @@ class Command:
     speed_mps: float = 0.0
     end_action: str = "rtl"
     setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
+    sticks: ManualSticks | None = None          # ``manual_control``: one message of the stick stream
 
 
 @dataclass(frozen=True, slots=True)
@@ -404,6 +418,7 @@ class Telemetry:
     body_rate_target_rps: Vec3 | None = None  # the attitude loop's rate set-point (FLU, rad/s)
     thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
     offboard: bool = False                    # flying the offboard set-points (PX4's OFFBOARD, main mode 6)
+    manual_mode: str = ""                     # flying the sticks: "posctl" (PX4's POSCTL, 3) or "altctl" (ALTCTL, 2)
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,7 @@ component (APF_, FORM_, LQR_, VEH_).
 
 Each component declares its own ``PARAMS`` (fsw.estimation, fsw.estimation.attitude,
 fsw.control.params — the 6-DOF quad's MC_*, CA_*, MPC_THR_MIN and vehicle model —, fsw.fdir, fsw.fsm,
-fsw.mode.offboard (COM_OF_LOSS_T, COM_OBL_RC_ACT),
+fsw.mode.offboard (COM_OF_LOSS_T, COM_OBL_RC_ACT), fsw.mode.manual (COM_RC_LOSS_T, NAV_RCL_ACT, the sticks' MPC_*),
 fsw.power); this module gathers them, with the guidance, formation and control gains
 of the seed design (§8), into one table and refuses a name declared twice. A :class:`ParamStore` holds one vehicle's
 current values and refuses unknown names, out-of-range values and, for an enumeration
@@ -32,6 +32,7 @@ from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.motor import PARAMS as _FDIR_MOTOR
 from fsw.fdir.params import PARAMS as _FDIR
 from fsw.fsm.params import PARAMS as _FSM
+from fsw.mode.manual import PARAMS as _MANUAL
 from fsw.mode.offboard import PARAMS as _OFFBOARD
 from fsw.paramdef import ParamDef
 from fsw.power.params import PARAMS as _POWER
@@ -88,7 +89,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _OFFBOARD + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _OFFBOARD + _MANUAL + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

@@ -13,16 +13,18 @@ rg_100hz  ingest     sensor frames -> heartbeats (quad_x: mag1 too), battery mon
           motor_check  (quad_x only) ESC frames -> heartbeats; rpm vs the lag-filtered motor
                      commands -> MOTOR_FAILURE -> recovery (default: flight termination)
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
-          mode       commands (hold, offboard and its set-points, mission upload and set-current
-                     here, the rest as machine events), queued machine events (guidance, touchdown,
-                     recovery RTL/LAND), the offboard-loss check (COM_OF_LOSS_T -> COM_OBL_RC_ACT)
-                     and a TICK -> the flight-phase machine
+          mode       commands (hold, offboard and its set-points, POSCTL/ALTCTL and the sticks,
+                     mission upload and set-current here, the rest as machine events), queued machine
+                     events (guidance, touchdown, recovery RTL/LAND), the offboard-loss check
+                     (COM_OF_LOSS_T -> COM_OBL_RC_ACT), the RC-loss check (COM_RC_LOSS_T ->
+                     NAV_RCL_ACT) and a TICK -> the flight-phase machine
           actuate    LQR on the latest velocity set-point (SAFE_MODE's descent computed here, so a
                      hung 50 Hz group cannot stop it); land detector
           quad_actuate  (quad_x only) the LQR's force -> thrust mapping, attitude loop, rate loop,
                      mixer -> four motor commands
 rg_50hz   guidance   the phase's set-point: takeoff climb, mission (APF + formation + consensus),
-                     return, landing, or the offboard set-point -> v_cmd, and the events guidance raises
+                     return, landing, or the offboard set-point or the sticks -> v_cmd, and the events
+                     guidance raises
           radio_out  own estimated position, velocity and progress
 rg_10hz   watchdog   a second watchdog check, so a hung 100 Hz group is caught too
 rg_1hz    (none)     the group runs empty: its completed cycles stroke the watchdog
@@ -57,6 +59,7 @@ from fsw.interface import FswInputs, FswOutputs, VehicleConfig
 from fsw.mode.commander import Commander
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
+from fsw.mode.manual import ManualLatch
 from fsw.mode.offboard import OffboardLatch
 from fsw.mode.termination import TerminationLatch
 from fsw.param_watch import ParamWatch
@@ -89,6 +92,7 @@ class FlightSoftware:
         self.commands, self.machine_events, self.events = CommandQueue(), MachineEvents(), EventLog()
         self.hold = HoldLatch()
         self.offboard = OffboardLatch()
+        self.manual = ManualLatch()
         self.termination = TerminationLatch()
         self.home = Home(self.nav_port, self.events)
         # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
@@ -109,8 +113,10 @@ class FlightSoftware:
                                             self.machine_events, self.events)
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
-                                   self.mission_flight, self.termination, self.offboard, self.attitude)
+                                   self.mission_flight, self.termination, self.offboard, self.attitude,
+                                   self.manual)
         self.mission_flight.offboard = self.offboard
+        self.mission_flight.manual = self.manual
         self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
@@ -128,11 +134,11 @@ class FlightSoftware:
                                                       self.fdir, self.recovery)
             self.recovery.attitude = self.estimate_attitude     # its magnetometer switch
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator,
-                                            offboard=self.offboard, phase=self.phase)
+                                            offboard=self.offboard, phase=self.phase, manual=self.manual)
             self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
                                           self.inputs, self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
-                                 self.machine_events, self.guide, self.offboard)
+                                 self.machine_events, self.guide, self.offboard, self.manual)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
                                   self.mission_flight.in_formation)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
@@ -143,7 +149,8 @@ class FlightSoftware:
                                            self.inputs, self.quad_actuate if self.quad else None)
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
-                                         self.offboard.on_transition, self.guidance.on_transition)
+                                         self.offboard.on_transition, self.manual.on_transition,
+                                         self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)
@@ -164,6 +171,7 @@ class FlightSoftware:
         self.driver = RateGroupDriver(BASE_RATE_HZ, groups)
         self.telemetry.scheduler = self.driver
         self.telemetry.offboard = self.offboard
+        self.telemetry.manual = self.manual
         for group in groups:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
         for instance, period_s in self.sensor_periods_s.items():

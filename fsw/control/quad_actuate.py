@@ -20,6 +20,8 @@ Interface: :class:`QuadActuate` ``(params, force_sp, attitude, out)``.
   a yaw rate, which also feeds the attitude loop forward); an attitude set-point (SET_ATTITUDE_TARGET)
   replaces the thrust mapping: its quaternion is the desired attitude and its thrust the collective
   (:meth:`~fsw.control.attitude.ControlChain.step_attitude`). When offboard ends the heading it left is held.
+- Manual control (``manual``, a :class:`~fsw.mode.manual.ManualLatch` engaged in those phases): the yaw
+  set-point is the latch's heading, turned by the yaw stick, whose rate feeds the attitude loop forward.
 - ``reconfigure(params)``: the chain is built again from MC_*, MPC_THR_MIN, MPC_TILTMAX_AIR, CA_*,
   MOT_W_MAX, THR_MDL_FAC, MC_AIRMODE (its integrators start empty), and the design figures below
   follow (``design``, from the VEH_* model too).
@@ -39,6 +41,7 @@ from fsw.control.attitude import BASE_TICK_S, ControlChain, ControlChainOutput
 from fsw.control.mixer import QuadGeometry
 from fsw.interface import ActuatorCmd
 from fsw.params import ParamStore
+from fsw.mode.manual import MANUAL_PHASES, ManualLatch
 from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
 from fsw.ports import ActuatorPort, AttitudePort, PhasePort
 
@@ -75,8 +78,9 @@ class QuadActuate:
 
     def __init__(self, params: ParamStore, force_sp: ActuatorPort, attitude: AttitudePort, out: ActuatorPort,
                  dt_s: float = BASE_TICK_S, offboard: OffboardLatch | None = None,
-                 phase: PhasePort | None = None) -> None:
+                 phase: PhasePort | None = None, manual: ManualLatch | None = None) -> None:
         self.offboard = offboard
+        self.manual = manual
         self.phase = phase
         self.force_sp = force_sp
         self.attitude = attitude
@@ -100,8 +104,12 @@ class QuadActuate:
         if self.yaw_sp_rad is None:          # the motors start: hold the heading they start at
             self.yaw_sp_rad = est.euler_enu[2]
         force = sp.cmd.value
-        ob = self.offboard
-        if ob is not None and ob.active and self.phase is not None and self.phase.state in OFFBOARD_PHASES:
+        ob, mc = self.offboard, self.manual
+        if mc is not None and mc.active and self.phase is not None and self.phase.state in MANUAL_PHASES:
+            self.yaw_sp_rad = mc.heading_rad
+            self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,
+                                              est.q, est.rate_rps, mc.yaw_rate_rps)
+        elif ob is not None and ob.active and self.phase is not None and self.phase.state in OFFBOARD_PHASES:
             self.last = out = self._offboard_step(ob, force, est)
         else:
             self.last = out = self.chain.step((float(force[0]), float(force[1]), float(force[2])), self.yaw_sp_rad,

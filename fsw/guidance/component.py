@@ -17,6 +17,9 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   (:func:`fsw.guidance.offboard.offboard_velocity`) in place of the phase's; in TAKEOFF, once the vehicle
   is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the machine on
   to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
+- Manual control (:class:`~fsw.mode.manual.ManualLatch`, when given and engaged in those phases): the sticks'
+  velocity set-point (:func:`fsw.guidance.manual.manual_velocity`, PX4's POSCTL / ALTCTL), with the same
+  airborne rule in TAKEOFF.
 - ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
   take effect at once; the phase laws read their gains from the table at every use.
 """
@@ -27,10 +30,12 @@ import numpy as np
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
 from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.manual import manual_velocity
 from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
+from fsw.mode.manual import MANUAL_PHASES, ManualLatch
 from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
 from fsw.params import ParamStore
 from fsw.ports import GuidancePort, MachineEvents, NavPort, PhasePort
@@ -71,8 +76,9 @@ class Guidance:
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
                  mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
-                 offboard: OffboardLatch | None = None) -> None:
+                 offboard: OffboardLatch | None = None, manual: ManualLatch | None = None) -> None:
         self.params = params
+        self.manual = manual
         self.offboard = offboard
         self.nav = nav
         self.phase = phase
@@ -99,13 +105,16 @@ class Guidance:
         directive = behavior_for(self.phase.state).guidance
         zero = np.zeros(3)
         v_des, v_cons, neighbors = zero, zero, self.out.neighbors
-        ob = self.offboard
-        if ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES:
+        ob, mc = self.offboard, self.manual
+        on_sticks = mc is not None and mc.active and self.phase.state in MANUAL_PHASES
+        if on_sticks or (ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES):
             self.anchor.clear()
-            v_des = offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params)
+            v_des = (manual_velocity(mc, pos, sol.vel_mps, self.params) if on_sticks
+                     else offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params))
             airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
             if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
-                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, "airborne in offboard")
+                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED,
+                                               "airborne on the sticks" if on_sticks else "airborne in offboard")
         elif directive is GuidanceDirective.VERTICAL_CLIMB:
             anchor = self.anchor.at(pos)
             v_des, reached = self.phase_guidance.climb(pos, anchor, self.home.or_here(pos)[2]

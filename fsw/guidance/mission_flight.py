@@ -76,6 +76,7 @@ class MissionFlight:
         self.phase = phase
         self.hold = hold
         self.offboard = None        # the OffboardLatch, once the topology hands it over
+        self.manual = None          # the ManualLatch (PX4's POSCTL / ALTCTL), likewise
         self.neighbors = neighbors
         self.machine_events = machine_events
         self.events = events
@@ -112,7 +113,8 @@ class MissionFlight:
 
     def in_formation(self, t_s: float) -> bool:
         """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
-        offboard = self.offboard is not None and self.offboard.active     # flying someone else's set-points
+        offboard = ((self.offboard is not None and self.offboard.active)     # flying someone else's set-points
+                    or (self.manual is not None and self.manual.active))
         return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard
 
     def wp_index(self, t_s: float) -> int:

@@ -33,7 +33,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from fsw.interface import Command, FailureAnswer, FailureRequest, FswOutputs, OffboardSetpoint, Telemetry
+from fsw.interface import (Command, FailureAnswer, FailureRequest, FswOutputs, ManualSticks, OffboardSetpoint,
+                           Telemetry)
 from fsw.mavlink.endpoint import MavlinkEndpoint
 from fsw.mavlink.link import RESULT_UNSUPPORTED, SEV_CRITICAL, SEV_INFO, SEV_WARNING, Tap, Vec3, VehicleSnapshot
 from fsw.params import ParamStore
@@ -151,7 +152,7 @@ class MavlinkBridge:
             nav_pos_var_m2=_vec(tm.nav_pos_var_m2), nav_vel_var_m2ps2=_vec(tm.nav_vel_var_m2ps2),
             nis_ratios=tm.nis_ratios, v_cmd_enu_mps=_vec(tm.v_cmd_mps),
             attitude_target_q=_quat(tm.attitude_target_q), body_rate_target_rps=_vec(tm.body_rate_target_rps),
-            thrust_target=tm.thrust_target, offboard=tm.offboard)
+            thrust_target=tm.thrust_target, offboard=tm.offboard, manual=tm.manual_mode)
 
     def command(self, name: str, target_enu_m: Vec3 | None = None) -> int:
         """Queue the command for the next tick; its seq is the endpoint's ticket."""
@@ -200,14 +201,23 @@ class MavlinkBridge:
         self._next_seq += 1
         self._queued.append(Command("offboard_setpoint", self._next_seq, setpoint=setpoint))
 
+    def manual_control(self, sticks: ManualSticks) -> None:
+        """One MANUAL_CONTROL of the stick stream, for the next tick (a stream: no ticket, no ack)."""
+        self._next_seq += 1
+        self._queued.append(Command("manual_control", self._next_seq, sticks=sticks))
+
 
 def _refusal_text(ack) -> tuple[int, str] | None:
     """PX4's words for a refused switch to offboard (commander: "Switching to <mode> is currently not
     available"), fsil's reason after them; None: the endpoint's own "<command> denied: <reason>"."""
-    if ack.accepted or ack.name != "offboard":
+    mode = _SWITCHED_MODES.get(ack.name)
+    if ack.accepted or mode is None:
         return None
     reason = ack.reason.removeprefix("rejected: ")
-    return SEV_CRITICAL, f"Switching to Offboard is currently not available: {reason}"
+    return SEV_CRITICAL, f"Switching to {mode} is currently not available: {reason}"
+
+
+_SWITCHED_MODES = {"offboard": "Offboard", "posctl": "Position", "altctl": "Altitude"}   # PX4's mode names
 
 
 def _vec(value) -> Vec3 | None:
@@ -221,7 +231,9 @@ def _quat(value) -> tuple[float, float, float, float] | None:
 def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[tuple[int, str]]:
     """The STATUSTEXTs of one tick (MAV_SEVERITY, text): every accepted transition, every fault and
     recovery action, a flight termination, and PX4's own words where a script may wait for them
-(an offboard loss: "Failsafe activated: <COM_OBL_RC_ACT's action>, <why>"):
+(an offboard loss: "Failsafe activated: <COM_OBL_RC_ACT's action>, <why>"; a manual-control loss the same with
+NAV_RCL_ACT's action; a refused switch to Offboard, Position or Altitude: "Switching to <mode> is currently not
+available"):
     "Failsafe activated" (CRITICAL) on entering EMERGENCY or SAFE_MODE, fsil's detail after it; "Landing
     detected" at a touchdown; "Disarmed by landing" when the vehicle disarms on the ground (``before``: the
     last tick's telemetry). A takeoff by MAVLink ends in a hold at the takeoff altitude, which is what the
@@ -236,11 +248,11 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
         elif ev.kind == "touchdown":
             texts.append((SEV_INFO, "Landing detected"))
         elif ev.kind == "transition" and ev.data.get("accepted") and ev.data.get("src") != ev.data.get("dst"):
-            texts.append(_transition_text(ev.data, primary, terminated, tm.holding, tm.offboard))
+            texts.append(_transition_text(ev.data, primary, terminated, tm.holding, tm.offboard, tm.manual_mode))
         elif ev.kind == "fault":
             d = ev.data
             texts.append((SEV_CRITICAL, f"Fault {d.get('fault_id')} ({d.get('source')}): {d.get('reason', '')}"))
-        elif ev.kind == "offboard_loss":       # PX4's failsafe words, then what it does and why
+        elif ev.kind in ("offboard_loss", "manual_loss"):       # PX4's failsafe words, then what it does and why
             texts.append((SEV_CRITICAL, f"Failsafe activated: {ev.data['action']}, {ev.data['cause']}"))
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
             texts.append((SEV_WARNING, f"Failsafe {ev.data['action']} after {ev.data.get('fault_id')}"))
@@ -250,7 +262,7 @@ def _event_texts(outputs: FswOutputs, before: Telemetry | None = None) -> list[t
 
 
 def _transition_text(data: dict, primary: str | None, terminated: bool, holding: bool,
-                     offboard: bool = False) -> tuple[int, str]:
+                     offboard: bool = False, manual: str = "") -> tuple[int, str]:
     dst = data["dst"]
     if dst == "SAFE_MODE":
         return SEV_CRITICAL, (f"Failsafe activated: SAFE_MODE, {primary or 'fault'}, "
@@ -261,6 +273,10 @@ def _transition_text(data: dict, primary: str | None, terminated: bool, holding:
         return SEV_INFO, "Offboard control: taking off on the set-points"
     if dst == "CRUISE" and data.get("src") == "TAKEOFF" and offboard:
         return SEV_INFO, "Airborne under offboard control"
+    if dst == "TAKEOFF" and manual:
+        return SEV_INFO, "Manual control: taking off on the sticks"
+    if dst == "CRUISE" and data.get("src") == "TAKEOFF" and manual:
+        return SEV_INFO, "Airborne under manual control"
     if dst == "CRUISE" and data.get("src") == "TAKEOFF" and holding:
         return SEV_INFO, "Takeoff complete: holding at the takeoff altitude"
     return SEV_INFO, f"{dst}: {data.get('reason', '')}"

@@ -11,7 +11,8 @@ Interface: :class:`Commands` ``(link, streams)``:
 
 The commands: ARM_DISARM, NAV_TAKEOFF (to MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH, DO_SET_MODE
 (PX4's main/sub modes, :mod:`fsw.mavlink.modes`; main mode 6 OFFBOARD is decided by the flight software,
-whose refusal reads as PX4's "Switching to Offboard is currently not available"), REQUEST_MESSAGE and SET_MESSAGE_INTERVAL (the streams),
+whose refusal reads as PX4's "Switching to Offboard is currently not available"; main modes 3 POSCTL and 2
+ALTCTL, the sticks of :mod:`fsw.mavlink.manual`, likewise: "Switching to Position ..."), REQUEST_MESSAGE and SET_MESSAGE_INTERVAL (the streams),
 REQUEST_AUTOPILOT_CAPABILITIES, INJECT_FAILURE (DENIED unless SYS_FAILURE_EN = 1), DO_REPOSITION (COMMAND_LONG
 in degrees, COMMAND_INT in degE7; fly there and hold) and DO_CHANGE_SPEED. Any other id is UNSUPPORTED.
 A refused command's ack follows a STATUSTEXT with the reason.

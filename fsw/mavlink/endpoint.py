@@ -16,7 +16,8 @@ The protocols, one module each, with the PX4 source each follows named in its do
 (telemetry at PX4's rates, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE), :mod:`fsw.mavlink.commands` (COMMAND_LONG
 and COMMAND_INT), :mod:`fsw.mavlink.mission` (the mission microservice and its progress),
 :mod:`fsw.mavlink.parameters` (the parameter microservice) and :mod:`fsw.mavlink.offboard` (the offboard
-set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET).
+set-points: SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET) and :mod:`fsw.mavlink.manual` (the
+sticks: MANUAL_CONTROL).
 
 Link: plain UDP bound on 127.0.0.1:``bind_port`` (0 = ephemeral, see ``bound_port``), sending every
 datagram to ``gcs_host:gcs_port`` (PX4 SITL's 14580+i -> 14540+i). System id ``vehicle_id + 1``,
@@ -32,6 +33,7 @@ from typing import Any
 from fsw.mavlink import frames
 from fsw.mavlink.commands import Commands
 from fsw.mavlink.geo import GeoOrigin
+from fsw.mavlink.manual import ManualInput
 from fsw.mavlink.link import (RESULT_DENIED, EndpointCounters, Link, Tap, Vec3, VehiclePort,  # noqa: F401
                               VehicleSnapshot)     # VehiclePort, VehicleSnapshot: re-exported with the endpoint
 from fsw.mavlink.mission import MissionItem, MissionProtocol
@@ -58,9 +60,10 @@ class MavlinkEndpoint:
         self.commands = Commands(self.link, self.streams)
         self.parameters = Parameters(self.link)
         self.offboard = OffboardInput(self.link)
+        self.manual = ManualInput(self.link)
         self._handlers: dict[str, Callable[[Any], None]] = {
             **self.commands.handlers(), **self.mission.handlers(), **self.parameters.handlers(),
-            **self.streams.handlers(), **self.offboard.handlers()}
+            **self.streams.handlers(), **self.offboard.handlers(), **self.manual.handlers()}
 
     # ---- public ------------------------------------------------------------------------------
     @property

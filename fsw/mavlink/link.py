@@ -89,6 +89,7 @@ class VehicleSnapshot:
     body_rate_target_rps: Vec3 | None = None  # FLU, rad/s (the quad)
     thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
     offboard: bool = False                    # flying offboard set-points (PX4's OFFBOARD)
+    manual: str = ""                          # flying the sticks: "posctl" (PX4's POSCTL) or "altctl" (ALTCTL)
 
 
 class VehiclePort(Protocol):
@@ -114,6 +115,8 @@ class VehiclePort(Protocol):
     def gcs_heartbeat(self) -> None: ...
 
     def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
+
+    def manual_control(self, sticks: Any) -> None: ...        # an fsw.interface.ManualSticks, for the next tick
 
 
 @dataclass(slots=True)

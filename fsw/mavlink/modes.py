@@ -13,6 +13,8 @@ Choices (documented because PX4 has no exact equivalent):
 - CRUISE (transit to the mission) and WAYPOINT_TRACK -> AUTO.MISSION (4.4).
 - Offboard (``VehicleSnapshot.offboard``) in TAKEOFF, CRUISE or WAYPOINT_TRACK -> OFFBOARD (6.0,
   :data:`OFFBOARD_ROW`): the set-point source, not the phase, is what PX4's mode names.
+- Manual control (``VehicleSnapshot.manual``) in those phases -> POSCTL (3.0) or ALTCTL (2.0)
+  (:data:`MANUAL_ROWS`), with PX4's base_mode for them (:data:`BASE_MODE_MANUAL`).
 - EMERGENCY and SAFE_MODE -> AUTO.LAND (4.6), what the vehicle does in them; the
   difference shows in system_status: EMERGENCY -> MAV_STATE_EMERGENCY (6),
   SAFE_MODE -> MAV_STATE_CRITICAL (5).
@@ -28,6 +30,7 @@ PX4_MAIN_AUTO = 4
 PX4_SUB_READY, PX4_SUB_TAKEOFF, PX4_SUB_LOITER = 1, 2, 3
 PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 4, 5, 6
 PX4_MAIN_OFFBOARD = 6
+PX4_MAIN_ALTCTL, PX4_MAIN_POSCTL = 2, 3
 
 # MAV_STATE
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, MAV_STATE_EMERGENCY = 3, 4, 5, 6
@@ -67,6 +70,11 @@ HOLD_SHOWN_IN = frozenset({"CRUISE", "WAYPOINT_TRACK"})
 # Offboard control shows as OFFBOARD (main mode 6) in every phase it flies.
 OFFBOARD_ROW = ModeRow(PX4_MAIN_OFFBOARD, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR)
 OFFBOARD_SHOWN_IN = frozenset({"TAKEOFF", "CRUISE", "WAYPOINT_TRACK"})
+# The sticks (PX4's POSCTL and ALTCTL) show in the same phases.
+MANUAL_ROWS: Mapping[str, ModeRow] = MappingProxyType({
+    "posctl": ModeRow(PX4_MAIN_POSCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
+    "altctl": ModeRow(PX4_MAIN_ALTCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
+})
 
 # DO_SET_MODE param2/param3 -> VehiclePort command.
 SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
@@ -76,12 +84,17 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_RTL): "rtl",
     (_A, PX4_SUB_LAND): "land",
     (PX4_MAIN_OFFBOARD, 0): "offboard",
+    (PX4_MAIN_POSCTL, 0): "posctl",
+    (PX4_MAIN_ALTCTL, 0): "altctl",
 })
 
 
 # HEARTBEAT base_mode as PX4 sets it in its auto modes and OFFBOARD (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
 # | GUIDED_ENABLED | STABILIZE_ENABLED = 29; SAFETY_ARMED (128) is added while armed.
 BASE_MODE_AUTO = 1 | 4 | 8 | 16
+# PX4's base_mode in its manual modes (mavlink_main.cpp get_mavlink_mode_and_state): CUSTOM_MODE_ENABLED |
+# MANUAL_INPUT_ENABLED | STABILIZE_ENABLED, and GUIDED_ENABLED in POSCTL: 89 POSCTL, 81 ALTCTL.
+BASE_MODE_MANUAL: Mapping[str, int] = MappingProxyType({"posctl": 1 | 64 | 16 | 8, "altctl": 1 | 64 | 16})
 
 
 def custom_mode(main: int, sub: int) -> int:

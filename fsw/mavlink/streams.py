@@ -202,6 +202,8 @@ class Streams:
         if snap.offboard and snap.state in modes.OFFBOARD_SHOWN_IN:
             row = modes.OFFBOARD_ROW
         base_mode = modes.BASE_MODE_AUTO
+        if snap.manual in modes.MANUAL_ROWS and snap.state in modes.OFFBOARD_SHOWN_IN:
+            row, base_mode = modes.MANUAL_ROWS[snap.manual], modes.BASE_MODE_MANUAL[snap.manual]
         if snap.armed:
             base_mode |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
         self.link.mav.heartbeat_send(mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4, base_mode,

@@ -14,7 +14,14 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   ``mission_start`` ends it. Before the TICK, an active offboard whose latest set-point is older than
   COM_OF_LOSS_T is lost: the latch is released and COM_OBL_RC_ACT carried out (3 RTL and 4 LAND as
   machine events, 5 a hold where the vehicle is, 6 a flight termination through ``recover``), with an
-  ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick).
+  ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick);
+  COM_OBL_RC_ACT 0-2 (PX4's pilot modes) fly the sticks when they stream, else hold
+  (:meth:`~fsw.mode.manual_switch.ManualSwitch.offboard_fallback`).
+- Manual control (:class:`~fsw.mode.manual.ManualLatch`, decided by :class:`~fsw.mode.manual_switch.ManualSwitch`):
+  a ``manual_control`` command is one message of the stick stream, stored and not acked; ``posctl`` and
+  ``altctl`` switch to PX4's POSCTL / ALTCTL (refused without sticks within COM_RC_LOSS_T); a ``hold``, a
+  ``mission_start`` or ``offboard`` ends them; before the TICK, a manual mode whose sticks are older than
+  COM_RC_LOSS_T is lost and NAV_RCL_ACT carried out (``manual_loss`` event).
 - ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
   EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
@@ -49,6 +56,8 @@ from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.interface import Command, CommandAck, FswEvent
 from fsw.mode.hold import HOLDABLE, HoldLatch
+from fsw.mode.manual import ALTCTL, POSCTL, ManualLatch
+from fsw.mode.manual_switch import OBL_PILOT_MODES, ManualSwitch
 from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
                                OFFBOARD_PHASES, OffboardLatch)
 from fsw.mode.termination import TerminationLatch
@@ -80,8 +89,10 @@ class Commander:
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
                  termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
-                 attitude: AttitudePort | None = None) -> None:
+                 attitude: AttitudePort | None = None, manual: ManualLatch | None = None) -> None:
         self.params = params
+        self.manual = manual if manual is not None else ManualLatch()
+        self.manual_switch = ManualSwitch(self)
         self.offboard = offboard if offboard is not None else OffboardLatch()
         self.attitude = attitude          # the quad's estimate: the heading body-frame set-points turn with
         self._last_run_s: float | None = None
@@ -111,16 +122,22 @@ class Commander:
     def run(self, t_s: float) -> None:
         if self._last_run_s is not None:
             self.offboard.advance_heading(t_s - self._last_run_s)
+            self.manual.advance_heading(t_s - self._last_run_s, self.params)
         self._last_run_s = t_s
         for cmd in self.commands.take():
             if cmd.name == "offboard_setpoint":     # a stream, not a command: stored, never acked
                 self._offboard_setpoint(t_s, cmd)
+                continue
+            if cmd.name == "manual_control":        # the stick stream: stored, never acked
+                if cmd.sticks is not None:
+                    self.manual.receive(t_s, cmd.sticks)
                 continue
             accepted, reason = self._command(t_s, cmd)
             self.acks.acks.append(CommandAck(cmd.seq, cmd.name, accepted, reason))
         for event, reason in self.machine_events.take():
             self._hand(event, t_s, reason)
         self._check_offboard_loss(t_s)
+        self.manual_switch.check_loss(t_s)
         self._hand(Event.TICK, t_s)
         self._log_transitions()
 
@@ -183,12 +200,16 @@ class Commander:
             return self._hold(state, cmd)
         if cmd.name == "offboard":
             return self._offboard(t_s, state)
+        if cmd.name in (POSCTL, ALTCTL):
+            return self.manual_switch.switch(t_s, state, cmd.name)
         if cmd.name == "mission_start" and self.mission.waypoint_count == 0:
             return False, "rejected: no mission loaded"
-        if cmd.name == "mission_start" and self.offboard.active and state in HOLDABLE:
+        if cmd.name == "mission_start" and (self.offboard.active or self.manual.active) and state in HOLDABLE:
+            what = "offboard" if self.offboard.active else "manual control"
             self.offboard.release()
+            self.manual.release()
             self.hold.release()
-            return True, "mission resumed after offboard"
+            return True, f"mission resumed after {what}"
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
             self.hold.release()
             return True, "mission resumed"
@@ -214,6 +235,7 @@ class Commander:
             return False, "rejected: the hold point is not a finite ENU point"
         self.hold.start()
         self.offboard.release()
+        self.manual.release()
         climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
         if target is not None:      # a reposition: fly to the point and hold there
             self.hold.point_m = target
@@ -251,6 +273,7 @@ class Commander:
             if not record.accepted:
                 return False, record.reason
         self.hold.release()
+        self.manual.release()
         self.offboard.engage(self._heading_rad())
         return True, "offboard control"
 
@@ -262,15 +285,17 @@ class Commander:
         action = int(self.params["COM_OBL_RC_ACT"])
         silence_s = t_s - (self.offboard.last_rx_s or 0.0)
         cause = f"offboard set-points lost ({silence_s:.2f} s > COM_OF_LOSS_T {loss_s:g} s)"
+        flown = (self.manual_switch.offboard_fallback(t_s, action) if action in OBL_PILOT_MODES
+                 else OBL_ACTIONS.get(action, "Hold"))
         self.events.add(FswEvent(t_s, "offboard_loss", cause, {
-            "action": OBL_ACTIONS.get(action, "Hold"), "silence_s": silence_s, "cause": cause}))
+            "action": flown, "silence_s": silence_s, "cause": cause}))
         if action == OBL_RETURN:
             self._hand(Event.RTL, t_s, cause)
         elif action == OBL_LAND:
             self._hand(Event.LAND, t_s, cause)
         elif action == OBL_TERMINATE:
             self.recover(t_s, ActionKind.TERMINATE, cause)
-        else:       # OBL_HOLD (the table refuses any other value)
+        elif action not in OBL_PILOT_MODES:       # OBL_HOLD (the table refuses any other value)
             if self.machine.state in HOLDABLE:
                 self.hold.start()
 

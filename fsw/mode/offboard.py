@@ -21,11 +21,11 @@ Interface: :class:`OffboardLatch`:
   this is the heading its body-frame set-points turn with).
 - ``on_transition(record)``: ends offboard outside :data:`OFFBOARD_PHASES`.
 
-Parameters (:data:`PARAMS`): COM_OF_LOSS_T (s) and COM_OBL_RC_ACT, PX4's offboard-loss action. PX4's
-values: 0 Position, 1 Altitude, 2 Manual, 3 Return, 4 Land, 5 Hold, 6 Terminate, 7 Disarm. 0-2 hand the
-vehicle to a pilot's sticks, which fsil does not have, and 7 disarms in the air; the table's range is
-3..6, so those are refused by the parameter protocol. PX4's default 0 is therefore not available: the
-default here is 5 (Hold), what the vehicle does without a pilot.
+Parameters (:data:`PARAMS`): COM_OF_LOSS_T (s) and COM_OBL_RC_ACT, PX4's offboard-loss action, with PX4's
+values and default: 0 Position, 1 Altitude, 2 Manual, 3 Return, 4 Land, 5 Hold, 6 Terminate. 0-2 hand the
+vehicle to the pilot's sticks (MANUAL_CONTROL; :mod:`fsw.mode.manual_switch`: 0 POSCTL, 1 and 2 ALTCTL) when
+they stream, else it holds, as PX4's failsafe falls back to the next action that can run. PX4's 7 Disarm
+would disarm in the air and is outside the table's range (0..6).
 """
 from __future__ import annotations
 
@@ -46,15 +46,16 @@ OFFBOARD_PHASES = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
 OFFBOARD_ENTRY = OFFBOARD_PHASES | {State.ARMED}
 
 # COM_OBL_RC_ACT values this flight software carries out -> what happens
+OBL_POSITION, OBL_ALTITUDE, OBL_MANUAL = 0, 1, 2       # the pilot modes (fsw.mode.manual_switch)
 OBL_RETURN, OBL_LAND, OBL_HOLD, OBL_TERMINATE = 3, 4, 5, 6
 OBL_ACTIONS = {OBL_RETURN: "Return", OBL_LAND: "Land", OBL_HOLD: "Hold", OBL_TERMINATE: "Terminate"}
 
 PARAMS: tuple[ParamDef, ...] = (
     ParamDef("COM_OF_LOSS_T", 1.0, "s", 0.1, 60.0,
              "Offboard set-point silence after which offboard is lost (and no longer available to switch in)"),
-    ParamDef("COM_OBL_RC_ACT", OBL_HOLD, "-", OBL_RETURN, OBL_TERMINATE,
-             "Action on offboard loss (PX4's values): 3 Return, 4 Land, 5 Hold, 6 Terminate; "
-             "0-2 (pilot modes) and 7 (disarm) are not supported", integer=True),
+    ParamDef("COM_OBL_RC_ACT", OBL_POSITION, "-", OBL_POSITION, OBL_TERMINATE,
+             "Action on offboard loss (PX4's values): 0 Position, 1 Altitude, 2 Manual (the sticks if they "
+             "stream, else Hold), 3 Return, 4 Land, 5 Hold, 6 Terminate; 7 (disarm) is not supported", integer=True),
 )
 
 

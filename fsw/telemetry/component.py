@@ -54,11 +54,14 @@ class TelemetryAssembly:
         self._imu = self._baro = self._mag = None    # the latest frames seen (ImuSample, BaroSample, MagSample)
         self.scheduler = None       # the RateGroupDriver, set once the topology has built it
         self.offboard = None        # the OffboardLatch (``Telemetry.offboard``), set by the topology
+        self.manual = None          # the ManualLatch (``Telemetry.manual_mode``), set by the topology
 
     def assemble(self) -> Telemetry:
         extra = self._sensor_fields()       # one Telemetry a tick: every optional field gathered first
         if self.offboard is not None and self.offboard.active:
             extra["offboard"] = True
+        if self.manual is not None and self.manual.active:
+            extra["manual_mode"] = self.manual.mode
         if self.attitude is not None:
             est = self.attitude.estimate
             extra.update(attitude_q=est.q if est is not None else None,

@@ -14,7 +14,7 @@ from simhost.scenario.errors import ScenarioError
 from fsw.interface import COMMAND_NAMES, DEFAULT_ORIGIN_LLA
 
 OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current", "set_speed",
-                                                                 "offboard_setpoint"))  # no arguments
+                                                                 "offboard_setpoint", "manual_control"))  # no arguments
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
