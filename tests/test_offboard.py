@@ -197,12 +197,14 @@ def test_the_law_combines_position_velocity_and_acceleration_per_axis():
 
 
 def test_com_obl_rc_act_accepts_only_the_actions_flown_here():
-    """COM_OBL_RC_ACT takes PX4's 3 Return, 4 Land, 5 Hold, 6 Terminate; PX4's pilot modes 0-2 and 7 Disarm are
-    refused by the table and the value stays."""
+    """COM_OBL_RC_ACT takes PX4's 0 Position, 1 Altitude, 2 Manual (the sticks, tests/test_manual_control.py),
+    3 Return, 4 Land, 5 Hold, 6 Terminate, PX4's default 0; 7 Disarm is refused by the table and the value
+    stays."""
     p = ParamStore()
-    for value in (3, 4, 6, 5):
+    assert p["COM_OBL_RC_ACT"] == 0
+    for value in (0, 1, 2, 3, 4, 6, 5):
         p.set("COM_OBL_RC_ACT", value)
-    for value in (0, 2, 7):
+    for value in (7, -1):
         with pytest.raises(ParamError):
             p.set("COM_OBL_RC_ACT", value)
     assert p["COM_OBL_RC_ACT"] == 5

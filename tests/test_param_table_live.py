@@ -99,6 +99,11 @@ LIVE = {
     # offboard: the commander reads both at every use (its loss check and its switch-in rule)
     "COM_OF_LOSS_T": (lambda sw: sw.commander.params["COM_OF_LOSS_T"], lambda sw, v: v),
     "COM_OBL_RC_ACT": (lambda sw: sw.commander.params["COM_OBL_RC_ACT"], lambda sw, v: v),
+    # manual control: the commander reads the loss figures at every use, guidance's stick laws the rest
+    **{name: (lambda sw, name=name: sw.commander.params[name], lambda sw, v: v) for name in ("COM_RC_LOSS_T", "NAV_RCL_ACT")},
+    **{name: (lambda sw, name=name: sw.guidance.params[name], lambda sw, v: v)
+       for name in ("MPC_VEL_MANUAL", "MPC_Z_VEL_MAX_UP", "MPC_Z_VEL_MAX_DN", "MPC_MAN_Y_MAX", "MPC_HOLD_DZ",
+                    "MPC_XY_MAN_EXPO", "MPC_Z_MAN_EXPO", "MPC_YAW_EXPO")},
     "FD_NIS_WIN": (lambda sw: sw.fdir.kalman.config.window, lambda sw, v: int(v)),
     "FD_NIS_PFA": (lambda sw: sw.fdir.kalman.config.p_fa, lambda sw, v: v),
     **{name: (lambda sw, wp=wp: sw.fdir.limits.status(wp).threshold, lambda sw, v: v)
