@@ -206,8 +206,8 @@ def test_the_hosts_answer_acks_the_failure_injection(rig, accepted):
 
 def test_the_6dof_telemetry_reaches_the_wire_and_the_point_mass_sends_none_of_it(rig):
     """A tick of the 6-DOF vehicle (level, nose east, motors at 0.5) sends ATTITUDE yaw +90° in NED,
-    ATTITUDE_QUATERNION and SERVO_OUTPUT_RAW at 1500 µs; a point-mass tick (no attitude, no motors) sends
-    ATTITUDE only."""
+    ATTITUDE_QUATERNION and SERVO_OUTPUT_RAW at 1500 µs; a point-mass tick (no attitude, no motors) sends its
+    implied ATTITUDE and ATTITUDE_QUATERNION, and no SERVO_OUTPUT_RAW."""
     station, bridge = rig
     quad = replace(_telemetry("CRUISE"), attitude_q=(1.0, 0.0, 0.0, 0.0), body_rates_rps=(0.0, 0.0, 0.0),
                    motor_outputs=(0.5, 0.5, 0.5, 0.5))
@@ -224,8 +224,8 @@ def test_the_6dof_telemetry_reaches_the_wire_and_the_point_mass_sends_none_of_it
     try:
         bridge2.after_tick(0.0, _outputs(_telemetry("CRUISE")))
         kinds = [m.get_type() for m in station2.read(0.2)]
-        assert "ATTITUDE" in kinds
-        assert not {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ACTUATOR_OUTPUT_STATUS"} & set(kinds)
+        assert "ATTITUDE" in kinds and "ATTITUDE_QUATERNION" in kinds
+        assert "SERVO_OUTPUT_RAW" not in kinds
     finally:
         bridge2.close()
         station2.sock.close()

@@ -248,7 +248,8 @@ PX4_STREAM_HZ = {"ATTITUDE": 100, "HIGHRES_IMU": 50, "ATTITUDE_QUATERNION": 50, 
                  "SERVO_OUTPUT_RAW": 10, "POSITION_TARGET_LOCAL_NED": 10, "ATTITUDE_TARGET": 10, "ALTITUDE": 10,
                  "EXTENDED_SYS_STATE": 5, "SCALED_PRESSURE": 1, "HEARTBEAT": 1, "BATTERY_STATUS": 0.5}
 FSIL_ONLY_HZ = {"ACTUATOR_OUTPUT_STATUS": 10}   # MAVSDK's actuator_output_status() reads it; PX4 streams none
-QUAD_ONLY = {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ATTITUDE_TARGET", "ACTUATOR_OUTPUT_STATUS"}
+QUAD_ONLY = {"SERVO_OUTPUT_RAW", "ATTITUDE_TARGET"}
+OFF_BY_DEFAULT = {"SCALED_IMU", "RAW_IMU"}      # PX4 has these streams, off on its MAVSDK link
 
 
 def _flying(snap: VehicleSnapshot) -> VehicleSnapshot:
@@ -263,13 +264,14 @@ def _flying(snap: VehicleSnapshot) -> VehicleSnapshot:
 
 def test_every_stream_goes_at_px4s_rate(rig):
     """Over 2 s of 100 Hz updates of a point mass in flight, each message goes at PX4's measured rate (rate ·
-    2 s of them), HOME_POSITION once; the quad-only messages not at all."""
+    2 s of them), HOME_POSITION once, ATTITUDE_QUATERNION (its implied attitude) at 50 Hz and
+    ACTUATOR_OUTPUT_STATUS at 10 Hz; the quad-only messages and those PX4 keeps off by default not at all."""
     client, port, endpoint = rig
     port.snap = _flying(port.snap)
     counts = _message_counts_over_2_s(client, endpoint)
-    expected = {name: round(2 * hz) for name, hz in PX4_STREAM_HZ.items() if name not in QUAD_ONLY}
+    expected = {name: round(2 * hz) for name, hz in {**PX4_STREAM_HZ, **FSIL_ONLY_HZ}.items() if name not in QUAD_ONLY}
     assert {name: counts.get(name, 0) for name in expected} == expected
-    assert not QUAD_ONLY & set(counts)
+    assert not (QUAD_ONLY | OFF_BY_DEFAULT) & set(counts)
 
 
 def test_position_sys_status_and_landed_state_content(rig):
@@ -981,21 +983,29 @@ def test_6dof_stream_rates_are_px4s(rig):
     assert {name: counts.get(name, 0) for name in expected} == expected
 
 
-def test_the_point_mass_sends_no_quaternion_and_no_motor_outputs(rig):
-    """The point mass (no attitude_q, no motors): over 2 s no ATTITUDE_QUATERNION, SERVO_OUTPUT_RAW or
-    ACTUATOR_OUTPUT_STATUS, while ATTITUDE still goes out at PX4's 100 Hz with zero rates."""
+def test_the_point_mass_sends_its_implied_attitude_and_no_motor_outputs(rig):
+    """The point mass (no attitude_q, no motors): over 2 s ATTITUDE at PX4's 100 Hz and ATTITUDE_QUATERNION at
+    50 Hz, both level (thrust straight up) with zero rates, ACTUATOR_OUTPUT_STATUS with no active output, and no
+    SERVO_OUTPUT_RAW."""
     client, port, endpoint = rig
     port.snap = replace(port.snap, thrust_enu_n=(0.0, 0.0, 11.8))
     kinds: list[str] = []
     rates: set[tuple[float, float, float]] = set()
+    quats: set[tuple] = set()
+    active: set[int] = set()
     for k in range(200):
         endpoint.update(k * 0.01)
         if k % 20 == 19:
             msgs = client.drain()
             kinds += [m.get_type() for m in msgs]
             rates |= {(m.rollspeed, m.pitchspeed, m.yawspeed) for m in of_type(msgs, "ATTITUDE")}
-    assert not {"ATTITUDE_QUATERNION", "SERVO_OUTPUT_RAW", "ACTUATOR_OUTPUT_STATUS"} & set(kinds)
+            quats |= {(m.q1, m.q2, m.q3, m.q4, m.rollspeed, m.yawspeed)
+                      for m in of_type(msgs, "ATTITUDE_QUATERNION")}
+            active |= {m.active for m in of_type(msgs, "ACTUATOR_OUTPUT_STATUS")}
+    assert "SERVO_OUTPUT_RAW" not in kinds
     assert kinds.count("ATTITUDE") == 200 and rates == {(0.0, 0.0, 0.0)}
+    assert kinds.count("ATTITUDE_QUATERNION") == 100 and quats == {(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)}
+    assert kinds.count("ACTUATOR_OUTPUT_STATUS") == 20 and active == {0}
 
 
 def test_an_unusable_attitude_estimate_sends_no_attitude(rig):
@@ -1030,6 +1040,31 @@ def test_set_message_interval_on_attitude_quaternion(rig):
     assert count(2.0) == 50
 
 
+def test_scaled_and_raw_imu_are_off_until_asked_for(rig):
+    """SCALED_IMU (26) and RAW_IMU (27) are off by default, as PX4 on its MAVSDK link; SET_MESSAGE_INTERVAL at
+    100 000 µs (MAVSDK's set_rate_scaled_imu / set_rate_raw_imu 10 Hz) makes them 10 Hz over 1 s, with the
+    primary IMU's frame in body FRD and MAVLink's units: specific force (0.1, −0.2, 9.8) m/s² FLU is (10, 20,
+    −999) mG, the gyro (0.01, 0.02, −0.03) rad/s FLU (10, −20, 30) mrad/s."""
+    client, port, endpoint = rig
+    port.snap = _flying(port.snap)
+    endpoint.update(0.0)
+    assert not {"SCALED_IMU", "RAW_IMU"} & {m.get_type() for m in client.drain()}
+    for msg_id in (26, 27):
+        assert acks(exchange(client, endpoint, command(client, 511, msg_id, 100_000), t_s=0.01))[0].result == 0
+    for k in range(49):
+        endpoint.update(0.015 + k * 0.01)
+    client.drain()
+    msgs = []
+    for k in range(100):
+        endpoint.update(0.505 + k * 0.01)    # 1 s, well after the change
+        if k % 20 == 19:
+            msgs += client.drain()
+    scaled, raw = of_type(msgs, "SCALED_IMU"), of_type(msgs, "RAW_IMU")
+    assert len(scaled) == 10 and len(raw) == 10
+    assert (scaled[0].xacc, scaled[0].yacc, scaled[0].zacc) == (10, 20, -999)
+    assert (raw[0].xgyro, raw[0].ygyro, raw[0].zgyro) == (10, -20, 30)
+
+
 def test_the_point_mass_faces_its_velocity_and_tilts_relative_to_it(rig):
     """Flying east at 3 m/s and accelerating east (thrust tilted 10° east): yaw +90°, pitch −10° (nose down
     into the acceleration), roll 0, GLOBAL_POSITION_INT heading 9000 cdeg. Slowed below 0.5 m/s the heading
@@ -1061,10 +1096,13 @@ def test_the_6dof_heading_comes_from_its_attitude(rig):
 
 
 def test_request_message_of_a_6dof_message_is_denied_for_the_point_mass(rig):
-    """REQUEST_MESSAGE 31 (ATTITUDE_QUATERNION) or 36 (SERVO_OUTPUT_RAW) of a point mass is DENIED and sends
-    nothing; of the 6-DOF vehicle it is ACCEPTED and the message follows."""
+    """REQUEST_MESSAGE 36 (SERVO_OUTPUT_RAW) or 83 (ATTITUDE_TARGET) of a point mass is DENIED and sends
+    nothing; 31 (ATTITUDE_QUATERNION, its implied attitude) is ACCEPTED, and so are all of them of the 6-DOF
+    vehicle, the message following."""
     client, port, endpoint = rig
-    for msg_id in (31, 36, 375):
+    msgs = exchange(client, endpoint, command(client, 512, 31))
+    assert acks(msgs)[0].result == mavlink2.MAV_RESULT_ACCEPTED and len(of_type(msgs, "ATTITUDE_QUATERNION")) == 1
+    for msg_id in (36, 83):
         msgs = exchange(client, endpoint, command(client, 512, msg_id))
         assert acks(msgs)[0].result == mavlink2.MAV_RESULT_DENIED and len(msgs) == 1
     port.snap = _quad(port.snap)

@@ -14,10 +14,15 @@ Interface: :class:`Streams` ``(link)``:
 - ``send_autopilot_version()``;
 - ``handlers()``: TIMESYNC requests answered (tc1 the simulated time in ns, ts1 echoed).
 
-Attitude and body rates go out in NED/FRD (:mod:`fsw.mavlink.frames`): ATTITUDE from the 6-DOF
-vehicle's quaternion, or for the point mass (no attitude) from its thrust and velocity heading;
-ATTITUDE_QUATERNION, SERVO_OUTPUT_RAW and ACTUATOR_OUTPUT_STATUS only for a vehicle that has an
-attitude / motors (the snapshot's ``attitude_q`` / ``motor_outputs``). Velocities NED.
+Attitude and body rates go out in NED/FRD (:mod:`fsw.mavlink.frames`): ATTITUDE and ATTITUDE_QUATERNION
+from the 6-DOF vehicle's quaternion, or for the point mass (no attitude) the one its thrust and velocity
+heading imply (rates zero); SERVO_OUTPUT_RAW and ATTITUDE_TARGET only for a vehicle that has motors and an
+attitude loop (the snapshot's ``motor_outputs`` / ``attitude_target_q``); ACTUATOR_OUTPUT_STATUS for every
+vehicle, the point mass's with no active output (its command is a thrust vector, not actuators).
+SCALED_IMU and RAW_IMU (PX4 has both streams, off by default on its MAVSDK link; MAVSDK's
+``set_rate_scaled_imu`` / ``set_rate_raw_imu`` turn them on) carry the primary IMU's latest frame in
+SCALED_IMU's units (mG, mrad/s, mgauss: there is no ADC model, so RAW_IMU's "raw" values are those).
+Velocities NED.
 MISSION_CURRENT comes from the mission protocol (:mod:`fsw.mavlink.mission`).
 """
 from __future__ import annotations
@@ -82,9 +87,13 @@ STREAM_RATES_HZ: Mapping[int, float] = MappingProxyType({
     M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 50.0,
     M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 10.0,
     M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 10.0,
+    # Off by default (0), as PX4 on the MAVSDK link; SET_MESSAGE_INTERVAL turns them on.
+    M.MAVLINK_MSG_ID_SCALED_IMU: 0.0,
+    M.MAVLINK_MSG_ID_RAW_IMU: 0.0,
 })
-SIX_DOF_ONLY = frozenset({M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,
-                          M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS, M.MAVLINK_MSG_ID_ATTITUDE_TARGET})
+SIX_DOF_ONLY = frozenset({M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, M.MAVLINK_MSG_ID_ATTITUDE_TARGET})
+# SCALED_IMU / RAW_IMU units: MAVLink's milli-g, mrad/s, milligauss, centi-degrees Celsius
+MILLI_G_PER_MPS2 = 1000.0 / GRAVITY_MPS2
 # PX4's PWM convention for SERVO_OUTPUT_RAW: motor command u in [0, 1] -> 1000 + 1000·u µs.
 PWM_MIN_US, PWM_SPAN_US = 1000, 1000
 HOVER_THROTTLE = 0.5     # PX4's MPC_THR_HOVER default: what VFR_HUD shows for the point mass in a hover
@@ -125,7 +134,8 @@ class Streams:
     def __init__(self, link: Link, mission: MissionProtocol) -> None:
         self.link = link
         self.mission = mission
-        self._streams = {msg_id: _Stream(1.0 / hz, 1.0 / hz) for msg_id, hz in STREAM_RATES_HZ.items()}
+        self._streams = {msg_id: _Stream(1.0 / hz if hz > 0 else 0.0, 1.0 / hz if hz > 0 else 0.0)
+                         for msg_id, hz in STREAM_RATES_HZ.items()}
         self.last_heartbeat_wall_s = -math.inf
         self._point_mass_heading_rad = 0.0   # NED, from north clockwise: the last velocity heading
         self._senders: dict[int, Callable[[VehicleSnapshot], None]] = {
@@ -147,6 +157,7 @@ class Streams:
             M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: self._send_estimator_status,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._send_system_time,
             M.MAVLINK_MSG_ID_ATTITUDE_TARGET: self._send_attitude_target,
+            M.MAVLINK_MSG_ID_SCALED_IMU: self._send_scaled_imu, M.MAVLINK_MSG_ID_RAW_IMU: self._send_raw_imu,
         }
 
     def handlers(self) -> dict[str, Callable[[Any], None]]:
@@ -175,7 +186,7 @@ class Streams:
         if interval_us < 0:
             stream.interval_s = 0.0                       # -1: stop the stream
         elif interval_us == 0:
-            stream.interval_s = stream.default_interval_s
+            stream.interval_s = stream.default_interval_s     # 0: its default (off for SCALED_IMU, RAW_IMU)
         else:
             stream.interval_s = interval_us * 1e-6
         stream.next_due_s = self.link.now_s
@@ -269,8 +280,6 @@ class Streams:
 
     def _has(self, msg_id: int, snap: VehicleSnapshot) -> bool:
         """Whether the vehicle has what a 6-DOF-only message reports."""
-        if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
-            return self._attitude_ned_frd(snap) is not None
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_TARGET:
             return snap.attitude_target_q is not None
         return bool(snap.motor_outputs)
@@ -287,10 +296,9 @@ class Streams:
         return quat.from_euler_enu(roll_rad, pitch_rad, yaw_rad), (0.0, 0.0, 0.0)
 
     def _send_attitude_quaternion(self, snap: VehicleSnapshot) -> None:
-        attitude = self._attitude_ned_frd(snap)
-        if attitude is None:
-            return
-        (w, x, y, z), (p, q, r) = attitude
+        if snap.attitude_q is not None and self._attitude_ned_frd(snap) is None:
+            return      # an unusable estimate is not put on the wire
+        (w, x, y, z), (p, q, r) = self._orientation_ned_frd(snap)
         # repr_offset_q: the identity, as PX4 sends for every vehicle but a tailsitter.
         self.link.mav.attitude_quaternion_send(time_boot_ms(snap), w, x, y, z, p, q, r, [1.0, 0.0, 0.0, 0.0])
 
@@ -303,8 +311,6 @@ class Streams:
         self.link.mav.servo_output_raw_send(int(snap.t_s * 1e6) & 0xFFFFFFFF, 0, *pwm)
 
     def _send_actuator_output_status(self, snap: VehicleSnapshot) -> None:
-        if not snap.motor_outputs:
-            return
         outputs = [float(u) if math.isfinite(u) else 0.0 for u in snap.motor_outputs[:32]]
         self.link.mav.actuator_output_status_send(int(snap.t_s * 1e6), len(outputs),
                                                   outputs + [0.0] * (32 - len(outputs)))
@@ -350,6 +356,33 @@ class Streams:
             fields |= BARO_FIELDS
         self.link.mav.highres_imu_send(int(snap.t_s * 1e6), *acc, *gyro, *mag, pressure_hpa, 0.0, pressure_alt,
                                        temperature, fields)
+
+    def _imu_milli(self, snap: VehicleSnapshot) -> tuple[list[int], list[int], list[int]] | None:
+        """The primary IMU's latest frame (and the magnetometer's) in SCALED_IMU's units, body FRD: mG, mrad/s,
+        mgauss (0 without a magnetometer)."""
+        if snap.imu_accel_mps2 is None or snap.imu_gyro_rps is None:
+            return None
+        acc = [clamp_int(a * MILLI_G_PER_MPS2, -32768, 32767) for a in frames.rates_frd(snap.imu_accel_mps2)]
+        gyro = [clamp_int(g * 1000.0, -32768, 32767) for g in frames.rates_frd(snap.imu_gyro_rps)]
+        mag = ([clamp_int(b * 1000.0, -32768, 32767) for b in frames.rates_frd(snap.mag_gauss)]
+               if snap.mag_gauss is not None else [0, 0, 0])
+        return acc, gyro, mag
+
+    def _imu_temperature_cdeg(self, snap: VehicleSnapshot) -> int:
+        alt_amsl = self.link.origin.alt_m + (snap.baro_alt_m or 0.0)
+        return clamp_int(100.0 * isa_temperature_c(alt_amsl), -32768, 32767)
+
+    def _send_scaled_imu(self, snap: VehicleSnapshot) -> None:
+        milli = self._imu_milli(snap)
+        if milli is not None:
+            self.link.mav.scaled_imu_send(time_boot_ms(snap), *milli[0], *milli[1], *milli[2],
+                                          self._imu_temperature_cdeg(snap))
+
+    def _send_raw_imu(self, snap: VehicleSnapshot) -> None:
+        milli = self._imu_milli(snap)
+        if milli is not None:
+            self.link.mav.raw_imu_send(int(snap.t_s * 1e6), *milli[0], *milli[1], *milli[2], 0,
+                                       self._imu_temperature_cdeg(snap))
 
     def _send_vfr_hud(self, snap: VehicleSnapshot) -> None:
         """Ground speed (a multicopter without an airspeed sensor: PX4 reports it for airspeed too), heading,
