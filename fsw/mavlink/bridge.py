@@ -236,7 +236,7 @@ NAV_RCL_ACT's action; a refused switch to Offboard, Position or Altitude: "Switc
 available"):
     "Failsafe activated" (CRITICAL) on entering EMERGENCY or SAFE_MODE, fsil's detail after it; "Landing
     detected" at a touchdown; "Disarmed by landing" when the vehicle disarms on the ground (``before``: the
-    last tick's telemetry). A takeoff by MAVLink ends in a hold at the takeoff altitude, which is what the
+    last tick's telemetry), "Disarmed by external command" when a disarm command did it. A takeoff by MAVLink ends in a hold at the takeoff altitude, which is what the
     text then says, not the transit to a mission that the phase would otherwise begin."""
     texts: list[tuple[int, str]] = []
     tm = outputs.telemetry
@@ -257,7 +257,10 @@ available"):
         elif ev.kind == "recovery" and ev.data.get("action") not in (None, "none"):
             texts.append((SEV_WARNING, f"Failsafe {ev.data['action']} after {ev.data.get('fault_id')}"))
     if before is not None and before.armed and not tm.armed and tm.landed:
-        texts.append((SEV_INFO, "Disarmed by landing"))
+        # PX4's words name why (commander's arm_disarm_reason_str): a disarm command, else the land detector
+        commanded = any(ev.kind == "transition" and ev.data.get("event") == "DISARM" and ev.data.get("accepted")
+                        for ev in outputs.events)
+        texts.append((SEV_INFO, "Disarmed by external command" if commanded else "Disarmed by landing"))
     return texts
 
 
