@@ -78,10 +78,27 @@ class MavProxy:
                 raise AssertionError(f"MAVProxy refused a command: {line}" + "\n".join(self.lines))
         raise AssertionError(f"MAVProxy printed no {pattern!r}:\n" + "\n".join(self.lines))
 
+    def await_mode(self, mode: str) -> None:
+        """Wait until MAVProxy's prompt names ``mode``. Its "Mode X" announcements come at most one per 2 wall
+        seconds; the prompt follows every HEARTBEAT and is printed when MAVProxy next reads a command, so a
+        harmless one (``long`` alone prints its usage) is sent until a line starts with "<mode>> "."""
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline:
+            self.send("long")
+            end = time.monotonic() + 0.2
+            while time.monotonic() < end:
+                try:
+                    line = self._new.get(timeout=0.05)
+                except queue.Empty:
+                    continue
+                if re.search(rf"(^|> ){mode}> ", line):
+                    return
+        raise AssertionError(f"MAVProxy's prompt never named {mode}:\n" + "\n".join(self.lines))
+
     def stop(self) -> str:
         try:
-            self.send("exit")
-            self.proc.wait(timeout=10)
+            self.proc.stdin.close()           # end of input: MAVProxy's input loop ends the program
+            self.proc.wait(timeout=5)
         except (BrokenPipeError, subprocess.TimeoutExpired):
             self.proc.kill()
             self.proc.wait()
@@ -121,9 +138,13 @@ def test_mavproxy_names_every_mode_fetches_params_and_mission_arms_and_disarms(t
     then DISARMED; armed again, ``takeoff`` and ``mode`` switches take the vehicle through TAKEOFF, LOITER,
     POSCTL, ALTCTL, OFFBOARD (the test's side stream supplies sticks and set-points), MISSION, RTL and LAND, each
     named by MAVProxy; no line ever says UNKNOWN or shows a bare mode number. The server then stops cleanly."""
-    served = Served(tmp_path, speed=SPEED, gcs_port=GCS_PORT, bind_port=BIND_PORT)
+    mp = MavProxy()              # started first: it imports while the server starts, then waits for a heartbeat
+    try:
+        served = Served(tmp_path, speed=SPEED, gcs_port=GCS_PORT, bind_port=BIND_PORT)
+    except BaseException:
+        mp.stop()
+        raise
     side = SideStream()          # streaming from the start: PX4 refuses POSCTL or OFFBOARD before it streams
-    mp = MavProxy()
     try:
         mp.await_line(r"Mode LOITER")
         mp.send("param fetch")
@@ -138,11 +159,12 @@ def test_mavproxy_names_every_mode_fetches_params_and_mission_arms_and_disarms(t
         mp.send("arm throttle")
         mp.await_line(r"^ARMED")
         mp.send("takeoff 5")
-        mp.await_line(r"Mode TAKEOFF")
-        mp.await_line(r"Mode LOITER")            # PX4's takeoff ends in a hold
+        mp.await_mode("TAKEOFF")
+        mp.await_mode("LOITER")                  # PX4's takeoff ends in a hold
         for mode, (main, sub) in SET_MODES.items():
             mp.send(f"long DO_SET_MODE {BASE_MODE_CUSTOM} {main} {sub}")
-            mp.await_line(rf"Mode {mode}\b")
+            mp.await_line(r"DO_SET_MODE: ACCEPTED")
+            mp.await_mode(mode)
     finally:
         side.close()
         output = mp.stop()
@@ -152,6 +174,6 @@ def test_mavproxy_names_every_mode_fetches_params_and_mission_arms_and_disarms(t
         assert abs(float(match.group(1)) - 47.397742) < 0.001 and abs(float(match.group(2)) - 8.545594) < 0.001
     assert {"COMPONENT_ARM_DISARM: ACCEPTED"} == {m for line in output.splitlines()
                                                    for m in re.findall(r"COMPONENT_ARM_DISARM: \w+", line)}
-    named = set(re.findall(r"Mode (\w+)", output))
+    named = set(re.findall(r"Mode (\w+)", output)) | set(re.findall(r"(\w+)> ", output))
     assert PX4_MODES <= named and "UNKNOWN" not in output and not re.search(r"Mode\(\d+\)", output), output
     assert status == 0, served_output
