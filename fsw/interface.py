@@ -288,7 +288,9 @@ class Command:
     from now until its next change. ``end_action`` is what ``set_mission``'s mission does when its last
     waypoint is reached: ``"rtl"`` return home (the scenarios' missions, and a MAVLink mission ending
     in NAV_RTL), ``"land"`` land there (one ending in NAV_LAND), ``"hold"`` hold there (any other
-    MAVLink mission: PX4 loiters).
+    MAVLink mission: PX4 loiters). ``offboard`` and ``posctl`` / ``altctl`` switch to PX4's OFFBOARD and
+    POSCTL / ALTCTL; ``offboard_setpoint`` (with ``setpoint``) and ``manual_control`` (with ``sticks``) are one
+    message of their streams, never acked.
     """
 
     name: str

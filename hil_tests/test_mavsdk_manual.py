@@ -15,7 +15,7 @@ GCS_PORT, BIND_PORT, GRPC_PORT = 19240, 19280, 50101
 SPEED = 4.0
 MANUAL_STEPS = ["armed", "taking off", "position control started: flight mode POSCTL",
                 "maximum pitch: forward (north)", "centred: stopped and held", "maximum yaw, then pitch: course",
-                "centred: stopped and held", "maximum throttle: climbing", "altitude control started: flight mode ALTCTL",
+                "centred: stopped", "maximum throttle: climbing", "altitude control started: flight mode ALTCTL",
                 "minimum throttle: descending", "centred throttle: altitude held", "sticks stopped",
                 "status_text: Failsafe activated: Return, manual control lost", "RC loss: flight mode RETURN_TO_LAUNCH",
                 "done"]

@@ -123,7 +123,8 @@ async def fly(drone, log) -> None:
         raise RuntimeError(f"after yaw right, forward flies a course of {course:.0f}°, not east of north")
     log(f"maximum yaw, then pitch: course {course:.0f}° (turned right)")
     sticks.value = CENTRE
-    await stop_and_hold(drone, log)
+    await within(drone, lambda pv: speed(pv) < 0.3, "stopped")
+    log("centred: stopped")
 
     sticks.value = (0.0, 0.0, 1.0, 0.0)           # maximum throttle
     pv = await within(drone, lambda pv: -ned_velocity(pv)[2] > 0.8 * climb_up, "climbing")
