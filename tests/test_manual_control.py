@@ -235,6 +235,26 @@ def test_posctl_needs_the_sticks_then_flies_them(flown):
     assert np.linalg.norm(_pos(flight) - held) < 0.5 and flight.state() == "CRUISE"
 
 
+def test_offboard_loss_with_sticks_streaming_hands_over_to_position_control(flown):
+    """COM_OBL_RC_ACT's default 0 (Position), PX4's: in offboard (which ends POSCTL) with the sticks still
+    streaming, the set-points stop; past COM_OF_LOSS_T the vehicle says "Failsafe activated: Position" and flies
+    the sticks in POSCTL (HEARTBEAT main mode 3), not a hold."""
+    flight, gcs, sticks = flown
+    hold_here = 0b0000_1101_1111_1000      # position only (LOCAL_NED), 6 m up over home
+    offboard = lambda: MAV.set_position_target_local_ned_encode(0, 1, 1, 1, hold_here, 0.0, 0.0, -6.0, 0, 0, 0,
+                                                                 0, 0, 0, 0, 0)
+    for _ in range(4):
+        gcs.send(offboard())
+        flight.await_time(flight.t_s + 0.05)
+    assert gcs.set_mode(6, 0).result == ACCEPTED
+    assert flight.runner.telemetry[0].offboard and flight.runner.telemetry[0].manual_mode == ""
+    loss = flight.await_event("offboard_loss", within_s=2.0)
+    assert loss.data["action"] == "Position"
+    gcs.await_message("STATUSTEXT", within_s=0.5, where=lambda m: m.text.startswith("Failsafe activated: Position"))
+    gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (3, 0), fresh=True)
+    assert flight.runner.telemetry[0].manual_mode == POSCTL and flight.state() == "CRUISE"
+
+
 def test_altctl_climbs_on_the_throttle_and_rc_loss_returns(flown):
     """DO_SET_MODE 2 switches to ALTCTL (main mode 2, base_mode 81 + armed); full throttle climbs at
     MPC_Z_VEL_MAX_UP (±0.3 m/s). The sticks stop: after more than COM_RC_LOSS_T and within COM_RC_LOSS_T + one
