@@ -15,8 +15,8 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
 - Offboard (:class:`~fsw.mode.offboard.OffboardLatch`, when given and active in TAKEOFF, CRUISE or
   WAYPOINT_TRACK): the latest offboard set-point is the velocity set-point
   (:func:`fsw.guidance.offboard.offboard_velocity`) in place of the phase's; in TAKEOFF, once the vehicle
-  is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the machine on
-  to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
+  is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the
+  machine on to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
 - Manual control (:class:`~fsw.mode.manual.ManualLatch`, when given and engaged in those phases): the sticks'
   velocity set-point (:func:`fsw.guidance.manual.manual_velocity`, PX4's POSCTL / ALTCTL), with the same
   airborne rule in TAKEOFF.
@@ -107,7 +107,8 @@ class Guidance:
         v_des, v_cons, neighbors = zero, zero, self.out.neighbors
         ob, mc = self.offboard, self.manual
         on_sticks = mc is not None and mc.active and self.phase.state in MANUAL_PHASES
-        if on_sticks or (ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES):
+        offboard = ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES
+        if on_sticks or offboard:
             self.anchor.clear()
             v_des = (manual_velocity(mc, pos, sol.vel_mps, self.params) if on_sticks
                      else offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params))

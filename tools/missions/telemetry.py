@@ -85,9 +85,11 @@ def _streams() -> list[Stream]:
         Stream("attitude_quaternion", _quaternion, lambda q: q.timestamp_us),
         Stream("attitude_euler", lambda e: (_finite(e.roll_deg, e.pitch_deg, e.yaw_deg)
                                             and abs(e.roll_deg) < 90 and abs(e.pitch_deg) < 90,
-                                            f"roll {e.roll_deg:.1f}° pitch {e.pitch_deg:.1f}° yaw {e.yaw_deg:.1f}°")),
+                                            f"roll {e.roll_deg:.1f}° pitch {e.pitch_deg:.1f}° "
+                                            f"yaw {e.yaw_deg:.1f}°")),
         Stream("attitude_angular_velocity_body",
-               lambda w: (_finite(w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s), f"{_norm(w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s):.3f} rad/s")),
+               lambda w: (_finite(w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s),
+                          f"{_norm(w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s):.3f} rad/s")),
         Stream("velocity_ned", lambda v: (_norm(v.north_m_s, v.east_m_s, v.down_m_s) < 50,
                                           f"{_norm(v.north_m_s, v.east_m_s, v.down_m_s):.2f} m/s")),
         Stream("position_velocity_ned", lambda pv: (_finite(pv.position.north_m, pv.position.down_m)
@@ -99,7 +101,8 @@ def _streams() -> list[Stream]:
                                                                                   "RTK_FIXED"),
                                       f"{i.fix_type.name}, {i.num_satellites} satellites")),
         Stream("raw_gps", lambda r: (r.horizontal_uncertainty_m > 0 and _finite(r.horizontal_uncertainty_m),
-                                     f"h_acc {r.horizontal_uncertainty_m:.2f} m, v_acc {r.vertical_uncertainty_m:.2f} m"),
+                                     f"h_acc {r.horizontal_uncertainty_m:.2f} m, "
+                                     f"v_acc {r.vertical_uncertainty_m:.2f} m"),
                lambda r: r.timestamp_us),
         Stream("battery", lambda b: (b.voltage_v > 0 and 0 <= b.remaining_percent <= 100,
                                      f"{b.voltage_v:.2f} V, {b.remaining_percent:.0f} %")),
