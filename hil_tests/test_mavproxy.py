@@ -106,8 +106,10 @@ class MavProxy:
 
 
 class SideStream:
-    """The sticks (MANUAL_CONTROL, centred) and an offboard hold set-point (LOCAL_NED, 6 m up), sent to the
-    vehicle every 20 ms of wall time (every 80 ms of its time at x4) from a socket of the test's own."""
+    """The sticks (MANUAL_CONTROL: half pitch forward, which flies north at about 3 m/s in POSCTL and ALTCTL) and
+    an offboard position set-point (LOCAL_NED, 10 m north, 6 m up), sent to the vehicle every 20 ms of wall time
+    (every 80 ms of its time at x4) from a socket of the test's own. Both take the vehicle away from home, so that
+    the return is seen (an RTL within NAV_ACC_RAD of home lands at once)."""
 
     def __init__(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -120,8 +122,8 @@ class SideStream:
     def _run(self) -> None:
         position_only = 0b0000_1101_1111_1000     # position x, y, z; velocity, acceleration, yaw rate ignored
         while not self._stop.wait(0.02):
-            for msg in (self.mav.manual_control_encode(1, 0, 0, 500, 0, 0),
-                        self.mav.set_position_target_local_ned_encode(0, 1, 1, 1, position_only, 0.0, 0.0, -6.0,
+            for msg in (self.mav.manual_control_encode(1, 500, 0, 500, 0, 0),
+                        self.mav.set_position_target_local_ned_encode(0, 1, 1, 1, position_only, 10.0, 0.0, -6.0,
                                                                       0, 0, 0, 0, 0, 0, 0, 0)):
                 self.sock.sendto(msg.pack(self.mav), ("127.0.0.1", BIND_PORT))
 
