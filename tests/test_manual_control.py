@@ -194,6 +194,53 @@ def _vel(flight: Flight) -> np.ndarray:
     return np.asarray(flight.runner.telemetry[0].nav_vel_mps, float)
 
 
+@pytest.mark.campaign
+def test_the_6dof_quad_turns_and_flies_on_the_sticks():
+    """The 6-DOF quad (mission_6dof) in POSCTL: full yaw stick right for 1 s turns its estimated heading clockwise
+    by 120-150° (MPC_MAN_Y_MAX 150°/s, the expo's and the attitude loop's lag below it); full pitch then flies
+    along the new heading (within 10°) at 0.8 MPC_VEL_MANUAL or more; centred sticks hold within 0.5 m; in ALTCTL
+    full roll flies right of the heading. (Before the module's flight: it binds the same ports.)"""
+    from fsw import quaternion as quat
+    flight = Flight("scenarios/mission_6dof.toml", operator=False,
+                    mavlink=MavlinkOptions(ORIGIN, gcs_port_base=GCS_PORT, bind_port_base=VEHICLE_PORT))
+    gcs = Gcs(flight, GCS_PORT, VEHICLE_PORT)
+    sticks = _Sticks(flight, gcs)
+    try:
+        heading = lambda: quat.to_euler_enu(flight.runner.telemetry[0].attitude_q)[2]
+        gcs.await_message("HOME_POSITION", within_s=5)
+        assert gcs.command(400, 1).result == ACCEPTED and gcs.command(22, *[math.nan] * 7).result == ACCEPTED
+        flight.await_until("at the takeoff altitude", lambda: True if flight.state() == "CRUISE" else None, 15.0)
+        sticks.on = True
+        flight.await_time(flight.t_s + 0.2)
+        assert gcs.set_mode(3, 0).result == ACCEPTED
+        start = heading()
+        sticks.xyzr = (0, 0, 500, 1000)
+        flight.await_time(flight.t_s + 1.0)
+        turned = math.degrees(math.remainder(start - heading(), 2 * math.pi))
+        assert 120.0 < turned < 150.0
+        sticks.xyzr = (1000, 0, 500, 0)
+        flight.await_time(flight.t_s + 3.0)
+        v = _vel(flight)
+        assert np.hypot(v[0], v[1]) > 0.8 * ParamStore()["MPC_VEL_MANUAL"]
+        assert abs(math.degrees(math.remainder(math.atan2(v[1], v[0]) - heading(), 2 * math.pi))) < 10.0
+        sticks.xyzr = (0, 0, 500, 0)
+        flight.await_until("stopped", lambda: True if np.linalg.norm(_vel(flight)) < 0.2 else None, 8.0)
+        flight.await_time(flight.t_s + 1.0)
+        held = _pos(flight)
+        flight.await_time(flight.t_s + 3.0)
+        assert np.linalg.norm(_pos(flight) - held) < 0.5
+        assert gcs.set_mode(2, 0).result == ACCEPTED
+        sticks.xyzr = (0, 1000, 500, 0)
+        flight.await_time(flight.t_s + 3.0)
+        v = _vel(flight)
+        right = heading() - math.pi / 2
+        assert abs(math.degrees(math.remainder(math.atan2(v[1], v[0]) - right, 2 * math.pi))) < 10.0
+        assert flight.runner.telemetry[0].manual_mode == ALTCTL and flight.state() == "CRUISE"
+    finally:
+        gcs.close()
+        flight.close()
+
+
 @pytest.fixture(scope="module")
 def flown():
     """One flight for the in-loop tests, in order: armed and taken off by MAVLink to MIS_TAKEOFF_ALT."""
