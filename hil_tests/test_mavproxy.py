@@ -38,8 +38,11 @@ PX4_MODES = {"LOITER", "TAKEOFF", "POSCTL", "ALTCTL", "OFFBOARD", "MISSION", "RT
 SET_MODES = {"POSCTL": (3, 0), "ALTCTL": (2, 0), "OFFBOARD": (6, 0), "MISSION": (4, 4), "RTL": (4, 5), "LAND": (4, 6)}
 BASE_MODE_CUSTOM = 1 | 128     # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and the armed bit, as MAVSDK sends
 
-pytestmark = pytest.mark.skipif(not MAVPROXY.exists() and shutil.which("mavproxy.py") is None,
-                                reason="MAVProxy is not installed (pip install -e '.[test]')")
+# The campaign tier (make campaign), for make test's budget: about 9 s of wall time, most of it MAVProxy's own
+# start and the served vehicle's takeoff.
+pytestmark = [pytest.mark.campaign,
+              pytest.mark.skipif(not MAVPROXY.exists() and shutil.which("mavproxy.py") is None,
+                                 reason="MAVProxy is not installed (pip install -e '.[test]')")]
 
 
 class MavProxy:
