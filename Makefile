@@ -18,13 +18,16 @@ run: $(STAMP)
 corridor: $(STAMP)
 	$(VENV)/bin/fsil run scenarios/corridor2d.toml --json runs/corridor2d/summary.json --plot runs/corridor2d/trajectories.png
 
-# Two workers, one test file each at a time (a file's tests share its fixed ports); then the
-# wall-clock tests, after the rest, so that no CPU-bound test's load stalls their real-time loops. They
-# are mostly waiting (two real-time flights of a minute each, under half a core each), so two run at once:
-# one test per work unit, handed out in collection order (hil_tests first), so the two flights start
+# Three phases. (1) The CPU-bound tests: two workers, one test file each at a time (a file's tests share its
+# fixed ports and its module-scoped flights). (2) The served tests (-m served: MAVSDK scripts and ground stations
+# against `fsil serve`, paced at a few times real time, so mostly waiting on the wall clock): four files at a time,
+# each on ports of its own. (3) The wall-clock tests, alone, so that no other test's load stalls their real-time
+# loops; they are mostly waiting too (two real-time flights of a minute each, under half a core each), so two run
+# at once: one test per work unit, handed out in collection order (hil_tests first), so the two flights start
 # together, one on each worker.
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign"
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign and not served"
+	$(PY) -m pytest -q -n 4 --dist loadfile -m "served and not campaign and not realtime"
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m realtime hil_tests tests
 
 clean:
@@ -35,15 +38,15 @@ bench: $(STAMP)
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every fault kind on one
 # vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the winds of more seeds,
-# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds, MAVProxy against fsil serve and
-# the 6-DOF quad on the sticks; then fsil campaign's
+# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds, the geofence's heavier flights
+# and the 6-DOF quad on the sticks; then fsil campaign's
 # nominal campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise nothing) and the
 # catalogue campaign (every supported unit x type on mission_single and mission_6dof, three seeds, each expecting
 # what the catalogue derives from the recovery policy)
 campaign: $(STAMP)
 	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
 	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py \
-		hil_tests/test_mavproxy.py tests/test_manual_control.py
+		tests/test_geofence.py hil_tests/test_mavsdk_fence.py tests/test_manual_control.py
 	$(VENV)/bin/fsil campaign campaigns/nominal.toml --report runs/campaigns/nominal/report --junit runs/campaigns/nominal/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/catalog.toml --report runs/campaigns/catalog/report --junit runs/campaigns/catalog/junit.xml
 

@@ -234,7 +234,8 @@ class SensorFrames:
 # -- Per-tick traffic ------------------------------------------------------------------------
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
-                 "set_current", "set_speed", "offboard", "offboard_setpoint", "posctl", "altctl", "manual_control")
+                 "set_current", "set_speed", "offboard", "offboard_setpoint", "orbit", "follow", "follow_target",
+                 "set_geofence", "set_rally", "posctl", "altctl", "manual_control")
 
 
 @dataclass(frozen=True, slots=True)
@@ -248,6 +249,20 @@ class ManualSticks:
     roll: float = 0.0
     throttle: float = 0.0
     yaw: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class FenceZone:
+    """One geofence zone as a ground station uploaded it (MAVLink mission_type FENCE), in ENU metres about
+    home: a polygon (``vertices_m``, (east, north) in order, not closed) or a circle (``center_m``,
+    ``radius_m``); ``inclusion`` True: the vehicle must stay inside (one of the inclusion zones), False:
+    outside. Altitudes are not part of a zone (PX4's fence is horizontal; GF_MAX_VER_DIST is the ceiling)."""
+
+    shape: str                                          # "polygon" or "circle"
+    inclusion: bool
+    vertices_m: tuple[tuple[float, float], ...] = ()
+    center_m: tuple[float, float] = (0.0, 0.0)
+    radius_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -276,6 +291,40 @@ class OffboardSetpoint:
 
 
 @dataclass(frozen=True, slots=True)
+class OrbitRequest:
+    """MAV_CMD_DO_ORBIT as the MAVLink edge decoded it, in fsw's frames; None: not given (PX4's NaN: the current
+    orbit's value, else the default, :mod:`fsw.mode.orbit`). ``radius_m``: signed, positive clockwise seen from
+    above (m); ``velocity_mps``: tangential speed (m/s); ``yaw_behaviour``: ORBIT_YAW_BEHAVIOUR 0-4;
+    ``centre_xy_m``: (east, north) about home (m; None: the current position); ``centre_up_m``: the centre's
+    height above home (m; None: the current altitude)."""
+
+    radius_m: float | None = None
+    velocity_mps: float | None = None
+    yaw_behaviour: int | None = None
+    centre_xy_m: tuple[float, float] | None = None
+    centre_up_m: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class FollowTargetFix:
+    """One FOLLOW_TARGET message as the edge decoded it: the target's position (ENU m about home) and, when sent,
+    its velocity (ENU m/s)."""
+
+    pos_m: Vec3
+    vel_mps: Vec3 | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class OrbitStatus:
+    """The orbit flown, as ORBIT_EXECUTION_STATUS reports it: ``radius_m`` signed (positive clockwise seen from
+    above, m), ``centre_m`` (ENU m about home), ``yaw_behaviour`` (ORBIT_YAW_BEHAVIOUR)."""
+
+    radius_m: float
+    centre_m: Vec3
+    yaw_behaviour: int
+
+
+@dataclass(frozen=True, slots=True)
 class Command:
     """An operator command (a GCS or a scenario's operator script): one of COMMAND_NAMES.
 
@@ -291,6 +340,8 @@ class Command:
     MAVLink mission: PX4 loiters). ``offboard`` and ``posctl`` / ``altctl`` switch to PX4's OFFBOARD and
     POSCTL / ALTCTL; ``offboard_setpoint`` (with ``setpoint``) and ``manual_control`` (with ``sticks``) are one
     message of their streams, never acked.
+    ``set_geofence`` replaces the geofence with ``fence`` (:class:`FenceZone`; empty clears it);
+    ``set_rally`` replaces the rally points with ``waypoints_m`` (ENU m; empty clears them).
     """
 
     name: str
@@ -302,6 +353,9 @@ class Command:
     end_action: str = "rtl"
     setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
     sticks: ManualSticks | None = None          # ``manual_control``: one message of the stick stream
+    orbit: OrbitRequest | None = None           # ``orbit``: DO_ORBIT's parameters (None: PX4's defaults)
+    target: FollowTargetFix | None = None       # ``follow_target``: one fix of the followed target (a stream)
+    fence: tuple[FenceZone, ...] = ()           # ``set_geofence``: the zones (empty clears the fence)
 
 
 @dataclass(frozen=True, slots=True)
@@ -421,6 +475,9 @@ class Telemetry:
     thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
     offboard: bool = False                    # flying the offboard set-points (PX4's OFFBOARD, main mode 6)
     manual_mode: str = ""                     # flying the sticks: "posctl" (PX4's POSCTL, 3) or "altctl" (ALTCTL, 2)
+    orbit: OrbitStatus | None = None          # orbiting (PX4's POSCTL.ORBIT 3.1): the orbit flown
+    follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET 4.8)
+    heading_sp_rad: float | None = None       # the heading an orbit or follow steers (ENU rad; the point mass's ATTITUDE)
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,11 +13,12 @@ rg_100hz  ingest     sensor frames -> heartbeats (quad_x: mag1 too), battery mon
           motor_check  (quad_x only) ESC frames -> heartbeats; rpm vs the lag-filtered motor
                      commands -> MOTOR_FAILURE -> recovery (default: flight termination)
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
-          mode       commands (hold, offboard and its set-points, POSCTL/ALTCTL and the sticks,
-                     mission upload and set-current here, the rest as machine events), queued machine
-                     events (guidance, touchdown, recovery RTL/LAND), the offboard-loss check
-                     (COM_OF_LOSS_T -> COM_OBL_RC_ACT), the RC-loss check (COM_RC_LOSS_T ->
-                     NAV_RCL_ACT) and a TICK -> the flight-phase machine
+          mode       commands (hold, offboard and its set-points, POSCTL/ALTCTL and the sticks, orbit,
+                     follow-me and its target, mission upload and set-current here, the rest as machine
+                     events), queued machine events (guidance, touchdown, recovery RTL/LAND), the
+                     offboard-loss check (COM_OF_LOSS_T -> COM_OBL_RC_ACT), the RC-loss check
+                     (COM_RC_LOSS_T -> NAV_RCL_ACT), the follow-target loss check and a TICK -> the
+                     flight-phase machine
           actuate    LQR on the latest velocity set-point (SAFE_MODE's descent computed here, so a
                      hung 50 Hz group cannot stop it); land detector
           quad_actuate  (quad_x only) the LQR's force -> thrust mapping, attitude loop, rate loop,
@@ -44,6 +45,7 @@ from fsw.estimation.attitude_component import EstimateAttitude
 from fsw.estimation.component import Navigate
 from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
+from fsw.fdir.geofence import GeofenceStore
 from fsw.fdir.limit_values import LimitValues
 from fsw.fdir.manager import FdirManager
 from fsw.fdir.motor import ESC_PERIOD_S, MotorCheck, MotorCheckConfig, MotorFailureCheck
@@ -52,15 +54,19 @@ from fsw.formation.neighbors import NeighborTable
 from fsw.formation.radio_out import RadioOut
 from fsw.fsm import State
 from fsw.guidance.component import Guidance
+from fsw.guidance.guided import GuidedSources
 from fsw.guidance.mission import WaypointSequencer
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.rally import RallyStore
 from fsw.ingest.component import Ingest
 from fsw.interface import FswInputs, FswOutputs, VehicleConfig
 from fsw.mode.commander import Commander
+from fsw.mode.follow import FollowLatch
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.mode.manual import ManualLatch
 from fsw.mode.offboard import OffboardLatch
+from fsw.mode.orbit import OrbitLatch
 from fsw.mode.termination import TerminationLatch
 from fsw.param_watch import ParamWatch
 from fsw.params import ParamStore
@@ -93,8 +99,12 @@ class FlightSoftware:
         self.hold = HoldLatch()
         self.offboard = OffboardLatch()
         self.manual = ManualLatch()
+        self.orbit, self.follow = OrbitLatch(), FollowLatch()     # PX4's orbit and follow-me
+        self.guided = GuidedSources(self.orbit, self.follow)
         self.termination = TerminationLatch()
         self.home = Home(self.nav_port, self.events)
+        self.geofence = GeofenceStore()            # the uploaded fence (empty: nothing is checked)
+        self.rally = RallyStore(p, self.nav_port, self.home, self.events)
         # The 6-DOF quad: actuate's thrust is a force set-point for quad_actuate, which writes the
         # motor commands to self.actuator; the attitude estimate has a port of its own.
         self.quad = config.airframe == "quad_x"
@@ -114,9 +124,11 @@ class FlightSoftware:
         self.commander = Commander(p, self.commands, self.machine_events, self.phase, self.nav_port, self.land,
                                    self.acks, self.events, self.fdir, self.battery, self.hold,
                                    self.mission_flight, self.termination, self.offboard, self.attitude,
-                                   self.manual)
+                                   manual=self.manual, orbit=self.orbit, follow=self.follow, home=self.home,
+                                   geofence=self.geofence, rally=self.rally)
         self.mission_flight.offboard = self.offboard
         self.mission_flight.manual = self.manual
+        self.mission_flight.guided = self.guided
         self.sensor_periods_s = {**SENSOR_PERIODS_S, **(MAG_PERIODS_S if self.quad else {})}
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
@@ -125,7 +137,7 @@ class FlightSoftware:
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
                                  self.recovery)
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
-                                        self.actuator, self.attitude)
+                                        self.actuator, self.attitude, self.geofence)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)
         self.actuate = Actuate(config, p, self.nav_port, self.phase, self.guide, self.land, self.force_sp,
                                self.events, self.machine_events, self.termination, self.inputs, self.attitude)
@@ -134,11 +146,13 @@ class FlightSoftware:
                                                       self.fdir, self.recovery)
             self.recovery.attitude = self.estimate_attitude     # its magnetometer switch
             self.quad_actuate = QuadActuate(p, self.force_sp, self.attitude, self.actuator,
-                                            offboard=self.offboard, phase=self.phase, manual=self.manual)
+                                            offboard=self.offboard, phase=self.phase, manual=self.manual,
+                                            guided=self.guided)
             self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
                                           self.inputs, self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
-                                 self.machine_events, self.guide, self.offboard, self.manual)
+                                 self.machine_events, self.guide, self.offboard, manual=self.manual,
+                                 guided=self.guided, rally=self.rally)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
                                   self.mission_flight.in_formation)
         self.watchdog = WatchdogCheck(self.fdir, self.recovery)
@@ -150,7 +164,8 @@ class FlightSoftware:
         # -- who hears of a transition, and who re-derives its settings after a parameter change --
         self.commander.transition_out = (self.home.on_transition, self.hold.on_transition,
                                          self.offboard.on_transition, self.manual.on_transition,
-                                         self.guidance.on_transition)
+                                         self.orbit.on_transition, self.follow.on_transition,
+                                         self.rally.on_transition, self.guidance.on_transition)
         self.param_watch = ParamWatch(p, (self.guidance.reconfigure, self.ingest.reconfigure,
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)
@@ -172,6 +187,7 @@ class FlightSoftware:
         self.telemetry.scheduler = self.driver
         self.telemetry.offboard = self.offboard
         self.telemetry.manual = self.manual
+        self.telemetry.guided = self.guided
         for group in groups:
             self.fdir.register_rate_group(group.name, group.period_s, 0.0)
         for instance, period_s in self.sensor_periods_s.items():

@@ -9,10 +9,13 @@ timeouts here only bound a hung test.
 """
 from __future__ import annotations
 
-from test_mavsdk import Served, assert_in_order, run_script
+import pytest
+
+from served import Served, assert_in_order, run_script
 
 GCS_PORT, BIND_PORT, GRPC_PORT = 19240, 19280, 50101
 SPEED = 4.0
+pytestmark = pytest.mark.served
 MANUAL_STEPS = ["armed", "taking off", "position control started: flight mode POSCTL",
                 "maximum pitch: forward (north)", "centred: stopped and held", "maximum yaw, then pitch: course",
                 "centred: stopped", "maximum throttle: climbing", "altitude control started: flight mode ALTCTL",

@@ -282,6 +282,25 @@ def test_posctl_needs_the_sticks_then_flies_them(flown):
     assert np.linalg.norm(_pos(flight) - held) < 0.5 and flight.state() == "CRUISE"
 
 
+def test_manual_control_orbit_and_follow_me_end_one_another(flown):
+    """From POSCTL, DO_SET_MODE 3/1 (PX4's default orbit) is ACCEPTED and ends manual control: HEARTBEAT
+    POSCTL.ORBIT 3.1 with base_mode 89 + armed; 4/8 then ends the orbit (AUTO.FOLLOW_TARGET 4.8, base_mode 29 +
+    armed); 3/0 ends follow-me and the sticks fly again (POSCTL 3.0, 89 + armed), still in CRUISE."""
+    flight, gcs, sticks = flown
+    tm = lambda: flight.runner.telemetry[0]
+    assert tm().manual_mode == POSCTL
+    assert gcs.set_mode(3, 1).result == ACCEPTED
+    hb = gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (3, 1), fresh=True)
+    assert hb.base_mode == 89 | 128 and tm().manual_mode == "" and tm().orbit is not None
+    assert gcs.set_mode(4, 8).result == ACCEPTED
+    hb = gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (4, 8), fresh=True)
+    assert hb.base_mode == 29 | 128 and tm().follow and tm().orbit is None and tm().manual_mode == ""
+    assert gcs.set_mode(3, 0).result == ACCEPTED
+    hb = gcs.await_message("HEARTBEAT", within_s=1.5, where=lambda m: _mode(m) == (3, 0), fresh=True)
+    assert hb.base_mode == 89 | 128 and tm().manual_mode == POSCTL and not tm().follow and tm().orbit is None
+    assert flight.state() == "CRUISE"
+
+
 def test_offboard_loss_with_sticks_streaming_hands_over_to_position_control(flown):
     """COM_OBL_RC_ACT's default 0 (Position), PX4's: in offboard (which ends POSCTL) with the sticks still
     streaming, the set-points stop; past COM_OF_LOSS_T the vehicle says "Failsafe activated: Position" and flies

@@ -7,9 +7,10 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
   (raising TAKEOFF_ALT_REACHED); a mission phase holds at the hold point if the
   :class:`~fsw.mode.hold.HoldLatch` is latched, else flies the mission
   (:class:`~fsw.guidance.mission_flight.MissionFlight`); RETURN_TO_HOME climbs to home +
-  RTL_RETURN_ALT and flies home (raising HOME_REACHED); LAND descends at MPC_LAND_SPEED over its
-  anchor. Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing before the estimate
-  is initialised.
+  RTL_RETURN_ALT and flies home, or to the rally point RTL_TYPE chose (``rally``, a
+  :class:`~fsw.guidance.rally.RallyStore`), raising HOME_REACHED; LAND descends at MPC_LAND_SPEED over its
+  anchor (after a return: its destination). Writes the :class:`~fsw.ports.GuidancePort` (ENU m/s); nothing
+  before the estimate is initialised.
 - ``anchor``: the :class:`PhaseAnchor`, where TAKEOFF and LAND hold x, y (ENU m);
   ``on_transition(record)`` re-takes it when the machine enters TAKEOFF or LAND.
 - Offboard (:class:`~fsw.mode.offboard.OffboardLatch`, when given and active in TAKEOFF, CRUISE or
@@ -20,6 +21,8 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
 - Manual control (:class:`~fsw.mode.manual.ManualLatch`, when given and engaged in those phases): the sticks'
   velocity set-point (:func:`fsw.guidance.manual.manual_velocity`, PX4's POSCTL / ALTCTL), with the same
   airborne rule in TAKEOFF.
+- Orbit and follow-me (:class:`~fsw.guidance.guided.GuidedSources`, when given and one is active in its phases):
+  their law's set-point in place of the phase's, handed on from TAKEOFF once airborne as for offboard.
 - ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
   take effect at once; the phase laws read their gains from the table at every use.
 """
@@ -29,10 +32,12 @@ import numpy as np
 
 from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
 from fsw.fsm.machine import TransitionRecord
+from fsw.guidance.guided import GuidedSources
 from fsw.guidance.mission_flight import MissionFlight
 from fsw.guidance.manual import manual_velocity
 from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
+from fsw.guidance.rally import RallyStore
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
 from fsw.mode.manual import MANUAL_PHASES, ManualLatch
@@ -49,9 +54,10 @@ class PhaseAnchor:
     """Where TAKEOFF and LAND hold x, y (ENU m): home for a landing after RTL, the last waypoint for
     a mission that ends in a landing, else where the phase began (taken at guidance's first step)."""
 
-    def __init__(self, home: Home, mission: MissionFlight) -> None:
+    def __init__(self, home: Home, mission: MissionFlight, rally: RallyStore | None = None) -> None:
         self.home = home
         self.mission = mission
+        self.rally = rally
         self.point_m: np.ndarray | None = None
 
     def at(self, pos: np.ndarray) -> np.ndarray:
@@ -66,7 +72,8 @@ class PhaseAnchor:
         if rec.dst in (State.TAKEOFF, State.LAND) and rec.src is not rec.dst:
             self.point_m = None
             if rec.dst is State.LAND and rec.src is State.RETURN_TO_HOME and self.home.position_m is not None:
-                self.point_m = self.home.position_m.copy()
+                home = self.home.position_m
+                self.point_m = (self.rally.destination(home) if self.rally is not None else home).copy()
             elif rec.dst is State.LAND and self.mission.lands_at_mission_end:
                 self.point_m = self.mission.last_waypoint_m   # on the point, not short of it
 
@@ -76,10 +83,13 @@ class Guidance:
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
                  mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
-                 offboard: OffboardLatch | None = None, manual: ManualLatch | None = None) -> None:
+                 offboard: OffboardLatch | None = None, manual: ManualLatch | None = None,
+                 guided: GuidedSources | None = None, rally: RallyStore | None = None) -> None:
         self.params = params
         self.manual = manual
+        self.rally = rally
         self.offboard = offboard
+        self.guided = guided
         self.nav = nav
         self.phase = phase
         self.hold = hold
@@ -89,13 +99,19 @@ class Guidance:
         self.out = out
         self.phase_guidance = PhaseGuidance(params)
         self.phases = PhaseConfig.from_params(params)
-        self.anchor = PhaseAnchor(home, mission)
+        self.anchor = PhaseAnchor(home, mission, rally)
 
     def reconfigure(self, params: ParamStore) -> None:
         self.phases = PhaseConfig.from_params(params)
 
     def on_transition(self, rec: TransitionRecord) -> None:
         self.anchor.on_transition(rec)
+
+    def _hand_on_when_airborne(self, pos, reason: str) -> None:
+        """A set-point source flying TAKEOFF hands the machine on to CRUISE once airborne."""
+        airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
+        if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
+            self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED, reason)
 
     def run(self, t_s: float) -> None:
         sol = self.nav.solution
@@ -112,10 +128,11 @@ class Guidance:
             self.anchor.clear()
             v_des = (manual_velocity(mc, pos, sol.vel_mps, self.params) if on_sticks
                      else offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params))
-            airborne_m = self.home.or_here(pos)[2] + self.params["FD_ALT_MIN"] + OFFBOARD_AIRBORNE_MARGIN_M
-            if self.phase.state is State.TAKEOFF and pos[2] >= airborne_m:
-                self.machine_events.raise_once(Event.TAKEOFF_ALT_REACHED,
-                                               "airborne on the sticks" if on_sticks else "airborne in offboard")
+            self._hand_on_when_airborne(pos, "airborne on the sticks" if on_sticks else "airborne in offboard")
+        elif self.guided is not None and self.guided.flies(self.phase.state):
+            self.anchor.clear()
+            v_des = self.guided.velocity(t_s, self.phase.state, pos, self.home.or_here(pos)[2], self.params)
+            self._hand_on_when_airborne(pos, "airborne in orbit or follow-me")
         elif directive is GuidanceDirective.VERTICAL_CLIMB:
             anchor = self.anchor.at(pos)
             v_des, reached = self.phase_guidance.climb(pos, anchor, self.home.or_here(pos)[2]
@@ -133,10 +150,12 @@ class Guidance:
         elif directive is GuidanceDirective.RETURN_HOME:
             self.anchor.clear()
             home = self.home.or_here(pos)
-            v_des, reached = self.phase_guidance.return_home(pos, home, home[2] + self.phases.rtl_return_alt_m)
+            goal = self.rally.destination(home) if self.rally is not None else home
+            v_des, reached = self.phase_guidance.return_home(pos, goal, home[2] + self.phases.rtl_return_alt_m)
             v_des = v_des + self.mission.repulsion(pos)
             if reached:
-                self.machine_events.raise_once(Event.HOME_REACHED, "over home")
+                reason = "over home" if goal is home else "over the rally point"
+                self.machine_events.raise_once(Event.HOME_REACHED, reason)
         elif directive is GuidanceDirective.VERTICAL_DESCENT:
             v_des = self.phase_guidance.descend(pos, self.anchor.at(pos), self.phases.land_speed_mps)
         else:

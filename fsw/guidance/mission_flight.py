@@ -77,6 +77,7 @@ class MissionFlight:
         self.hold = hold
         self.offboard = None        # the OffboardLatch, once the topology hands it over
         self.manual = None          # the ManualLatch (PX4's POSCTL / ALTCTL), likewise
+        self.guided = None          # the GuidedSources (orbit, follow-me), likewise
         self.neighbors = neighbors
         self.machine_events = machine_events
         self.events = events
@@ -115,7 +116,8 @@ class MissionFlight:
         """Whether this vehicle flies its formation slot now (:data:`FORMATION_STATES`, not holding)."""
         offboard = ((self.offboard is not None and self.offboard.active)     # flying someone else's set-points
                     or (self.manual is not None and self.manual.active))
-        return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard
+        guided = self.guided is not None and self.guided.flies(self.phase.state)      # an orbit, follow-me
+        return self.phase.state in FORMATION_STATES and not self.hold.holding and not offboard and not guided
 
     def wp_index(self, t_s: float) -> int:
         if self.flies_own_mission:

@@ -90,6 +90,9 @@ class VehicleSnapshot:
     thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
     offboard: bool = False                    # flying offboard set-points (PX4's OFFBOARD)
     manual: str = ""                          # flying the sticks: "posctl" (PX4's POSCTL) or "altctl" (ALTCTL)
+    orbit: Any = None                         # orbiting: the fsw.interface.OrbitStatus flown (PX4's POSCTL.ORBIT)
+    follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET)
+    heading_sp_rad: float | None = None       # the heading an orbit or follow-me steers (ENU rad)
 
 
 class VehiclePort(Protocol):
@@ -117,6 +120,14 @@ class VehiclePort(Protocol):
     def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
 
     def manual_control(self, sticks: Any) -> None: ...        # an fsw.interface.ManualSticks, for the next tick
+
+    def orbit(self, request: Any) -> tuple[bool, str] | int: ...   # an fsw.interface.OrbitRequest (DO_ORBIT)
+
+    def follow_target(self, fix: Any) -> None: ...   # an fsw.interface.FollowTargetFix, for the next tick
+
+    def set_geofence(self, zones: tuple[Any, ...]) -> None: ...   # fsw.interface.FenceZone s (ENU m); () clears
+
+    def set_rally(self, points_enu_m: tuple[Vec3, ...]) -> None: ...   # rally points (ENU m); () clears
 
 
 @dataclass(slots=True)

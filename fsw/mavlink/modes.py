@@ -15,6 +15,9 @@ Choices (documented because PX4 has no exact equivalent):
   :data:`OFFBOARD_ROW`): the set-point source, not the phase, is what PX4's mode names.
 - Manual control (``VehicleSnapshot.manual``) in those phases -> POSCTL (3.0) or ALTCTL (2.0)
   (:data:`MANUAL_ROWS`), with PX4's base_mode for them (:data:`BASE_MODE_MANUAL`).
+- An orbit (``VehicleSnapshot.orbit``) -> POSCTL.ORBIT (3.1, :data:`ORBIT_ROW`) with PX4's base_mode for it
+  (:data:`BASE_MODE_ORBIT`: MANUAL_INPUT | STABILIZE | GUIDED, no AUTO); follow-me -> AUTO.FOLLOW_TARGET (4.8,
+  :data:`FOLLOW_ROW`). DO_SET_MODE 3/1 (PX4 accepts it: an orbit with its defaults) and 4/8 switch to them.
 - EMERGENCY and SAFE_MODE -> AUTO.LAND (4.6), what the vehicle does in them; the
   difference shows in system_status: EMERGENCY -> MAV_STATE_EMERGENCY (6),
   SAFE_MODE -> MAV_STATE_CRITICAL (5).
@@ -31,6 +34,8 @@ PX4_SUB_READY, PX4_SUB_TAKEOFF, PX4_SUB_LOITER = 1, 2, 3
 PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 4, 5, 6
 PX4_MAIN_OFFBOARD = 6
 PX4_MAIN_ALTCTL, PX4_MAIN_POSCTL = 2, 3
+PX4_SUB_POSCTL_ORBIT = 1
+PX4_SUB_FOLLOW_TARGET = 8
 
 # MAV_STATE
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, MAV_STATE_EMERGENCY = 3, 4, 5, 6
@@ -75,6 +80,10 @@ MANUAL_ROWS: Mapping[str, ModeRow] = MappingProxyType({
     "posctl": ModeRow(PX4_MAIN_POSCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
     "altctl": ModeRow(PX4_MAIN_ALTCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
 })
+# An orbit and follow-me show as PX4's modes in every phase they fly.
+ORBIT_ROW = ModeRow(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+FOLLOW_ROW = ModeRow(_A, PX4_SUB_FOLLOW_TARGET, MAV_STATE_ACTIVE, LANDED_IN_AIR)
+GUIDED_SHOWN_IN = OFFBOARD_SHOWN_IN
 
 # DO_SET_MODE param2/param3 -> VehiclePort command.
 SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
@@ -86,6 +95,8 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (PX4_MAIN_OFFBOARD, 0): "offboard",
     (PX4_MAIN_POSCTL, 0): "posctl",
     (PX4_MAIN_ALTCTL, 0): "altctl",
+    (PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT): "orbit",
+    (_A, PX4_SUB_FOLLOW_TARGET): "follow",
 })
 
 
@@ -95,6 +106,9 @@ BASE_MODE_AUTO = 1 | 4 | 8 | 16
 # PX4's base_mode in its manual modes (mavlink_main.cpp get_mavlink_mode_and_state): CUSTOM_MODE_ENABLED |
 # MANUAL_INPUT_ENABLED | STABILIZE_ENABLED, and GUIDED_ENABLED in POSCTL: 89 POSCTL, 81 ALTCTL.
 BASE_MODE_MANUAL: Mapping[str, int] = MappingProxyType({"posctl": 1 | 64 | 16 | 8, "altctl": 1 | 64 | 16})
+# PX4's in NAVIGATION_STATE_ORBIT (commander/ModeUtil get_px4_custom_mode): CUSTOM_MODE_ENABLED | MANUAL_INPUT_ENABLED
+# | STABILIZE_ENABLED | GUIDED_ENABLED = 89.
+BASE_MODE_ORBIT = 1 | 64 | 16 | 8
 
 
 def custom_mode(main: int, sub: int) -> int:

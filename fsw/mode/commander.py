@@ -20,10 +20,19 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
 - Manual control (:class:`~fsw.mode.manual.ManualLatch`, decided by :class:`~fsw.mode.manual_switch.ManualSwitch`):
   a ``manual_control`` command is one message of the stick stream, stored and not acked; ``posctl`` and
   ``altctl`` switch to PX4's POSCTL / ALTCTL (refused without sticks within COM_RC_LOSS_T); a ``hold``, a
-  ``mission_start`` or ``offboard`` ends them; before the TICK, a manual mode whose sticks are older than
-  COM_RC_LOSS_T is lost and NAV_RCL_ACT carried out (``manual_loss`` event).
-- ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND,
-  EMERGENCY, TERMINATE) enters the machine here and nowhere else. TERMINATE sets the
+  ``mission_start``, ``offboard``, an orbit or follow-me ends them; before the TICK, a manual mode whose sticks
+  are older than COM_RC_LOSS_T is lost and NAV_RCL_ACT carried out (``manual_loss`` event).
+- Orbit and follow-me (:class:`~fsw.mode.guided.GuidedCommands`: :mod:`fsw.mode.orbit`, :mod:`fsw.mode.follow`):
+  ``orbit`` (DO_ORBIT) and ``follow`` (DO_SET_MODE 4/8) are decided there, ``follow_target`` fixes are a stream
+  (stored, never acked), and before the TICK a follow-me without a fix for 3 s ends in a hold. A ``hold``, a
+  ``mission_start``, ``offboard`` or a manual mode ends them. Offboard, orbit, follow-me and manual control
+  are mutually exclusive: each one's switch-in releases the other three.
+- Geofence and rally points (``set_geofence``, ``set_rally``): handed to the
+  :class:`~fsw.fdir.geofence.GeofenceStore` and :class:`~fsw.guidance.rally.RallyStore` when given.
+- ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND, HOLD,
+  EMERGENCY, TERMINATE) enters the machine here and nowhere else; HOLD (GF_ACTION 2) holds where the
+  vehicle is, ending offboard, orbit, follow-me and manual control, in a phase a hold pauses (elsewhere it
+  changes nothing). TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
   ``termination``) and is then handed over as EMERGENCY, so the machine ends in SAFE_MODE. RTL and LAND are queued and handed to
   the machine by the next ``run`` (the same tick when FDIR found the fault in rg_100hz, whose
@@ -36,7 +45,8 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
 - ``state`` (also published on the :class:`~fsw.ports.PhasePort` after every event), ``machine``
   (its ``history``; read only: only this class hands it events), ``guards()``.
 - ``transition_out``: the components told of each transition, in order, after it is logged as
-  a ``transition`` event (home on arming, the hold latch, guidance's phase anchor).
+  a ``transition`` event (home on arming, the hold latch, the rally store's return destination, guidance's
+  phase anchor).
 
 Guards: gps_lock (a GPS aiding the solution), ekf_healthy, battery_ok (remaining > BAT_LOW_THR),
 prearm_checks_ok (no FDIR fault latched), landed, armed. Speeds are m/s, points ENU m.
@@ -48,18 +58,23 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from fsw.fdir.geofence import GeofenceStore
 from fsw.fdir.manager import FdirManager
 from fsw.fdir.recovery import ActionKind
 from fsw.fsm import Event, FlightPhaseMachine, GuardInputs, State, motors_armed
 from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.mission import BACK_TO_DEFAULT
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.rally import RallyStore
 from fsw.interface import Command, CommandAck, FswEvent
+from fsw.mode.follow import FollowLatch
+from fsw.mode.guided import GuidedCommands
 from fsw.mode.hold import HOLDABLE, HoldLatch
 from fsw.mode.manual import ALTCTL, POSCTL, ManualLatch
 from fsw.mode.manual_switch import OBL_PILOT_MODES, ManualSwitch
 from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
                                OFFBOARD_PHASES, OffboardLatch)
+from fsw.mode.orbit import OrbitLatch
 from fsw.mode.termination import TerminationLatch
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor
@@ -89,10 +104,14 @@ class Commander:
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
                  termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
-                 attitude: AttitudePort | None = None, manual: ManualLatch | None = None) -> None:
+                 attitude: AttitudePort | None = None, manual: ManualLatch | None = None,
+                 orbit: OrbitLatch | None = None, follow: FollowLatch | None = None, home=None,
+                 geofence: GeofenceStore | None = None, rally: RallyStore | None = None) -> None:
         self.params = params
         self.manual = manual if manual is not None else ManualLatch()
-        self.manual_switch = ManualSwitch(self)
+        self.manual_switch = ManualSwitch(self, self._hand, self._heading_rad)
+        self.geofence = geofence
+        self.rally = rally
         self.offboard = offboard if offboard is not None else OffboardLatch()
         self.attitude = attitude          # the quad's estimate: the heading body-frame set-points turn with
         self._last_run_s: float | None = None
@@ -113,6 +132,9 @@ class Commander:
         self.transition_out: Sequence[TransitionObserver] = ()
         self._history_seen = 0
         self._landing_at_home = False                     # LAND began at the end of a return home
+        self.guided = GuidedCommands(params, orbit if orbit is not None else OrbitLatch(),
+                                     follow if follow is not None else FollowLatch(), hold, self.offboard, nav,
+                                     home, events, self._heading_rad, self.manual)
 
     @property
     def state(self) -> State:
@@ -132,12 +154,16 @@ class Commander:
                 if cmd.sticks is not None:
                     self.manual.receive(t_s, cmd.sticks)
                 continue
+            if cmd.name == "follow_target":         # a stream too
+                self.guided.target(t_s, cmd.target)
+                continue
             accepted, reason = self._command(t_s, cmd)
             self.acks.acks.append(CommandAck(cmd.seq, cmd.name, accepted, reason))
         for event, reason in self.machine_events.take():
             self._hand(event, t_s, reason)
         self._check_offboard_loss(t_s)
         self.manual_switch.check_loss(t_s)
+        self.guided.check_loss(t_s, self.machine.state)
         self._hand(Event.TICK, t_s)
         self._log_transitions()
 
@@ -146,6 +172,13 @@ class Commander:
         if kind is ActionKind.TERMINATE and not self.termination.terminated:
             self.termination.terminate(t_s, cause)
             self.events.add(FswEvent(t_s, "termination", cause, {"cause": cause}))
+        if kind is ActionKind.HOLD:
+            if self.machine.state in HOLDABLE:
+                self.offboard.release()
+                self.manual.release()
+                self.guided.release()
+                self.hold.start()
+            return
         if kind in (ActionKind.EMERGENCY, ActionKind.TERMINATE):
             self._hand(Event.FAULT, t_s, cause)
             self._log_transitions()
@@ -188,6 +221,10 @@ class Commander:
         state = self.machine.state
         if cmd.name == "set_mission":
             return self._set_mission(cmd.waypoints_m, cmd.leg_speeds_mps, cmd.end_action)
+        if cmd.name == "set_geofence" and self.geofence is not None:
+            return self.geofence.load(cmd.fence)
+        if cmd.name == "set_rally" and self.rally is not None:
+            return self.rally.load(cmd.waypoints_m)
         if cmd.name == "set_current":
             count = self.mission.waypoint_count
             if not 0 <= cmd.index < count:
@@ -202,12 +239,19 @@ class Commander:
             return self._offboard(t_s, state)
         if cmd.name in (POSCTL, ALTCTL):
             return self.manual_switch.switch(t_s, state, cmd.name)
+        if cmd.name == "orbit":
+            return self.guided.orbit(t_s, state, cmd.orbit)
+        if cmd.name == "follow":
+            return self.guided.follow(t_s, state)
         if cmd.name == "mission_start" and self.mission.waypoint_count == 0:
             return False, "rejected: no mission loaded"
-        if cmd.name == "mission_start" and (self.offboard.active or self.manual.active) and state in HOLDABLE:
-            what = "offboard" if self.offboard.active else "manual control"
+        pilot = self.offboard.active or self.guided.active or self.manual.active
+        if cmd.name == "mission_start" and pilot and state in HOLDABLE:
+            what = ("offboard" if self.offboard.active else "manual control" if self.manual.active
+                    else "orbit" if self.guided.orbit_latch.active else "follow-me")
             self.offboard.release()
             self.manual.release()
+            self.guided.release()
             self.hold.release()
             return True, f"mission resumed after {what}"
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
@@ -236,6 +280,7 @@ class Commander:
         self.hold.start()
         self.offboard.release()
         self.manual.release()
+        self.guided.release()
         climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
         if target is not None:      # a reposition: fly to the point and hold there
             self.hold.point_m = target
@@ -274,6 +319,7 @@ class Commander:
                 return False, record.reason
         self.hold.release()
         self.manual.release()
+        self.guided.release()
         self.offboard.engage(self._heading_rad())
         return True, "offboard control"
 

@@ -8,7 +8,8 @@ Manual control is a set-point source inside the flight-phase machine, as offboar
 (:mod:`fsw.mode.offboard`): it flies only in :data:`MANUAL_PHASES` (TAKEOFF, CRUISE, WAYPOINT_TRACK), a switch
 from ARMED hands the machine a TAKEOFF with its guards, and every transition into another phase (RETURN_TO_HOME,
 LAND, EMERGENCY, SAFE_MODE, IDLE) ends it, so FDIR, the fences and SAFE_MODE rule as in every other phase. A
-``hold``, a ``mission_start`` or a switch to offboard ends it too; a switch to a manual mode ends offboard.
+``hold``, a ``mission_start`` or a switch to offboard, an orbit or follow-me ends it too; a switch to a manual
+mode ends those.
 
 Interface: :class:`ManualLatch`:
 

@@ -3,7 +3,7 @@
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/manual_control.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 300]
+    python tools/missions/manual_control.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 300]
 
 The example's logic: one manual-control input before arming, arm, take off, the input again, then
 ``start_position_control()`` (MAVSDK refuses it with InputNotSet before any input, PX4 without a stick stream)

@@ -3,7 +3,7 @@
 
 Usage (with ``fsil serve scenarios/mission_single.toml`` running, or PX4 SITL)::
 
-    python tools/missions/telemetry.py [--url udpin://0.0.0.0:14540] [--grpc-port 50051] [--timeout 120]
+    python tools/missions/telemetry.py [--url udpin://127.0.0.1:14540] [--grpc-port 50051] [--timeout 120]
                                        [--stream-timeout 10] [--window 1.5] [--speed 1]
 
 First it sets the rate of several streams with ``set_rate_*`` (SET_MESSAGE_INTERVAL: :data:`SET_RATES_HZ`,
@@ -187,7 +187,7 @@ async def run(args) -> int:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    parser.add_argument("--url", default="udpin://127.0.0.1:14540", help="MAVSDK connection URL")
     parser.add_argument("--grpc-port", type=int, default=50051, help="port of this script's mavsdk_server")
     parser.add_argument("--timeout", type=float, default=120.0, help="give up after this many wall seconds")
     parser.add_argument("--stream-timeout", type=float, default=10.0, help="wall seconds to wait for a stream")
