@@ -39,7 +39,8 @@ bench: $(STAMP)
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every test marked campaign
 # (every fault kind on one vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the
 # winds of more seeds and its whole flight across seven processes against its golden summary, twenty nominal
-# flights of the 6-DOF quad, its frozen-gyro check over three seeds, the geofence's other GF_ACTIONs); then fsil
+# flights of the 6-DOF quad, its frozen-gyro check over three seeds, the geofence's other GF_ACTIONs, the
+# 6-DOF quad on the sticks); then fsil
 # campaign's nominal campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise
 # nothing) and the catalogue campaign (every supported unit x type on mission_single and mission_6dof, three
 # seeds, each expecting what the catalogue derives from the recovery policy)

@@ -235,7 +235,20 @@ class SensorFrames:
 
 COMMAND_NAMES = ("arm", "disarm", "takeoff", "mission_start", "rtl", "land", "reset", "hold", "set_mission",
                  "set_current", "set_speed", "offboard", "offboard_setpoint", "orbit", "follow", "follow_target",
-                 "set_geofence", "set_rally")
+                 "set_geofence", "set_rally", "posctl", "altctl", "manual_control")
+
+
+@dataclass(frozen=True, slots=True)
+class ManualSticks:
+    """One MANUAL_CONTROL message as the MAVLink edge decoded it, PX4's convention (mavlink_receiver.cpp
+    handle_message_manual_control), each axis normalised to [-1, 1]: ``pitch`` forward (+) / back (MAVLink's x),
+    ``roll`` right (+) / left (y), ``throttle`` up (+) / down with 0 the centre (z 0..1000, 500 the centre),
+    ``yaw`` clockwise seen from above (+, r)."""
+
+    pitch: float = 0.0
+    roll: float = 0.0
+    throttle: float = 0.0
+    yaw: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -324,7 +337,9 @@ class Command:
     from now until its next change. ``end_action`` is what ``set_mission``'s mission does when its last
     waypoint is reached: ``"rtl"`` return home (the scenarios' missions, and a MAVLink mission ending
     in NAV_RTL), ``"land"`` land there (one ending in NAV_LAND), ``"hold"`` hold there (any other
-    MAVLink mission: PX4 loiters).
+    MAVLink mission: PX4 loiters). ``offboard`` and ``posctl`` / ``altctl`` switch to PX4's OFFBOARD and
+    POSCTL / ALTCTL; ``offboard_setpoint`` (with ``setpoint``) and ``manual_control`` (with ``sticks``) are one
+    message of their streams, never acked.
     ``set_geofence`` replaces the geofence with ``fence`` (:class:`FenceZone`; empty clears it);
     ``set_rally`` replaces the rally points with ``waypoints_m`` (ENU m; empty clears them).
     """
@@ -337,6 +352,7 @@ class Command:
     speed_mps: float = 0.0
     end_action: str = "rtl"
     setpoint: OffboardSetpoint | None = None    # ``offboard_setpoint``: one set-point of the offboard stream
+    sticks: ManualSticks | None = None          # ``manual_control``: one message of the stick stream
     orbit: OrbitRequest | None = None           # ``orbit``: DO_ORBIT's parameters (None: PX4's defaults)
     target: FollowTargetFix | None = None       # ``follow_target``: one fix of the followed target (a stream)
     fence: tuple[FenceZone, ...] = ()           # ``set_geofence``: the zones (empty clears the fence)
@@ -458,6 +474,7 @@ class Telemetry:
     body_rate_target_rps: Vec3 | None = None  # the attitude loop's rate set-point (FLU, rad/s)
     thrust_target: float | None = None        # collective thrust over the four rotors' maximum (0..1)
     offboard: bool = False                    # flying the offboard set-points (PX4's OFFBOARD, main mode 6)
+    manual_mode: str = ""                     # flying the sticks: "posctl" (PX4's POSCTL, 3) or "altctl" (ALTCTL, 2)
     orbit: OrbitStatus | None = None          # orbiting (PX4's POSCTL.ORBIT 3.1): the orbit flown
     follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET 4.8)
     heading_sp_rad: float | None = None       # the heading an orbit or follow steers (ENU rad; the point mass's ATTITUDE)

@@ -105,6 +105,11 @@ LIVE = {
     # offboard: the commander reads both at every use (its loss check and its switch-in rule)
     "COM_OF_LOSS_T": (lambda sw: sw.commander.params["COM_OF_LOSS_T"], lambda sw, v: v),
     "COM_OBL_RC_ACT": (lambda sw: sw.commander.params["COM_OBL_RC_ACT"], lambda sw, v: v),
+    # manual control: the commander reads the loss figures at every use, guidance's stick laws the rest
+    **{name: (lambda sw, name=name: sw.commander.params[name], lambda sw, v: v) for name in ("COM_RC_LOSS_T", "NAV_RCL_ACT")},
+    **{name: (lambda sw, name=name: sw.guidance.params[name], lambda sw, v: v)
+       for name in ("MPC_VEL_MANUAL", "MPC_Z_VEL_MAX_UP", "MPC_Z_VEL_MAX_DN", "MPC_MAN_Y_MAX", "MPC_HOLD_DZ",
+                    "MPC_XY_MAN_EXPO", "MPC_Z_MAN_EXPO", "MPC_YAW_EXPO")},
     "MC_ORBIT_RAD_MAX": (lambda sw: sw.commander.guided.params["MC_ORBIT_RAD_MAX"], lambda sw, v: v),   # read at every use
     "MC_ORBIT_YAW_MOD": (lambda sw: sw.commander.guided.params["MC_ORBIT_YAW_MOD"], lambda sw, v: v),   # read at every use
     "FLW_TGT_HT": (lambda sw: sw.commander.guided.params["FLW_TGT_HT"], lambda sw, v: v),   # read at every use

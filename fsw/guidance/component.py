@@ -16,8 +16,11 @@ Interface: :class:`Guidance` ``(params, nav, phase, hold, home, mission, machine
 - Offboard (:class:`~fsw.mode.offboard.OffboardLatch`, when given and active in TAKEOFF, CRUISE or
   WAYPOINT_TRACK): the latest offboard set-point is the velocity set-point
   (:func:`fsw.guidance.offboard.offboard_velocity`) in place of the phase's; in TAKEOFF, once the vehicle
-  is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the machine on
-  to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
+  is FD_ALT_MIN + OFFBOARD_AIRBORNE_MARGIN_M above home, TAKEOFF_ALT_REACHED ("airborne in offboard") moves the
+  machine on to CRUISE, so that a hold after offboard holds where it is rather than finishing a takeoff climb.
+- Manual control (:class:`~fsw.mode.manual.ManualLatch`, when given and engaged in those phases): the sticks'
+  velocity set-point (:func:`fsw.guidance.manual.manual_velocity`, PX4's POSCTL / ALTCTL), with the same
+  airborne rule in TAKEOFF.
 - Orbit and follow-me (:class:`~fsw.guidance.guided.GuidedSources`, when given and one is active in its phases):
   their law's set-point in place of the phase's, handed on from TAKEOFF once airborne as for offboard.
 - ``reconfigure(params)``: the phases' altitudes and speeds (:class:`~fsw.fsm.PhaseConfig`)
@@ -31,11 +34,13 @@ from fsw.fsm import Event, GuidanceDirective, PhaseConfig, State, behavior_for
 from fsw.fsm.machine import TransitionRecord
 from fsw.guidance.guided import GuidedSources
 from fsw.guidance.mission_flight import MissionFlight
+from fsw.guidance.manual import manual_velocity
 from fsw.guidance.offboard import offboard_velocity
 from fsw.guidance.phase import PhaseGuidance
 from fsw.guidance.rally import RallyStore
 from fsw.mode.hold import HoldLatch
 from fsw.mode.home import Home
+from fsw.mode.manual import MANUAL_PHASES, ManualLatch
 from fsw.mode.offboard import OFFBOARD_PHASES, OffboardLatch
 from fsw.params import ParamStore
 from fsw.ports import GuidancePort, MachineEvents, NavPort, PhasePort
@@ -78,9 +83,10 @@ class Guidance:
 
     def __init__(self, params: ParamStore, nav: NavPort, phase: PhasePort, hold: HoldLatch, home: Home,
                  mission: MissionFlight, machine_events: MachineEvents, out: GuidancePort,
-                 offboard: OffboardLatch | None = None, guided: GuidedSources | None = None,
-                 rally: RallyStore | None = None) -> None:
+                 offboard: OffboardLatch | None = None, manual: ManualLatch | None = None,
+                 guided: GuidedSources | None = None, rally: RallyStore | None = None) -> None:
         self.params = params
+        self.manual = manual
         self.rally = rally
         self.offboard = offboard
         self.guided = guided
@@ -115,11 +121,14 @@ class Guidance:
         directive = behavior_for(self.phase.state).guidance
         zero = np.zeros(3)
         v_des, v_cons, neighbors = zero, zero, self.out.neighbors
-        ob = self.offboard
-        if ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES:
+        ob, mc = self.offboard, self.manual
+        on_sticks = mc is not None and mc.active and self.phase.state in MANUAL_PHASES
+        offboard = ob is not None and ob.active and ob.setpoint is not None and self.phase.state in OFFBOARD_PHASES
+        if on_sticks or offboard:
             self.anchor.clear()
-            v_des = offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params)
-            self._hand_on_when_airborne(pos, "airborne in offboard")
+            v_des = (manual_velocity(mc, pos, sol.vel_mps, self.params) if on_sticks
+                     else offboard_velocity(ob.setpoint, pos, sol.vel_mps, self.params))
+            self._hand_on_when_airborne(pos, "airborne on the sticks" if on_sticks else "airborne in offboard")
         elif self.guided is not None and self.guided.flies(self.phase.state):
             self.anchor.clear()
             v_des = self.guided.velocity(t_s, self.phase.state, pos, self.home.or_here(pos)[2], self.params)

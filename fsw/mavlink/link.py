@@ -89,6 +89,7 @@ class VehicleSnapshot:
     body_rate_target_rps: Vec3 | None = None  # FLU, rad/s (the quad)
     thrust_target: float | None = None        # collective over the rotors' maximum, 0..1 (the quad)
     offboard: bool = False                    # flying offboard set-points (PX4's OFFBOARD)
+    manual: str = ""                          # flying the sticks: "posctl" (PX4's POSCTL) or "altctl" (ALTCTL)
     orbit: Any = None                         # orbiting: the fsw.interface.OrbitStatus flown (PX4's POSCTL.ORBIT)
     follow: bool = False                      # following a target (PX4's AUTO.FOLLOW_TARGET)
     heading_sp_rad: float | None = None       # the heading an orbit or follow-me steers (ENU rad)
@@ -117,6 +118,8 @@ class VehiclePort(Protocol):
     def gcs_heartbeat(self) -> None: ...
 
     def offboard_setpoint(self, setpoint: Any) -> None: ...   # an fsw.interface.OffboardSetpoint, for the next tick
+
+    def manual_control(self, sticks: Any) -> None: ...        # an fsw.interface.ManualSticks, for the next tick
 
     def orbit(self, request: Any) -> tuple[bool, str] | int: ...   # an fsw.interface.OrbitRequest (DO_ORBIT)
 

@@ -13,6 +13,8 @@ Choices (documented because PX4 has no exact equivalent):
 - CRUISE (transit to the mission) and WAYPOINT_TRACK -> AUTO.MISSION (4.4).
 - Offboard (``VehicleSnapshot.offboard``) in TAKEOFF, CRUISE or WAYPOINT_TRACK -> OFFBOARD (6.0,
   :data:`OFFBOARD_ROW`): the set-point source, not the phase, is what PX4's mode names.
+- Manual control (``VehicleSnapshot.manual``) in those phases -> POSCTL (3.0) or ALTCTL (2.0)
+  (:data:`MANUAL_ROWS`), with PX4's base_mode for them (:data:`BASE_MODE_MANUAL`).
 - An orbit (``VehicleSnapshot.orbit``) -> POSCTL.ORBIT (3.1, :data:`ORBIT_ROW`) with PX4's base_mode for it
   (:data:`BASE_MODE_ORBIT`: MANUAL_INPUT | STABILIZE | GUIDED, no AUTO); follow-me -> AUTO.FOLLOW_TARGET (4.8,
   :data:`FOLLOW_ROW`). DO_SET_MODE 3/1 (PX4 accepts it: an orbit with its defaults) and 4/8 switch to them.
@@ -31,7 +33,8 @@ PX4_MAIN_AUTO = 4
 PX4_SUB_READY, PX4_SUB_TAKEOFF, PX4_SUB_LOITER = 1, 2, 3
 PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 4, 5, 6
 PX4_MAIN_OFFBOARD = 6
-PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT = 3, 1
+PX4_MAIN_ALTCTL, PX4_MAIN_POSCTL = 2, 3
+PX4_SUB_POSCTL_ORBIT = 1
 PX4_SUB_FOLLOW_TARGET = 8
 
 # MAV_STATE
@@ -72,6 +75,11 @@ HOLD_SHOWN_IN = frozenset({"CRUISE", "WAYPOINT_TRACK"})
 # Offboard control shows as OFFBOARD (main mode 6) in every phase it flies.
 OFFBOARD_ROW = ModeRow(PX4_MAIN_OFFBOARD, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR)
 OFFBOARD_SHOWN_IN = frozenset({"TAKEOFF", "CRUISE", "WAYPOINT_TRACK"})
+# The sticks (PX4's POSCTL and ALTCTL) show in the same phases.
+MANUAL_ROWS: Mapping[str, ModeRow] = MappingProxyType({
+    "posctl": ModeRow(PX4_MAIN_POSCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
+    "altctl": ModeRow(PX4_MAIN_ALTCTL, 0, MAV_STATE_ACTIVE, LANDED_IN_AIR),
+})
 # An orbit and follow-me show as PX4's modes in every phase they fly.
 ORBIT_ROW = ModeRow(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, MAV_STATE_ACTIVE, LANDED_IN_AIR)
 FOLLOW_ROW = ModeRow(_A, PX4_SUB_FOLLOW_TARGET, MAV_STATE_ACTIVE, LANDED_IN_AIR)
@@ -85,6 +93,8 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
     (_A, PX4_SUB_RTL): "rtl",
     (_A, PX4_SUB_LAND): "land",
     (PX4_MAIN_OFFBOARD, 0): "offboard",
+    (PX4_MAIN_POSCTL, 0): "posctl",
+    (PX4_MAIN_ALTCTL, 0): "altctl",
     (PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT): "orbit",
     (_A, PX4_SUB_FOLLOW_TARGET): "follow",
 })
@@ -93,6 +103,9 @@ SET_MODE_COMMANDS: Mapping[tuple[int, int], str] = MappingProxyType({
 # HEARTBEAT base_mode as PX4 sets it in its auto modes and OFFBOARD (every mode here): CUSTOM_MODE_ENABLED | AUTO_ENABLED
 # | GUIDED_ENABLED | STABILIZE_ENABLED = 29; SAFETY_ARMED (128) is added while armed.
 BASE_MODE_AUTO = 1 | 4 | 8 | 16
+# PX4's base_mode in its manual modes (mavlink_main.cpp get_mavlink_mode_and_state): CUSTOM_MODE_ENABLED |
+# MANUAL_INPUT_ENABLED | STABILIZE_ENABLED, and GUIDED_ENABLED in POSCTL: 89 POSCTL, 81 ALTCTL.
+BASE_MODE_MANUAL: Mapping[str, int] = MappingProxyType({"posctl": 1 | 64 | 16 | 8, "altctl": 1 | 64 | 16})
 # PX4's in NAVIGATION_STATE_ORBIT (commander/ModeUtil get_px4_custom_mode): CUSTOM_MODE_ENABLED | MANUAL_INPUT_ENABLED
 # | STABILIZE_ENABLED | GUIDED_ENABLED = 89.
 BASE_MODE_ORBIT = 1 | 64 | 16 | 8

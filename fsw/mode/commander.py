@@ -14,16 +14,25 @@ Interface: :class:`Commander` ``(params, ports..., fdir, battery, hold, home, mi
   ``mission_start`` ends it. Before the TICK, an active offboard whose latest set-point is older than
   COM_OF_LOSS_T is lost: the latch is released and COM_OBL_RC_ACT carried out (3 RTL and 4 LAND as
   machine events, 5 a hold where the vehicle is, 6 a flight termination through ``recover``), with an
-  ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick).
+  ``offboard_loss`` event, the tick the silence exceeds COM_OF_LOSS_T (so within COM_OF_LOSS_T + one tick);
+  COM_OBL_RC_ACT 0-2 (PX4's pilot modes) fly the sticks when they stream, else hold
+  (:meth:`~fsw.mode.manual_switch.ManualSwitch.offboard_fallback`).
+- Manual control (:class:`~fsw.mode.manual.ManualLatch`, decided by :class:`~fsw.mode.manual_switch.ManualSwitch`):
+  a ``manual_control`` command is one message of the stick stream, stored and not acked; ``posctl`` and
+  ``altctl`` switch to PX4's POSCTL / ALTCTL (refused without sticks within COM_RC_LOSS_T); a ``hold``, a
+  ``mission_start``, ``offboard``, an orbit or follow-me ends them; before the TICK, a manual mode whose sticks
+  are older than COM_RC_LOSS_T is lost and NAV_RCL_ACT carried out (``manual_loss`` event).
 - Orbit and follow-me (:class:`~fsw.mode.guided.GuidedCommands`: :mod:`fsw.mode.orbit`, :mod:`fsw.mode.follow`):
   ``orbit`` (DO_ORBIT) and ``follow`` (DO_SET_MODE 4/8) are decided there, ``follow_target`` fixes are a stream
   (stored, never acked), and before the TICK a follow-me without a fix for 3 s ends in a hold. A ``hold``, a
-  ``mission_start`` or ``offboard`` ends them; each releases the others.
+  ``mission_start``, ``offboard`` or a manual mode ends them. Offboard, orbit, follow-me and manual control
+  are mutually exclusive: each one's switch-in releases the other three.
 - Geofence and rally points (``set_geofence``, ``set_rally``): handed to the
   :class:`~fsw.fdir.geofence.GeofenceStore` and :class:`~fsw.guidance.rally.RallyStore` when given.
 - ``recover(t_s, kind, cause)``: every recovery action that concerns the flight phase (RTL, LAND, HOLD,
   EMERGENCY, TERMINATE) enters the machine here and nowhere else; HOLD (GF_ACTION 2) holds where the
-  vehicle is, ending offboard, in a phase a hold pauses (elsewhere it changes nothing). TERMINATE sets the
+  vehicle is, ending offboard, orbit, follow-me and manual control, in a phase a hold pauses (elsewhere it
+  changes nothing). TERMINATE sets the
   :class:`~fsw.mode.termination.TerminationLatch` (actuate cuts the motors from then on; event
   ``termination``) and is then handed over as EMERGENCY, so the machine ends in SAFE_MODE. RTL and LAND are queued and handed to
   the machine by the next ``run`` (the same tick when FDIR found the fault in rg_100hz, whose
@@ -61,6 +70,8 @@ from fsw.interface import Command, CommandAck, FswEvent
 from fsw.mode.follow import FollowLatch
 from fsw.mode.guided import GuidedCommands
 from fsw.mode.hold import HOLDABLE, HoldLatch
+from fsw.mode.manual import ALTCTL, POSCTL, ManualLatch
+from fsw.mode.manual_switch import OBL_PILOT_MODES, ManualSwitch
 from fsw.mode.offboard import (OBL_ACTIONS, OBL_LAND, OBL_RETURN, OBL_TERMINATE, OFFBOARD_ENTRY,
                                OFFBOARD_PHASES, OffboardLatch)
 from fsw.mode.orbit import OrbitLatch
@@ -93,10 +104,12 @@ class Commander:
                  phase: PhasePort, nav: NavPort, land: LandPort, acks: AckPort, events: EventLog,
                  fdir: FdirManager, battery: BatteryMonitor, hold: HoldLatch, mission: MissionFlight,
                  termination: TerminationLatch | None = None, offboard: OffboardLatch | None = None,
-                 attitude: AttitudePort | None = None, orbit: OrbitLatch | None = None,
-                 follow: FollowLatch | None = None, home=None, geofence: GeofenceStore | None = None,
-                 rally: RallyStore | None = None) -> None:
+                 attitude: AttitudePort | None = None, manual: ManualLatch | None = None,
+                 orbit: OrbitLatch | None = None, follow: FollowLatch | None = None, home=None,
+                 geofence: GeofenceStore | None = None, rally: RallyStore | None = None) -> None:
         self.params = params
+        self.manual = manual if manual is not None else ManualLatch()
+        self.manual_switch = ManualSwitch(self, self._hand, self._heading_rad)
         self.geofence = geofence
         self.rally = rally
         self.offboard = offboard if offboard is not None else OffboardLatch()
@@ -121,7 +134,7 @@ class Commander:
         self._landing_at_home = False                     # LAND began at the end of a return home
         self.guided = GuidedCommands(params, orbit if orbit is not None else OrbitLatch(),
                                      follow if follow is not None else FollowLatch(), hold, self.offboard, nav,
-                                     home, events, self._heading_rad)
+                                     home, events, self._heading_rad, self.manual)
 
     @property
     def state(self) -> State:
@@ -131,10 +144,15 @@ class Commander:
     def run(self, t_s: float) -> None:
         if self._last_run_s is not None:
             self.offboard.advance_heading(t_s - self._last_run_s)
+            self.manual.advance_heading(t_s - self._last_run_s, self.params)
         self._last_run_s = t_s
         for cmd in self.commands.take():
             if cmd.name == "offboard_setpoint":     # a stream, not a command: stored, never acked
                 self._offboard_setpoint(t_s, cmd)
+                continue
+            if cmd.name == "manual_control":        # the stick stream: stored, never acked
+                if cmd.sticks is not None:
+                    self.manual.receive(t_s, cmd.sticks)
                 continue
             if cmd.name == "follow_target":         # a stream too
                 self.guided.target(t_s, cmd.target)
@@ -144,6 +162,7 @@ class Commander:
         for event, reason in self.machine_events.take():
             self._hand(event, t_s, reason)
         self._check_offboard_loss(t_s)
+        self.manual_switch.check_loss(t_s)
         self.guided.check_loss(t_s, self.machine.state)
         self._hand(Event.TICK, t_s)
         self._log_transitions()
@@ -156,6 +175,8 @@ class Commander:
         if kind is ActionKind.HOLD:
             if self.machine.state in HOLDABLE:
                 self.offboard.release()
+                self.manual.release()
+                self.guided.release()
                 self.hold.start()
             return
         if kind in (ActionKind.EMERGENCY, ActionKind.TERMINATE):
@@ -216,17 +237,23 @@ class Commander:
             return self._hold(state, cmd)
         if cmd.name == "offboard":
             return self._offboard(t_s, state)
+        if cmd.name in (POSCTL, ALTCTL):
+            return self.manual_switch.switch(t_s, state, cmd.name)
         if cmd.name == "orbit":
             return self.guided.orbit(t_s, state, cmd.orbit)
         if cmd.name == "follow":
             return self.guided.follow(t_s, state)
         if cmd.name == "mission_start" and self.mission.waypoint_count == 0:
             return False, "rejected: no mission loaded"
-        if cmd.name == "mission_start" and (self.offboard.active or self.guided.active) and state in HOLDABLE:
+        pilot = self.offboard.active or self.guided.active or self.manual.active
+        if cmd.name == "mission_start" and pilot and state in HOLDABLE:
+            what = ("offboard" if self.offboard.active else "manual control" if self.manual.active
+                    else "orbit" if self.guided.orbit_latch.active else "follow-me")
             self.offboard.release()
+            self.manual.release()
             self.guided.release()
             self.hold.release()
-            return True, "mission resumed after offboard, orbit or follow-me"
+            return True, f"mission resumed after {what}"
         if cmd.name == "mission_start" and self.hold.holding and state in HOLDABLE:
             self.hold.release()
             return True, "mission resumed"
@@ -252,6 +279,7 @@ class Commander:
             return False, "rejected: the hold point is not a finite ENU point"
         self.hold.start()
         self.offboard.release()
+        self.manual.release()
         self.guided.release()
         climbing = state is State.TAKEOFF     # the climb finishes first; the hold begins at its top
         if target is not None:      # a reposition: fly to the point and hold there
@@ -290,6 +318,7 @@ class Commander:
             if not record.accepted:
                 return False, record.reason
         self.hold.release()
+        self.manual.release()
         self.guided.release()
         self.offboard.engage(self._heading_rad())
         return True, "offboard control"
@@ -302,15 +331,17 @@ class Commander:
         action = int(self.params["COM_OBL_RC_ACT"])
         silence_s = t_s - (self.offboard.last_rx_s or 0.0)
         cause = f"offboard set-points lost ({silence_s:.2f} s > COM_OF_LOSS_T {loss_s:g} s)"
+        flown = (self.manual_switch.offboard_fallback(t_s, action) if action in OBL_PILOT_MODES
+                 else OBL_ACTIONS.get(action, "Hold"))
         self.events.add(FswEvent(t_s, "offboard_loss", cause, {
-            "action": OBL_ACTIONS.get(action, "Hold"), "silence_s": silence_s, "cause": cause}))
+            "action": flown, "silence_s": silence_s, "cause": cause}))
         if action == OBL_RETURN:
             self._hand(Event.RTL, t_s, cause)
         elif action == OBL_LAND:
             self._hand(Event.LAND, t_s, cause)
         elif action == OBL_TERMINATE:
             self.recover(t_s, ActionKind.TERMINATE, cause)
-        else:       # OBL_HOLD (the table refuses any other value)
+        elif action not in OBL_PILOT_MODES:       # OBL_HOLD (the table refuses any other value)
             if self.machine.state in HOLDABLE:
                 self.hold.start()
 

@@ -7,7 +7,7 @@ follow_me plugin reads when it connects and ``set_config`` writes: FLW_TGT_HT, F
 FLW_TGT_RS, FLW_TGT_ALT_M, FLW_TGT_MAX_VEL; mavlink/MAVSDK src/mavsdk/plugins/follow_me/follow_me_impl.cpp).
 
 A set-point source inside the flight-phase machine like the orbit (:data:`FOLLOW_PHASES`; any transition out
-of them ends it; hold, mission_start, offboard and orbit end it). Entered by DO_SET_MODE 4/8 without a
+of them ends it; hold, mission_start, offboard, orbit and a manual mode end it). Entered by DO_SET_MODE 4/8 without a
 target (MAVSDK sends FOLLOW_TARGET only once the heartbeat shows the mode); until a fix arrives the vehicle
 holds where it was. Loss: no FOLLOW_TARGET for :data:`TARGET_TIMEOUT_S` since the later of the switch-in and
 the latest fix -> the latch is released and the vehicle holds (AUTO.LOITER), with a STATUSTEXT.

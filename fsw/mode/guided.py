@@ -1,20 +1,20 @@
 """The commander's decisions for the orbit and follow-me latches (PX4's commander: DO_ORBIT and DO_SET_MODE 4/8
 switch in when the vehicle flies with a valid local position; the flight task then takes the set-points).
 
-Interface: :class:`GuidedCommands` ``(params, orbit, follow, hold, offboard, nav, home, events, heading)``, called
-by :class:`~fsw.mode.commander.Commander` only (``heading()`` is the commander's heading: the quad's estimate,
+Interface: :class:`GuidedCommands` ``(params, orbit, follow, hold, offboard, nav, home, events, heading, manual)``,
+called by :class:`~fsw.mode.commander.Commander` only (``heading()`` is the commander's heading: the quad's estimate,
 else the steered one):
 
 - ``orbit(t_s, state, request) -> (accepted, reason)``: refused outside TAKEOFF, CRUISE and WAYPOINT_TRACK,
   without a valid estimate, or for the reasons of :func:`fsw.mode.orbit.plan_orbit`; accepted, it releases the
-  hold, offboard and follow-me and engages the orbit (a new DO_ORBIT while orbiting changes it: NaN fields keep
-  their value);
-- ``follow(t_s, state) -> (accepted, reason)``: the same phases and estimate; releases the hold, offboard and the
-  orbit; "already following" when it follows;
+  hold, offboard, manual control and follow-me and engages the orbit (a new DO_ORBIT while orbiting changes it:
+  NaN fields keep their value);
+- ``follow(t_s, state) -> (accepted, reason)``: the same phases and estimate; releases the hold, offboard, manual
+  control and the orbit; "already following" when it follows;
 - ``target(t_s, fix)``: one FOLLOW_TARGET fix (a stream: never acked);
 - ``check_loss(t_s, state)``: before the TICK, a follow-me without a fix for TARGET_TIMEOUT_S ends in a hold, with
   a ``follow_target_lost`` event (the edge's STATUSTEXT);
-- ``release()``: ends both (a hold, a mission_start, offboard).
+- ``release()``: ends both (a hold, a mission_start, offboard, a manual mode).
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from fsw.fsm import State
 from fsw.interface import FollowTargetFix, FswEvent, OrbitRequest
 from fsw.mode.follow import FOLLOW_PHASES, TARGET_TIMEOUT_S, FollowLatch
 from fsw.mode.hold import HOLDABLE, HoldLatch
+from fsw.mode.manual import ManualLatch
 from fsw.mode.offboard import OffboardLatch
 from fsw.mode.orbit import ORBIT_PHASES, OrbitLatch, describe, plan_orbit
 
@@ -32,8 +33,9 @@ class GuidedCommands:
     """Orbit and follow-me switch-in, target fixes and target loss; see the module docstring."""
 
     def __init__(self, params, orbit: OrbitLatch, follow: FollowLatch, hold: HoldLatch, offboard: OffboardLatch,
-                 nav, home, events, heading: Callable[[], float]) -> None:
+                 nav, home, events, heading: Callable[[], float], manual: ManualLatch | None = None) -> None:
         self.params = params
+        self.manual = manual if manual is not None else ManualLatch()
         self.orbit_latch = orbit
         self.follow_latch = follow
         self.hold = hold
@@ -62,6 +64,7 @@ class GuidedCommands:
             return False, f"rejected: {plan}"
         self.hold.release()
         self.offboard.release()
+        self.manual.release()
         self.follow_latch.release()
         self.orbit_latch.engage(plan)
         self.events.add(FswEvent(t_s, "orbit", describe(plan), {
@@ -79,6 +82,7 @@ class GuidedCommands:
             return True, "already following"
         self.hold.release()
         self.offboard.release()
+        self.manual.release()
         self.orbit_latch.release()
         self.follow_latch.engage(t_s, pos)
         return True, "following the target" if self.follow_latch.target_pos_m is not None else \

@@ -6,8 +6,8 @@ _sanitizeParams, activate) and flight_task_orbit_params.yaml (MC_ORBIT_RAD_MAX, 
 Like the hold and offboard latches the orbit is a set-point source inside the flight-phase machine, not a phase:
 it flies only in :data:`ORBIT_PHASES` (TAKEOFF, CRUISE, WAYPOINT_TRACK; in TAKEOFF guidance hands the machine
 on to CRUISE once airborne, as for offboard), and every transition to another phase (RETURN_TO_HOME, LAND,
-EMERGENCY, SAFE_MODE, IDLE) ends it, so FDIR and SAFE_MODE rule. A hold, a mission_start, offboard or
-follow-me end it too (the commander).
+EMERGENCY, SAFE_MODE, IDLE) ends it, so FDIR and SAFE_MODE rule. A hold, a mission_start, offboard,
+follow-me or a manual mode (POSCTL, ALTCTL) end it too (the commander).
 
 Interface:
 - :func:`plan_orbit` ``(request, current, pos_m, heading_rad, home_up_m, params) -> OrbitSetting | str``: the

@@ -14,8 +14,8 @@ from simhost.scenario.errors import ScenarioError
 from fsw.interface import COMMAND_NAMES, DEFAULT_ORIGIN_LLA
 
 OPERATOR_COMMANDS = tuple(c for c in COMMAND_NAMES if c not in ("set_mission", "set_current", "set_speed",
-                                                                 "offboard_setpoint", "orbit", "follow_target",
-                                                                 "set_geofence", "set_rally"))  # no arguments
+                                                                 "offboard_setpoint", "manual_control", "orbit",
+                                                                 "follow_target", "set_geofence", "set_rally"))  # no arguments
 from simhost.scenario.model import (CheckSpec, CorridorSpec, ObstacleSpec, OperatorCommand, RecoveryRowSpec,
                                     Scenario, WindSpec)
 
