@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from served import Served, run_script
+from served import Served, assert_in_order, run_script
 
 pytestmark = pytest.mark.served
 GCS_PORT, BIND_PORT, GRPC_PORT = 18440, 18480, 50061
