@@ -31,6 +31,7 @@ from fsw.estimation.mag_check import PARAMS as _MAG_CHECK
 from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.motor import PARAMS as _FDIR_MOTOR
 from fsw.fdir.params import PARAMS as _FDIR
+from fsw.fdir.thrust import PARAMS as _FDIR_THRUST
 from fsw.fsm.params import PARAMS as _FSM
 from fsw.mode.offboard import PARAMS as _OFFBOARD
 from fsw.paramdef import ParamDef
@@ -88,7 +89,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _OFFBOARD + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FDIR_THRUST + _FSM + _OFFBOARD + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

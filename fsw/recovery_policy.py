@@ -46,6 +46,9 @@ def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
         R("limit", "LIMIT_BAT_CRIT", None, ("land",)),
         R("limit", "LIMIT_BAT_LOW", None, ("rtl",)),
         R("motor", "MOTOR_FAILURE", None, ("terminate",)),
+        R("motor", "THRUST_LOSS", None, ("terminate",)),
+        R("heartbeat", "HB_LATENCY", None, ("none",)),
+        R("heartbeat", "HB_ALL_SILENT", None, ("emergency",)),
         R("heartbeat", None, "esc", ("emergency",)),
         R("limit", "LIMIT_TILT", None, ("emergency",)),
         R("limit", None, None, ("rtl",)),
@@ -63,10 +66,11 @@ def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
 
 DEFAULT_RULE_NOTES: tuple[str, ...] = (
     "battery critical: land", "battery low: return", "motor lost: flight termination",
-    "ESC telemetry lost: the motor may still run", "loss of attitude control", "envelope or fence breach: return",
-    "software hang", "GCS link lost: NAV_DLL_ACT", "neighbour silent: formation drops it", "GPS lost",
-    "IMU lost: coast on GPS and baro", "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on",
-    "battery monitor lost", "unforeseen fault",
+    "thrust lost (point mass): flight termination", "a late sample: fused at its time of validity, fly on",
+    "every sensor silent at once: their bus is lost", "ESC telemetry lost: the motor may still run",
+    "loss of attitude control", "envelope or fence breach: return", "software hang", "GCS link lost: NAV_DLL_ACT",
+    "neighbour silent: formation drops it", "GPS lost", "IMU lost: coast on GPS and baro",
+    "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on", "battery monitor lost", "unforeseen fault",
 )
 
 

@@ -12,6 +12,8 @@ rg_100hz  ingest     sensor frames -> heartbeats (quad_x: mag1 too), battery mon
                      ENU with the attitude estimate); home at the first fix; each NIS -> FDIR
           motor_check  (quad_x only) ESC frames -> heartbeats; rpm vs the lag-filtered motor
                      commands -> MOTOR_FAILURE -> recovery (default: flight termination)
+          thrust_check  (point mass only) IMU specific force vs the commanded thrust -> THRUST_LOSS
+                     -> recovery (default: flight termination)
           fdir       FdirManager.check(limit values) -> faults -> recovery actions
           mode       commands (hold, offboard and its set-points, mission upload and set-current
                      here, the rest as machine events), queued machine events (guidance, touchdown,
@@ -45,6 +47,7 @@ from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
 from fsw.fdir.limit_values import LimitValues
 from fsw.fdir.manager import FdirManager
 from fsw.fdir.motor import ESC_PERIOD_S, MotorCheck, MotorCheckConfig, MotorFailureCheck
+from fsw.fdir.thrust import ThrustCheck, ThrustCheckConfig, ThrustLossCheck
 from fsw.fdir.recovery import policy_from_specs
 from fsw.formation.neighbors import NeighborTable
 from fsw.formation.radio_out import RadioOut
@@ -131,6 +134,9 @@ class FlightSoftware:
                                             offboard=self.offboard, phase=self.phase)
             self.motor_check = MotorCheck(MotorFailureCheck(MotorCheckConfig.from_params(p), dt_s=1.0 / BASE_RATE_HZ),
                                           self.inputs, self.actuator, self.fdir, self.recovery)
+        else:
+            self.thrust_check = ThrustCheck(ThrustLossCheck(ThrustCheckConfig.from_params(p)), self.inputs,
+                                            self.actuator, self.fdir, self.recovery)
         self.guidance = Guidance(p, self.nav_port, self.phase, self.hold, self.home, self.mission_flight,
                                  self.machine_events, self.guide, self.offboard)
         self.radio_out = RadioOut(self.vid, self.nav_port, self.mission_flight.wp_index, self.radio,
@@ -148,11 +154,11 @@ class FlightSoftware:
                                           self.mission_flight.reconfigure, self.actuate.reconfigure,
                                           self.fdir.reconfigure)
                                       + ((self.quad_actuate.reconfigure, self.motor_check.reconfigure)
-                                         if self.quad else ()))
+                                         if self.quad else (self.thrust_check.reconfigure,)))
         # -- rate groups --------------------------------------------------------------------------
         quad_first = [("estimate_attitude", self.estimate_attitude.run)] if self.quad else []
         quad_last = [("quad_actuate", self.quad_actuate.run)] if self.quad else []
-        quad_fdir = [("motor_check", self.motor_check.run)] if self.quad else []
+        quad_fdir = [("motor_check", self.motor_check.run)] if self.quad else [("thrust_check", self.thrust_check.run)]
         groups = standard_rate_groups(
             members_100hz=[("ingest", self.ingest.run), *quad_first, ("navigate", self.navigate.run), *quad_fdir,
                            ("fdir", self.fdir_check.run), ("mode", self.commander.run),

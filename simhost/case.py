@@ -19,7 +19,11 @@ What a runner needs: ``LockstepRunner(case.scenario, seed=case.seed, extra_fault
 ``[fsw.params]``, the operator script dropped unless :attr:`Case.operator`, and the duration override
 applied; its ``faults`` stay the file's ``[[faults]]`` and the runner adds :attr:`Case.extra_faults`
 after them (:attr:`Case.faults` is both, in that order). The recovery policy is the scenario's
-``[[recovery]]`` table (:attr:`Case.recovery`; None: the flight software's default).
+``[[recovery]]`` table (:attr:`Case.recovery`; None: the flight software's default). A case may shorten
+the mission: :attr:`Case.waypoints` flies only the first N of its waypoints, and
+:attr:`Case.end_when_decided` ends the run once every vehicle's outcome is decided
+(:attr:`Scenario.end_when_decided`: past its last waypoint, in SAFE_MODE or EMERGENCY, or landed after
+flying) instead of waiting for a broken one that cannot complete.
 :meth:`Case.for_serve` is the case ``fsil serve`` flies; :meth:`Case.to_dict` one campaign row's
 description of the case (JSON values).
 """
@@ -50,7 +54,8 @@ class Case:
     ``base``: the scenario as its file says. ``seed``: the seed flown (the scenario's unless overridden).
     ``params``: parameter overrides laid over the scenario's ``[fsw.params]``. ``extra_faults``: faults
     beyond the scenario's ``[[faults]]``. ``operator``: whether the scenario's ``[[operator]]`` script
-    runs. ``duration_s``: the simulated duration (s) in place of the scenario's, or None.
+    runs. ``duration_s``: the simulated duration (s) in place of the scenario's, or None. ``waypoints``:
+    fly only the first N waypoints (None: all). ``end_when_decided``: see the module docstring.
     """
 
     base: Scenario
@@ -59,12 +64,18 @@ class Case:
     extra_faults: tuple[FaultSpec, ...] = ()
     operator: bool = True
     duration_s: float | None = None
+    waypoints: int | None = None
+    end_when_decided: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < SEED_LIMIT:
             raise CaseError(f"seed {self.seed!r} is outside [0, 2^32)")
         if self.duration_s is not None and not self.duration_s > 0:
             raise CaseError(f"duration {self.duration_s!r} s is not positive")
+        n_wp = len(self.base.waypoints_m)
+        if self.waypoints is not None and (isinstance(self.waypoints, bool) or not isinstance(self.waypoints, int)
+                                           or not 1 <= self.waypoints <= n_wp):
+            raise CaseError(f"waypoints {self.waypoints!r}: {self.base.path} has {n_wp}; fly 1 to {n_wp} of them")
         for spec in self.extra_faults:
             check_vehicle(spec, self.base.n_vehicles)
             check_plant(spec, self.base.plant, str(self.base.path))    # e.g. motors on the point mass
@@ -106,6 +117,10 @@ class Case:
             scenario = dataclasses.replace(scenario, operator=())
         if self.duration_s is not None:
             scenario = dataclasses.replace(scenario, duration_s=self.duration_s)
+        if self.waypoints is not None:
+            scenario = dataclasses.replace(scenario, waypoints_m=scenario.waypoints_m[:self.waypoints])
+        if self.end_when_decided:
+            scenario = dataclasses.replace(scenario, end_when_decided=True)
         return scenario
 
     @property
@@ -132,10 +147,16 @@ class Case:
         recovery = None if self.recovery is None else [
             {"detector": r.detector, "fault_id": r.fault_id, "source_kind": r.source_kind,
              "escalation": list(r.escalation)} for r in self.recovery]
-        return {"scenario": scenario.name, "path": scenario.path, "seed": self.seed,
-                "params": dict(sorted(scenario.params.items())),
-                "faults": [spec.to_dict() for spec in self.faults],
-                "recovery": recovery, "operator": self.operator, "duration_s": scenario.duration_s}
+        out = {"scenario": scenario.name, "path": scenario.path, "seed": self.seed,
+               "params": dict(sorted(scenario.params.items())),
+               "faults": [spec.to_dict() for spec in self.faults],
+               "recovery": recovery, "operator": self.operator, "duration_s": scenario.duration_s}
+        # only when given, so the rows (and campaign ids) of cases without them stay as they were
+        if self.waypoints is not None:
+            out["waypoints"] = self.waypoints
+        if self.end_when_decided:
+            out["end_when_decided"] = True
+        return out
 
 
 def parse_param_texts(command: str, texts: Sequence[str]) -> dict[str, float]:

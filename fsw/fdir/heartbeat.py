@@ -31,6 +31,22 @@ last FD_RATE_WIN seconds (``rate_window_s``), it was heard fresh fewer than FD_R
 again after each outage, so a source needs a whole window of history before it can be judged; one
 fault per low-rate spell (a window at the full rate again re-arms it).
 
+Common outage (every sensor at once, of two or more heard): when no sensor has been heard fresh for the
+fastest one's period plus FD_CM_SIL (0.035 s with a 100 Hz IMU, under its 0.06 s timeout)
+(``common_silence_s``, 0.025 s), the silence is common to every sensor: their
+shared path (the CAN bus, a stall or delay of it), not each sensor, has stopped. The sensors' timeouts and
+rate checks are then held; when frames return within FD_CM_TOUT (``common_timeout_s``), every sensor's
+silence is counted without the outage (its last beat moved on by the outage's length), so a bus that
+stalled for 0.1 s and then delivered every frame late fails over nothing; past FD_CM_TOUT one
+``HB_ALL_SILENT`` fault (source ``sensors``) is raised and the hold ends (the sensors then time out as
+before). Measured: a 0.1 s bus delay (``can:delayed``) timed out every IMU and the baro at once, and
+faults being latched, ended the mission in SAFE_MODE.
+
+Latency (sensor sources): ``beat(..., t_valid_s=...)`` with the sample's time of validity; a sample older
+than FD_SNS_LAT (``latency_s``) on arrival raises one ``HB_LATENCY`` fault naming the source per late
+spell (a timely sample re-arms it). The caller passes no validity for GPS fixes, which arrive their
+receiver's latency late by design (the estimator fuses them at their time of validity).
+
 Interface: ``HeartbeatMonitor(config)``; ``register(source, period_s, jitter_s, t_s,
 arm_on_first_beat=False)`` (a sensor, rate-checked, or with True a link, not rate-checked); ``beat(source, t_s, counter=None)``; ``check(t_s) -> list[Fault]``;
 queries ``in_outage(source)``, ``last_fresh_s(source)``, ``repeats(source)``, ``jitter_s(source)``.
@@ -61,6 +77,9 @@ class HeartbeatConfig:
     rate_window_s: float = 1.0
     rate_min_frac: float = 0.5
     rate_min_frames: int = 5
+    common_silence_s: float = 0.025
+    common_timeout_s: float = 0.3
+    latency_s: float = 0.05
 
     @classmethod
     def from_params(cls, params: Mapping[str, float]) -> HeartbeatConfig:
@@ -69,7 +88,9 @@ class HeartbeatConfig:
                    sensor_jitter_min_s=float(params["FD_SNS_JIT_MIN"]),
                    gcs_timeout_s=float(params["COM_DL_LOSS_T"]),
                    rate_window_s=float(params["FD_RATE_WIN"]), rate_min_frac=float(params["FD_RATE_MIN"]),
-                   rate_min_frames=int(params["FD_RATE_FRAMES"]))
+                   rate_min_frames=int(params["FD_RATE_FRAMES"]),
+                   common_silence_s=float(params["FD_CM_SIL"]), common_timeout_s=float(params["FD_CM_TOUT"]),
+                   latency_s=float(params["FD_SNS_LAT"]))
 
     def sensor_jitter_s(self, period_s: float) -> float:
         """Jitter allowed for a sensor of ``period_s``. The floor covers the monitor's own
@@ -93,6 +114,8 @@ class _Source:
     beats: deque = field(default_factory=deque)   # fresh-beat times of the rate window (rate-checked only)
     counting_since_s: float | None = None          # the start of the rate history (first beat, outage end)
     rate_low: bool = False
+    late: bool = False                             # in a late spell (HB_LATENCY raised)
+    late_fault: Fault | None = None                # raised by beat, reported by the next check
 
 
 class HeartbeatMonitor:
@@ -101,6 +124,8 @@ class HeartbeatMonitor:
     def __init__(self, config: HeartbeatConfig) -> None:
         self.config = config
         self._sources: dict[str, _Source] = {}
+        self._held_since: float | None = None     # a common outage of every sensor: from the newest beat
+        self._all_silent = False                  # HB_ALL_SILENT raised, until a sensor is heard again
 
     def register(self, source: str, period_s: float, jitter_s: float, t_s: float,
                  arm_on_first_beat: bool = False) -> None:
@@ -136,12 +161,15 @@ class HeartbeatMonitor:
             s.last_fresh_s = max(s.last_fresh_s, t_s)
         s.active = active
 
-    def beat(self, source: str, t_s: float, counter: int | None = None) -> bool:
-        """A frame from ``source`` arrived at ``t_s``; returns whether it was a fresh beat."""
+    def beat(self, source: str, t_s: float, counter: int | None = None, t_valid_s: float | None = None) -> bool:
+        """A frame from ``source`` arrived at ``t_s`` (valid at ``t_valid_s``, if given: its latency is
+        checked); returns whether it was a fresh beat."""
         s = self._sources[source]
         if counter is not None and counter == s.last_counter:
             s.repeats += 1
             return False
+        if t_valid_s is not None and s.rate_checked:
+            self._check_latency(source, s, t_s, t_s - t_valid_s)
         s.last_counter = counter
         s.last_fresh_s = t_s
         s.armed = True
@@ -155,10 +183,13 @@ class HeartbeatMonitor:
         return True
 
     def check(self, t_s: float) -> list[Fault]:
-        """New outages at ``t_s``, in registration order."""
-        faults = []
+        """New outages at ``t_s``, in registration order (a common outage's fault first)."""
+        faults = self._common_outage(t_s)
         for name, s in self._sources.items():
-            if not s.armed or s.in_outage or not s.active:
+            if s.late_fault is not None:
+                faults.append(s.late_fault)
+                s.late_fault = None
+            if not s.armed or s.in_outage or not s.active or (s.rate_checked and self._held_since is not None):
                 continue
             limit_s = s.period_s + s.jitter_s
             if s.last_fresh_s is None:
@@ -177,6 +208,45 @@ class HeartbeatMonitor:
                 if fault is not None:
                     faults.append(fault)
         return faults
+
+    def _common_outage(self, t_s: float) -> list[Fault]:
+        """Hold the sensors' checks while none of them is heard (see the module docstring); release the
+        hold, with each sensor's silence shortened by the outage, once one is; HB_ALL_SILENT past
+        FD_CM_TOUT."""
+        # the sensors heard and not already in an outage of their own (a failed one is not part of it)
+        sensors = [s for s in self._sources.values()
+                   if s.rate_checked and s.last_fresh_s is not None and not s.in_outage]
+        if not sensors or (len(sensors) < 2 and self._held_since is None):
+            return []                               # one sensor's silence is its own
+        newest = max(s.last_fresh_s for s in sensors)
+        # silent for FD_CM_SIL beyond the fastest sensor's period: every sensor has missed a frame
+        silence_s = min(s.period_s for s in sensors) + self.config.common_silence_s
+        if self._held_since is not None and newest > self._held_since:
+            outage = newest - self._held_since
+            for s in self._sources.values():
+                if s.rate_checked and s.last_fresh_s is not None and s.last_fresh_s <= self._held_since:
+                    s.last_fresh_s += outage
+            self._held_since = None
+        if self._all_silent:
+            if t_s - newest >= silence_s - 1e-9:
+                return []                           # still silent: its fault is raised, the sensors time out
+            self._all_silent = False
+        if self._held_since is None and t_s - newest >= silence_s - 1e-9:
+            self._held_since = newest
+        if self._held_since is not None and t_s - self._held_since > self.config.common_timeout_s:
+            self._held_since, self._all_silent = None, True
+            return [Fault("HB_ALL_SILENT", "heartbeat", "sensors", t_s,
+                          f"no sensor heard for {t_s - newest:.3f} s (a common outage longer than FD_CM_TOUT "
+                          f"{self.config.common_timeout_s:.3f} s: their bus or supply)")]
+        return []
+
+    def _check_latency(self, name: str, s: _Source, t_s: float, age_s: float) -> None:
+        if age_s <= self.config.latency_s + 1e-9:
+            s.late = False
+        elif not s.late:
+            s.late = True
+            s.late_fault = Fault("HB_LATENCY", "heartbeat", name, t_s,
+                                 f"{name} sample {age_s:.3f} s old on arrival (FD_SNS_LAT {self.config.latency_s:.3f} s)")
 
     def _check_rate(self, name: str, s: _Source, t_s: float) -> Fault | None:
         """HB_RATE_LOW once the source's fresh beats over the last window fall below the minimum."""

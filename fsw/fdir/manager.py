@@ -8,7 +8,8 @@ Feeds (all times simulated seconds):
   health table (failover candidates). ``register_gcs(t_s)``: the GCS link, timeout
   COM_DL_LOSS_T, armed on its first heartbeat. ``register_link(source, period_s, jitter_s,
   t_s)``: any other link (``"radio:v3"``), armed on its first beat.
-- ``beat(source, t_s, counter=None)``: a frame arrived (repeated counters are not beats).
+- ``beat(source, t_s, counter=None, t_valid_s=None)``: a frame arrived (repeated counters are not beats;
+  with its time of validity, a late one raises HB_LATENCY).
 - ``check(t_s, limit_values) -> FdirReport``: runs the watchdog, then the heartbeat monitor,
   then the limit checker (``limit_values`` by the names in :mod:`fsw.fdir.limits`; None or
   absent is STALE). Call it once per tick of the rate group it was built for
@@ -154,8 +155,8 @@ class FdirManager:
     def stroke(self, group: str, t_s: float) -> None:
         self.watchdog.stroke(group, t_s)
 
-    def beat(self, source: str, t_s: float, counter: int | None = None) -> bool:
-        return self.heartbeat.beat(source, t_s, counter)
+    def beat(self, source: str, t_s: float, counter: int | None = None, t_valid_s: float | None = None) -> bool:
+        return self.heartbeat.beat(source, t_s, counter, t_valid_s)
 
     def check(self, t_s: float, limit_values: Mapping[str, float | None]) -> FdirReport:
         """Watchdog, heartbeat and limits at ``t_s``; the new faults and their actions."""

@@ -22,6 +22,11 @@ PARAMS: tuple[ParamDef, ...] = (
              "Sensor update-rate check: fraction of the frames due in the window below which the rate is low"),
     ParamDef("FD_RATE_FRAMES", 5, "-", 1, 1000,
              "Sensor update-rate check: sensors due fewer frames than this in a window are not checked", integer=True),
+    ParamDef("FD_CM_SIL", 0.025, "s", 0.005, 1.0,
+             "Every sensor silent this long at once: a common outage (their bus), sensor timeouts held"),
+    ParamDef("FD_CM_TOUT", 0.3, "s", 0.01, 10.0, "A common outage of every sensor longer than this is a fault"),
+    ParamDef("FD_SNS_LAT", 0.05, "s", 0.0, 10.0,
+             "A sample older than this on arrival (its time of validity; GPS fixes excepted) is late"),
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
     ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True,
              values=(0, 2, 3)),   # PX4's 1 (hold), 5 (terminate) and 6 (lockdown) have no flight phase here

@@ -72,17 +72,19 @@ class Ingest:
         self.commands.pending.extend(inputs.commands)
 
     def _sensors(self, t_s: float, frames: SensorFrames) -> None:
+        # Every sample but a GPS fix is sent at its time of validity, so its age on arrival is its path's
+        # latency (HB_LATENCY past FD_SNS_LAT); a fix arrives its receiver's latency late by design.
         for f in frames.imu:
-            self.fdir.beat(f"imu{f.instance}", t_s, f.counter)
+            self.fdir.beat(f"imu{f.instance}", t_s, f.counter, f.t_s)
         for f in frames.gps:
             self.fdir.beat(f"gps{f.instance}", t_s, f.counter)
             self.gps_fixes.latest[f.instance] = f
         for f in frames.baro:
-            self.fdir.beat(f"baro{f.instance}", t_s, f.counter)
+            self.fdir.beat(f"baro{f.instance}", t_s, f.counter, f.t_s)
         for f in frames.battery:
-            if self.fdir.beat(f"battery{f.instance}", t_s, f.counter):
+            if self.fdir.beat(f"battery{f.instance}", t_s, f.counter, f.t_s):
                 self.battery.update(f)
         for f in frames.mag:      # the 6-DOF quad's magnetometer (registered only on it)
-            self.fdir.beat(f"mag{f.instance}", t_s, f.counter)
+            self.fdir.beat(f"mag{f.instance}", t_s, f.counter, f.t_s)
         for f in frames.esc:      # the 6-DOF quad's ESC telemetry (registered only on it)
-            self.fdir.beat(f"esc{f.instance}", t_s, f.counter)
+            self.fdir.beat(f"esc{f.instance}", t_s, f.counter, f.t_s)

@@ -15,6 +15,8 @@ The file::
     timeout_factor = 0.5        # wall s allowed per simulated s of the case's duration (default 0.5)
     timeout_base_s = 20.0       # plus this many wall s for start-up (default 20)
     bus = "direct"              # or "virtual": the CAN ICD on a virtual bus, with a CAN log per run
+    waypoints = 3               # optional: fly only the first 3 waypoints of each scenario's mission
+    end_when_decided = true     # optional: end once every vehicle's outcome is decided (simhost.case.Case)
 
     [matrix]                    # what every entry below flies unless it says otherwise
     scenarios = ["../scenarios/mission_single.toml"]    # relative to this file
@@ -61,7 +63,8 @@ from simhost.case import Case, CaseError
 from simhost.faults.spec import FaultSpecError, FaultTableError, from_table, parse_fault
 from simhost.scenario import Scenario, ScenarioError, load_scenario
 
-CAMPAIGN_KEYS = ("name", "description", "duration_s", "timeout_factor", "timeout_base_s", "bus")
+CAMPAIGN_KEYS = ("name", "description", "duration_s", "timeout_factor", "timeout_base_s", "bus", "waypoints",
+                 "end_when_decided")
 MATRIX_KEYS = ("scenarios", "seeds", "wind_scale")
 NOMINAL_KEYS = MATRIX_KEYS + ("expect",)
 FAULT_KEYS = MATRIX_KEYS + ("name", "spec", "unit", "type", "instance", "duration_s", "magnitude", "at_s",
@@ -134,7 +137,14 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(where, "campaign.timeout_base_s", f"must be a number of wall seconds >= 0, got {base!r}")
     matrix = _table(where, "matrix", doc.get("matrix", {}))
     _check_keys(where, "matrix", matrix, MATRIX_KEYS)
-    expander = _Expander(path, duration, factor, float(base), bus)
+    waypoints = head.get("waypoints")
+    if waypoints is not None and (not _is_int(waypoints) or waypoints < 1):
+        raise CampaignError(where, "campaign.waypoints", f"must be a whole number >= 1, got {waypoints!r}")
+    decided = head.get("end_when_decided", False)
+    if not isinstance(decided, bool):
+        raise CampaignError(where, "campaign.end_when_decided", f"must be true or false, got {decided!r}")
+    expander = _Expander(path, duration, factor, float(base), bus, {"waypoints": waypoints,
+                                                                    "end_when_decided": decided})
     defaults = expander.axes("matrix", matrix, None)
     if "nominal" in doc:
         expander.nominal(_table(where, "nominal", doc["nominal"]), defaults)
@@ -159,8 +169,10 @@ class _Axes:
 class _Expander:
     """Builds the cases entry by entry, refusing duplicates; scenarios loaded once each."""
 
-    def __init__(self, path: Path, duration_s: float | None, factor: float, base_s: float, bus: str) -> None:
+    def __init__(self, path: Path, duration_s: float | None, factor: float, base_s: float, bus: str,
+                 shortening: Mapping[str, Any]) -> None:
         self.path, self.where = path, str(path)
+        self.shortening = dict(shortening)          # Case's waypoints and end_when_decided
         self.duration_s, self.factor, self.base_s, self.bus = duration_s, factor, base_s, bus
         self.cases: list[CampaignCase] = []
         self.seen: dict[str, str] = {}
@@ -229,8 +241,8 @@ class _Expander:
         for scenario in axes.scenarios:
             for seed in axes.seeds or [scenario.seed]:
                 for wind in axes.wind_scale:
-                    self._add("nominal", Case(_windy(scenario, wind), seed, duration_s=self.duration_s),
-                              wind, "nominal", expect, None)
+                    self._add("nominal", self._case("nominal", scenario, wind, seed, ()), wind, "nominal", expect,
+                              None)
 
     def fault(self, i: int, table: Mapping[str, Any], defaults: _Axes) -> None:
         key = f"faults[{i}]"
@@ -259,13 +271,16 @@ class _Expander:
                     label = table.get("name") or spec.describe()
                     for seed in axes.seeds or [scenario.seed]:
                         for wind in axes.wind_scale:
-                            try:
-                                case = Case(_windy(scenario, wind), seed, extra_faults=(spec,),
-                                            duration_s=self.duration_s)
-                            except (FaultSpecError, CaseError) as exc:
-                                raise CampaignError(self.where, key, f"{scenario.path}: {exc}") from None
+                            case = self._case(key, scenario, wind, seed, (spec,))
                             expect, error = (explicit, None) if explicit is not None else _catalog(key, spec, case)
                             self._add(key, case, wind, f"{label}", expect, error, spec.describe())
+
+    def _case(self, key: str, scenario: Scenario, wind: float, seed: int, faults: tuple) -> Case:
+        try:
+            return Case(_windy(scenario, wind), seed, extra_faults=faults, duration_s=self.duration_s,
+                        **self.shortening)
+        except (FaultSpecError, CaseError) as exc:
+            raise CampaignError(self.where, key, f"{scenario.path}: {exc}") from None
 
     def _entry_axes(self, key: str, table: Mapping[str, Any], defaults: _Axes) -> _Axes:
         axes = self.axes(key, table, defaults)

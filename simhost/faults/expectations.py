@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from fsw.interface import RecoveryRuleSpec
+from fsw.interface import Command, RecoveryRuleSpec
 from fsw.params import ParamStore
 from fsw.recovery_policy import default_rule_specs, first_rule, plan_steps, source_kind
 from simhost.faults.catalog import CATALOG
@@ -59,12 +59,14 @@ SOURCE_KIND = {"gps": "gps", "accel": "imu", "gyro": "imu", "baro": "baro", "mag
 @dataclass(frozen=True, slots=True)
 class Detection:
     """The first fault expected: ``detector`` (None: undetected), acceptable ``fault_ids``, the
-    ``sources`` it is raised on in order (one per instance the fault hits), ``latency_max_s``."""
+    ``sources`` it is raised on in order (one per instance the fault hits), ``latency_max_s``; ``then``
+    the faults expected after them (e.g. each sensor's timeout after the common outage)."""
 
     detector: str | None
     fault_ids: tuple[str, ...] = ()
     sources: tuple[str, ...] = ()
     latency_max_s: float | None = None
+    then: "Detection | None" = None       # the faults expected after these (their recovery planned next)
 
 
 UNDETECTED = Detection(None)
@@ -243,23 +245,45 @@ def _can_sources(kinds: list[str], rates: _Rates) -> tuple[str, ...]:
     return tuple(f"{k}{n}" for k in kinds for n in range(1, counts.get(k, rates.count(k)) + 1))
 
 
-def _can_silence(rates: _Rates, kinds: list[tuple[float, str, float]] | None = None) -> Detection:
-    """Every sensor frame lost from the start: the first heartbeat to time out (its period + timeout)."""
-    kinds = _can_kinds(rates) if kinds is None else kinds
+def _can_silence(rates: _Rates) -> Detection:
+    """Every sensor frame lost from the start: a silence common to every sensor, which the heartbeat monitor
+    holds the sensors' timeouts through (fsw.fdir.heartbeat, FD_CM_SIL) until it has lasted FD_CM_TOUT
+    from the last frame (one tick before the fault): HB_ALL_SILENT (emergency), then every sensor's own
+    HB_TIMEOUT, in the order they time out."""
+    kinds = _can_kinds(rates)
     if not kinds:
         return UNDETECTED
-    timeout, _, p = kinds[0]
-    return _heartbeat(_can_sources([k for _, k, _ in kinds], rates), p + timeout + SLACK_S)
+    bound = rates.params["FD_CM_TOUT"] + SLACK_S
+    return Detection("heartbeat", ("HB_ALL_SILENT",), ("sensors",), bound,
+                     then=_heartbeat(_can_sources([k for _, k, _ in kinds], rates), None))
+
+
+def _bus_delay(hold_s: float, rates: _Rates) -> Detection:
+    """Every sensor frame held ``hold_s``: the bus is silent for that long, then delivers every frame late,
+    in order. Longer than FD_CM_TOUT it is a lost bus (HB_ALL_SILENT); otherwise the heartbeat monitor
+    holds the sensors' timeouts through it and the first late sample (the IMU's: sent at its time of
+    validity every tick) is older than FD_SNS_LAT on arrival: HB_LATENCY on every sensor but the GPS,
+    logged only; no later than FD_SNS_LAT, nothing is seen."""
+    p = rates.params
+    kinds = _can_kinds(rates)
+    if not kinds:
+        return UNDETECTED
+    if hold_s > p["FD_CM_TOUT"]:
+        return _can_silence(rates)
+    if hold_s <= p["FD_SNS_LAT"] + 1e-9:
+        return UNDETECTED
+    late = [k for _, k, _ in sorted(kinds, key=lambda r: r[2]) if k != "gps"]
+    return Detection("heartbeat", ("HB_LATENCY",), _can_sources(late, rates), hold_s + SLACK_S)
 
 
 def _actuator_loss(rates: _Rates) -> Detection:
     """No ACT_CMD reaches the plant: the ESCs hold the last command, then cut the motors after ESC_TIMEOUT_S
-    (simhost.dynamics.esc). The quad's motor check sees its rotors spin down; the point mass's flight
-    software has nothing that sees it (its vehicle falls)."""
-    if not rates.rigid:
-        return UNDETECTED
+    (simhost.dynamics.esc). The quad's motor check sees its rotors spin down (MOTOR_FAILURE); the point
+    mass's thrust check sees its specific force vanish (THRUST_LOSS, FD_THR_TTRI after the cut)."""
     from simhost.dynamics.esc import ESC_TIMEOUT_S
     params = rates.params
+    if not rates.rigid:
+        return Detection("motor", ("THRUST_LOSS",), ("thrust",), ESC_TIMEOUT_S + params["FD_THR_TTRI"] + SLACK_S)
     spin_down = _motor_lag_s() * math.log(1.0 / params["FD_ESC_RPM_FRAC"])
     return Detection("motor", ("MOTOR_FAILURE",), _can_sources(["motor"], rates) or ("motor1", "motor2", "motor3",
                                                                                         "motor4"),
@@ -314,9 +338,7 @@ def _can_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
     if shows == "frame_loss":
         return _frame_loss(magnitude, rates) if sensors else UNDETECTED   # 50 ACT_CMD lost in a row: never
     if shows == "bus_delay" and sensors:
-        hold = magnitude * TICK_S
-        late = [(t, k, p) for t, k, p in _can_kinds(rates) if hold + p > t]
-        return _can_silence(rates, late) if late else UNDETECTED
+        return _bus_delay(magnitude * TICK_S, rates)
     # corrupt: the decoder's checks and the estimator's gates are meant to absorb single-bit errors; a delayed
     # ACT_CMD is a lag the ESCs see fresh every tick
     return UNDETECTED
@@ -395,17 +417,31 @@ def _rules(case: Case, rates: _Rates) -> tuple[RecoveryRuleSpec, ...]:
 
 
 def _final_state(steps: list[str], nominal_end: str) -> str:
+    """The phase the planned steps end the faulted vehicle in. A return or a landing ends landed and disarmed
+    (IDLE): on a scenario that ends on landing as every run does; on one that ends when the mission is
+    complete the vehicle that left it never completes, so the run flies on (to its duration, or with
+    end_when_decided until that vehicle has landed)."""
     if "terminate" in steps:
         return "FLIGHT_TERMINATION"
     if "emergency" in steps:
         return "SAFE_MODE"
+    if "rtl" in steps or "land" in steps:
+        return "IDLE"
     return nominal_end
 
 
+# The phase a scenario's mission enters at its last waypoint: the scenarios' missions end in a return
+# (fsw.interface.Command.end_action's default "rtl"; WAYPOINT_TRACK + MISSION_COMPLETE -> RETURN_TO_HOME).
+MISSION_END_PHASE = {"rtl": "RETURN_TO_HOME", "land": "LAND", "hold": "WAYPOINT_TRACK"}
+
+
 def _nominal_end(case: Case) -> str:
-    """How the scenario ends unfaulted: landed and disarmed (IDLE) when it ends on landing, else still
-    flying its mission's end (WAYPOINT_TRACK: the phase the mission completes in)."""
-    return "IDLE" if case.scenario.end_when_landed else "WAYPOINT_TRACK"
+    """How the scenario ends unfaulted: landed and disarmed (IDLE) when it ends on landing; else it ends
+    settle_s after the last vehicle passed the last waypoint, every vehicle in the phase its mission's end
+    action entered there (RETURN_TO_HOME for the scenarios' missions)."""
+    if case.scenario.end_when_landed:
+        return "IDLE"
+    return MISSION_END_PHASE[Command("set_mission").end_action]
 
 
 def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
@@ -420,12 +456,15 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
         return out
     rules, health = _rules(case, rates), _Health(rates)
     steps: list[str] = []
-    for k, source in enumerate(detection.sources):
-        rule = first_rule(rules, detection.detector, detection.fault_ids[0], source)
-        actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
-        health.apply(source, actions)
-        if k == 0:
-            out["recovery"] = [step for step, _ in actions]
-        steps += [step for step, _ in actions]
+    stage: Detection | None = detection
+    while stage is not None and stage.detector is not None:
+        for source in stage.sources:
+            rule = first_rule(rules, stage.detector, stage.fault_ids[0], source)
+            actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
+            health.apply(source, actions)
+            if not steps and not out["recovery"]:
+                out["recovery"] = [step for step, _ in actions]
+            steps += [step for step, _ in actions]
+        stage = stage.then
     out["final_state"] = _final_state(steps, nominal_end)
     return out

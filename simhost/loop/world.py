@@ -76,6 +76,9 @@ BOOT_TELEMETRY = Telemetry(state="IDLE", armed=False, landed=True, nav_pos_m=Non
 
 # What the flight software is told it flies (VehicleConfig.airframe), per scenario plant: the point
 # mass and the corridor's velocity loop take a vector command; the rigid body four motor commands.
+# Flight phases a vehicle leaves only on the ground (Scenario.end_when_decided): fsw's SAFE_MODE, and EMERGENCY,
+# which the machine leaves for SAFE_MODE on its next step unless the group that runs it is hung.
+DECIDED_PHASES = ("SAFE_MODE", "EMERGENCY")
 AIRFRAMES = {"point_mass": "point_mass", "kinematic": "point_mass", "rigid_body": "quad_x"}
 
 
@@ -271,11 +274,21 @@ class World:
             return False
         if sc.end_when_complete and self.waypoints.all_complete:
             return True
+        for i, tm in enumerate(self.telemetry):
+            self._has_flown[i] |= not tm.landed
+        if sc.end_when_complete and sc.end_when_decided:
+            return all(self._decided(i) for i in range(len(self.telemetry)))
         if sc.end_when_landed:
-            for i, tm in enumerate(self.telemetry):
-                self._has_flown[i] |= not tm.landed
             return all(self._has_flown) and all(tm.landed and not tm.armed for tm in self.telemetry)
         return False
+
+    def _decided(self, i: int) -> bool:
+        """Vehicle ``i``'s flight can no longer change its outcome: past its last waypoint, in a phase it
+        leaves only on the ground (SAFE_MODE; EMERGENCY, seen at a tick's end only when the group that
+        runs the machine is hung), or flown, landed and disarmed (after a return or a landing)."""
+        tm = self.telemetry[i]
+        return (bool(self.waypoints.reached[i] >= len(self.waypoints.waypoints)) or tm.state in DECIDED_PHASES
+                or (self._has_flown[i] and tm.landed and not tm.armed))
 
     # -- one tick --------------------------------------------------------------------------------------
     def sense(self, t: float) -> Sensed:

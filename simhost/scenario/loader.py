@@ -163,6 +163,7 @@ def _build(path: str, root: _Table) -> Scenario:
     end_when_complete = s.boolean("end_when_complete", True)
     settle_s = s.number("settle_s", 3.0, lo=0.0, hi=600.0)
     end_when_landed = s.boolean("end_when_landed", False)
+    end_when_decided = s.boolean("end_when_decided", False)
     origin = s.vec3("origin_lla", list(DEFAULT_ORIGIN_LLA))
     if not (-90.0 <= origin[0] <= 90.0 and -180.0 <= origin[1] <= 180.0 and -500.0 <= origin[2] <= 9000.0):
         raise s.fail("origin_lla", "must be [latitude deg in -90..90, longitude deg in -180..180, altitude m "
@@ -224,6 +225,7 @@ def _build(path: str, root: _Table) -> Scenario:
     recovery = tuple(_recovery(t) for t in recovery_rows) if recovery_rows else None
     return Scenario(path=path, name=name, description=description, seed=seed, duration_s=duration_s,
                     physics_hz=physics_hz, end_when_complete=end_when_complete, settle_s=settle_s,
+                    end_when_decided=end_when_decided,
                     end_when_landed=end_when_landed,
                     plant=plant, mass_kg=mass_kg, drag_nspm=drag_nspm, vehicle_radius_m=radius_m,
                     guidance=guidance, control=control, params=params, leader_id=leader,

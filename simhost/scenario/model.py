@@ -92,6 +92,9 @@ class Scenario:
     recovery: tuple[RecoveryRowSpec, ...] | None = None
     origin_lla: tuple[float, float, float] = DEFAULT_ORIGIN_LLA   # home: lat deg, lon deg, alt m (WGS-84)
     serve_autostart: bool = False        # under `fsil serve`, run the [[operator]] script too
+    # end_when_complete: also end (after settle_s) once every vehicle is decided: past its last waypoint,
+    # in SAFE_MODE or EMERGENCY (a phase it leaves only on the ground), or flown, landed and disarmed
+    end_when_decided: bool = False
 
     @property
     def vehicle_ids(self) -> list[int]:
