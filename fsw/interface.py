@@ -349,6 +349,9 @@ class FswInputs:
     radio_rx: tuple[NeighborMsg, ...] = ()
     commands: tuple[Command, ...] = ()
     gcs_heartbeats: int = 0       # ground-station heartbeats received since the previous tick
+    # frames the vehicle's bus node dropped since the previous tick as malformed or failing their sample's
+    # end-to-end check (fsw.icd.codec; 0 in memory, where nothing crosses a bus)
+    bus_frames_bad: int = 0
 
 
 @dataclass(frozen=True, slots=True)

@@ -60,6 +60,7 @@ def default_rule_specs(nav_dll_act: int = 2) -> tuple[RecoveryRuleSpec, ...]:
         R(None, None, "baro", ("failover", "isolate")),
         R(None, None, "mag", ("failover", "isolate")),
         R(None, None, "battery", ("failover", "rtl")),
+        R("bus", None, None, ("none",)),
         R(None, None, None, ("emergency",)),
     )
 
@@ -70,7 +71,8 @@ DEFAULT_RULE_NOTES: tuple[str, ...] = (
     "every sensor silent at once: their bus is lost", "ESC telemetry lost: the motor may still run",
     "loss of attitude control", "envelope or fence breach: return", "software hang", "GCS link lost: NAV_DLL_ACT",
     "neighbour silent: formation drops it", "GPS lost", "IMU lost: coast on GPS and baro",
-    "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on", "battery monitor lost", "unforeseen fault",
+    "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on", "battery monitor lost",
+    "frames dropped on the bus: logged, the lost samples are the sensors' heartbeats' to judge", "unforeseen fault",
 )
 
 

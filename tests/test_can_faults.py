@@ -25,7 +25,7 @@ CODEC = IcdCodec()
 
 
 def tick_frames(k: int) -> list:
-    """The sensor frames of tick k as the simulator encodes them: an IMU sample (2 frames), a baro sample
+    """The sensor frames of tick k as the simulator encodes them: an IMU sample (3 frames), a baro sample
     and, every 10th tick, a GPS fix (4 frames)."""
     t = k * 0.01
     frames = CODEC.encode(ImuSample(1, t, k, (0.1, -0.2, 9.8), (0.01, 0.02, -0.03))) + \
@@ -81,26 +81,31 @@ def test_corruption_flips_one_payload_bit_per_hit_frame():
             assert bin(diff).count("1") == 1
 
 
-def test_corrupted_frames_mostly_pass_the_decoder_finding_no_checksum():
-    """Finding: the ICD has no checksum, so a single flipped bit is rejected only where it breaks a check
-    (a range, the multi-frame counters); over 2 000 ticks with 10 % of frames hit, most corrupted frames
-    still decode into a sample, with a wrong value."""
-    codec_frames = {k: tick_frames(k) for k in range(2000)}
+def test_corrupted_frames_never_decode_into_a_wrong_sample():
+    """The sensor samples' end-to-end CRC (fsw.icd.codec): over 2 000 ticks with 10 % of the frames hit by a flipped
+    bit, every sample that still decodes is one that was sent, value for value, and each hit costs at most its
+    sample (before the CRC, 93 % of the hit frames decoded into a wrong value)."""
     clean, dirty = Decoder(), Decoder()
     inj = FaultInjector(0, [parse_fault("can:garbage@0")], seed=1)
-    hit = accepted = 0
-    for k, sent in codec_frames.items():
+    hit = total = 0
+    sent_samples, got_samples = [], []
+    for k in range(2000):
+        sent = tick_frames(k)
         for a, b in zip(sent, inj.can_frames(k, SIM_TO_FC, sent)):
-            clean.decode(a)        # the frame as sent decodes
-            corrupted = bytes(a.data) != bytes(b.data)
-            hit += corrupted
+            total += 1
+            hit += bytes(a.data) != bytes(b.data)
+            value = clean.decode(a).value
+            if value is not None:
+                sent_samples.append(repr(value))
             try:
-                dirty.decode(b)
-                accepted += corrupted
+                value = dirty.decode(b).value
             except IcdError:
-                pass            # a rejected frame (or an intact part of a sample whose earlier part was)
-    assert 0.08 < hit / sum(len(v) for v in codec_frames.values()) < 0.12
-    assert accepted > hit / 2          # more than half of the corrupted frames are taken as data
+                continue
+            if value is not None:
+                got_samples.append(repr(value))
+    assert 0.08 < hit / total < 0.12
+    assert set(got_samples) <= set(sent_samples)
+    assert 0 < len(sent_samples) - len(got_samples) <= hit
 
 
 def test_delay_holds_frames_n_ticks_without_reordering():
@@ -165,9 +170,10 @@ def test_can_faults_are_refused_without_a_bus():
 
 
 def test_bus_off_flight_over_the_virtual_bus_ends_as_expected():
-    """mission_single --bus virtual, can:off@25 (both directions): the IMU heartbeat times out within the
-    expected bound and the policy's failover starts; SYNC and ACK still cross (the run completes its
-    ticks); the ESCs, fed no fresh ACT_CMD, cut 0.5 s after the last one."""
+    """mission_single --bus virtual, can:off@25 (both directions): every sensor falls silent at once, which the
+    heartbeat monitor holds their timeouts through until FD_CM_TOUT (0.3 s), then raises HB_ALL_SILENT and the
+    policy's emergency starts; SYNC and ACK still cross (the run completes its ticks); the ESCs, fed no fresh
+    ACT_CMD, cut 0.5 s after the last one."""
     case = Case.of(SINGLE, faults=["can:off@25"], duration_s=27.0)
     expected = expected_outcome(case.extra_faults[0], case)
     record = fly_case(case, bus="virtual")
@@ -176,7 +182,8 @@ def test_bus_off_flight_over_the_virtual_bus_ends_as_expected():
     assert row["detected_by"]["detector"] == expected["detector"] == "heartbeat"
     assert row["detected_by"]["fault_id"] in expected["fault_ids"]
     assert row["latency_s"] <= expected["latency_max_s"]
-    assert row["recovery"][:1] == expected["recovery"] == ["failover"]
+    assert row["detected_by"]["fault_id"] == "HB_ALL_SILENT" and 0.28 <= row["latency_s"] <= 0.31
+    assert row["recovery"][:1] == expected["recovery"] == ["emergency"]
     (cut,) = record.events_of("esc_timeout", "world", 0)
     assert cut.t_s == pytest.approx(25.49)
 

@@ -124,9 +124,10 @@ def test_imu_round_trip(accel, gyro, tick, offset, counter, instance):
     """An IMU sample survives encode/decode to within the resolution, with its validity time and counter."""
     sample = ImuSample(instance, ICD.time_of(tick), counter, accel, gyro)
     decoder = IcdCodec(ICD).decoder(reference_tick=tick + offset)
-    first, second = decode_all(decoder, IcdCodec(ICD).encode_imu(sample))
-    out = second.value
-    assert first.value is None and isinstance(out, ImuSample)
+    frames = decode_all(decoder, IcdCodec(ICD).encode_imu(sample))
+    out = frames[-1].value
+    assert [f.name[5:] for f in frames] == ["ACCEL", "GYRO", "E2E"]
+    assert [f.value for f in frames[:-1]] == [None, None] and isinstance(out, ImuSample)
     assert out.instance == instance and out.counter == counter % 16 and out.t_s == ICD.time_of(tick)
     assert all(close(a, b, "IMU1_ACCEL", "accel_x") for a, b in zip(out.accel_mps2, accel))
     assert all(close(a, b, "IMU1_GYRO", "gyro_x") for a, b in zip(out.gyro_rps, gyro))
@@ -159,8 +160,8 @@ def test_baro_and_battery_round_trip(alt, volts, amps, remaining, tick, counter)
     """Baro altitude and the battery's voltage, current and remaining charge survive to within resolution."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder(tick)
     baro = decoder.decode(codec.encode_baro(BaroSample(1, ICD.time_of(tick), counter, alt))[0]).value
-    bat = decoder.decode(codec.encode_battery(BatterySample(1, ICD.time_of(tick), counter, volts, amps,
-                                                            remaining))[0]).value
+    bat = decode_all(decoder, codec.encode_battery(BatterySample(1, ICD.time_of(tick), counter, volts, amps,
+                                                                remaining)))[-1].value
     assert baro.counter == bat.counter == counter % 16 and baro.t_s == bat.t_s == ICD.time_of(tick)
     assert close(baro.alt_m, alt, "BARO1", "alt")
     assert close(bat.voltage_v, volts, "BAT1", "voltage") and close(bat.current_a, amps, "BAT1", "current")
@@ -200,7 +201,7 @@ def test_mag_round_trip(field_gauss, tick, offset, counter):
     """A magnetometer sample comes back as sent: the field to within 1.25e-4 gauss, its validity tick exactly
     (restored around a reference up to ±2047 ticks away) and its counter modulo 16."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder(reference_tick=tick + offset)
-    out = decoder.decode(codec.encode_mag(MagSample(1, ICD.time_of(tick), counter, field_gauss))[0]).value
+    out = decode_all(decoder, codec.encode_mag(MagSample(1, ICD.time_of(tick), counter, field_gauss)))[-1].value
     assert isinstance(out, MagSample) and out.t_s == ICD.time_of(tick) and out.counter == counter % 16
     assert all(close(a, b, "MAG1", "field_x") for a, b in zip(out.field_gauss, field_gauss))
 
@@ -209,7 +210,7 @@ def test_mag_is_exact_at_its_range_edges():
     """±4 gauss (raw ±32 000 of an int16) and one step (1.25e-4 gauss) come back exactly; 4.0001 gauss is refused."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
     sent = (4.0, -4.0, 1.25e-4)
-    out = decoder.decode(codec.encode_mag(MagSample(1, 0.02, 1, sent))[0]).value
+    out = decode_all(decoder, codec.encode_mag(MagSample(1, 0.02, 1, sent)))[-1].value
     assert out.field_gauss == sent
     with pytest.raises(IcdError, match="field_z = 4.0001"):
         codec.encode_mag(MagSample(1, 0.02, 1, (0.0, 0.0, 4.0001)))
@@ -280,15 +281,15 @@ def test_imu_gyro_must_match_its_accel_frame():
     decoder.decode(a[0])
     with pytest.raises(IcdError, match="sequence 4"):
         decoder.decode(b[1])
-    assert decoder.decode(a[1]).value.counter == 3
+    assert decoder.decode(a[1]).value is None and decoder.decode(a[2]).value.counter == 3
 
 
 def test_instances_are_reassembled_independently():
     """Interleaved frames of IMU1 and IMU2 each complete their own sample."""
     codec, decoder = IcdCodec(ICD), IcdCodec(ICD).decoder()
     one, two = codec.encode_imu(imu(counter=1, instance=1)), codec.encode_imu(imu(counter=9, instance=2))
-    frames = decode_all(decoder, [one[0], two[0], one[1], two[1]])
-    assert [(f.value.instance, f.value.counter) for f in frames[2:]] == [(1, 1), (2, 9)]
+    frames = decode_all(decoder, [one[0], two[0], one[1], two[1], one[2], two[2]])
+    assert [(f.value.instance, f.value.counter) for f in frames[4:]] == [(1, 1), (2, 9)]
 
 
 # -- counters and time ----------------------------------------------------------------------------
@@ -368,12 +369,15 @@ def good_imu_pair_decodes(decoder) -> bool:
      "field_x = 4.09588 gauss outside"),
     (can.Message(arbitration_id=0x200, data=bytes(8), is_extended_id=False), "wrong length 8"),
     # ESC1 current raw 32767 (327.67 A): beyond ±300 A.
-    (can.Message(arbitration_id=0x200, data=bytes(2) + (32767).to_bytes(2, "little") + bytes(2),
+    (can.Message(arbitration_id=0x200, data=bytes(2) + (32767).to_bytes(2, "little") + bytes(3),
                  is_extended_id=False), "current = 327.67"),
+    # BARO1 with a good layout but a CRC byte that does not match its payload (a corrupted sample).
+    (can.Message(arbitration_id=0x040, data=bytes(6), is_extended_id=False), "E2E: baro1 sample CRC 0x00"),
 ])
 def test_malformed_frame_is_reported_with_its_id_and_reason(msg, reason):
     """Wrong length, unknown or extended id, a remote frame, an out-of-range value (an IMU axis, a motor
-    command above 1, a mag axis beyond ±4 gauss, an ESC current beyond ±300 A), an unknown multiplexer value
+    command above 1, a mag axis beyond ±4 gauss, an ESC current beyond ±300 A), a sample failing its CRC, an
+    unknown multiplexer value
     and a heartbeat claiming another node id each raise IcdError naming the id and the reason; the decoder
     still decodes the next good frames."""
     decoder = IcdCodec(ICD).decoder()
@@ -442,7 +446,9 @@ def test_vehicle_bus_load_fits_with_margin():
     fits well inside 10 ms."""
     load = bus_load(ICD.db)
     assert load.bitrate_bps == 1e6
-    assert load.frames_per_s == 3 * 100 + 4 * 100 + 50 + 50 + 4 * 50 + 8 * 10 + 10 + 13
+    # SYNC, ACT, ACK; IMU x2 in three frames each (the E2E one); baro; mag and its E2E frame; 4 ESCs; GPS x2 in
+    # four; battery and its E2E frame; the heartbeats
+    assert load.frames_per_s == 3 * 100 + 6 * 100 + 50 + 2 * 50 + 4 * 50 + 8 * 10 + 2 * 10 + 13
     assert load.utilisation < 0.5
     assert load.burst_s < 0.5 * ICD.tick_s
 
@@ -464,7 +470,7 @@ def test_imu_frames_cross_a_virtual_bus_to_a_decoder():
         for msg in IcdCodec(ICD).encode_imu(sent):
             tx.send(msg)
         decoder = IcdCodec(ICD).decoder()
-        frames = [decoder.decode(rx.recv(timeout=1.0)) for _ in range(2)]
+        frames = [decoder.decode(rx.recv(timeout=1.0)) for _ in range(3)]
     finally:
         tx.shutdown()
         rx.shutdown()

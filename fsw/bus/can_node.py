@@ -28,8 +28,11 @@ and ESC telemetry), in arrival order per kind, until SYNC(t); then it calls
 (ACT_CMD) and then ACK(t). Frames read before a timeout stay pending for the next SYNC.
 
 Malformed frames (:class:`~fsw.icd.codec.IcdError`: unknown id, wrong length, out-of-range
-value, parts of two samples mixed, ...) are counted and dropped; the decoder stays usable, so
-one bad frame never stops the node. An actuator command the ICD cannot carry (non-finite, out of
+value, parts of two samples mixed, a sample failing its end-to-end CRC, ...) are counted and dropped;
+the decoder stays usable, so one bad frame never stops the node. The flight software is told how
+many were dropped since its last tick, orphaned parts of a sample whose earlier part was lost left out
+(``FswInputs.bus_frames_bad``), so that a sustained rate of
+them is a fault of the bus (``fsw.fdir.bus``). An actuator command the ICD cannot carry (non-finite, out of
 range) raises IcdError from ``serve_once``: that is a flight-software fault, not bus noise.
 
 Radio frames (neighbour messages) and operator commands are not on the CAN ICD: they arrive over
@@ -111,6 +114,9 @@ class CanNode:
         self.last_outputs: FswOutputs | None = None
         self.last_sync_tick: int | None = None
         self._ticks = self._received = self._dropped = self._ignored = 0
+        # frames dropped as malformed or corrupted (not the orphaned parts of a sample whose earlier part was
+        # lost: a loss the heartbeats see), and how many of them the flight software was already told of
+        self._corrupt = self._corrupt_reported = 0
         self._last_error: str | None = None
 
     @property
@@ -152,7 +158,9 @@ class CanNode:
 
     def _tick(self, t_s: float, radio_rx: Sequence[NeighborMsg], commands: Sequence[Command],
               gcs_heartbeats: int) -> FswOutputs:
-        inputs = FswInputs(t_s, self._pending.take(), tuple(radio_rx), tuple(commands), gcs_heartbeats)
+        inputs = FswInputs(t_s, self._pending.take(), tuple(radio_rx), tuple(commands), gcs_heartbeats,
+                           self._corrupt - self._corrupt_reported)
+        self._corrupt_reported = self._corrupt
         outputs = self._fsw.tick(inputs)
         self.last_outputs = outputs
         for msg in self._codec.encode_actuator(outputs.actuator):
@@ -176,6 +184,7 @@ class CanNode:
             value = self._decoder.decode(msg).value
         except IcdError as exc:
             self._dropped += 1
+            self._corrupt += not exc.orphan
             self._last_error = str(exc)
             return None
         if type(value) in _SENSOR_KINDS:

@@ -10,8 +10,9 @@ Feeds (all times simulated seconds):
   t_s)``: any other link (``"radio:v3"``), armed on its first beat.
 - ``beat(source, t_s, counter=None, t_valid_s=None)``: a frame arrived (repeated counters are not beats;
   with its time of validity, a late one raises HB_LATENCY).
-- ``check(t_s, limit_values) -> FdirReport``: runs the watchdog, then the heartbeat monitor,
-  then the limit checker (``limit_values`` by the names in :mod:`fsw.fdir.limits`; None or
+- ``bus.add(t_s, count)``: frames the bus node dropped (:mod:`fsw.fdir.bus`).
+- ``check(t_s, limit_values) -> FdirReport``: runs the watchdog, then the heartbeat monitor, the
+  bus-error monitor, then the limit checker (``limit_values`` by the names in :mod:`fsw.fdir.limits`; None or
   absent is STALE). Call it once per tick of the rate group it was built for
   (``check_rate_hz``, which sets the limit persistences).
 - ``reconfigure(params)``: changed parameters at once (see the method); ``retime_link(source,
@@ -34,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from fsw.fdir.bus import BusErrorConfig, BusErrorMonitor
 from fsw.fdir.fault import Fault, source_instance, source_kind
 from fsw.fdir.heartbeat import GCS_HEARTBEAT_PERIOD_S, HeartbeatConfig, HeartbeatMonitor
 from fsw.fdir.kalman import KalmanConfig, KalmanDetector
@@ -98,6 +100,7 @@ class FdirManager:
         self.limits = LimitChecker(watchpoints if watchpoints is not None
                                    else default_watchpoints(config.limits, check_rate_hz))
         self.kalman = KalmanDetector(config.kalman)
+        self.bus = BusErrorMonitor(BusErrorConfig.from_params(params))
         self.health = SensorHealth()
         self._history: list[Fault] = []
         self._decisions: list[Decision] = []
@@ -116,6 +119,7 @@ class FdirManager:
         self.watchdog.config = self.config.watchdog
         self.heartbeat.config = self.config.heartbeat
         self.kalman.reconfigure(self.config.kalman)
+        self.bus.config = BusErrorConfig.from_params(params)
         if self._default_policy:
             self.policy = default_policy(self.config.recovery)
         for instance in self.health.instances:
@@ -162,6 +166,7 @@ class FdirManager:
         """Watchdog, heartbeat and limits at ``t_s``; the new faults and their actions."""
         faults = self.watchdog.check(t_s)
         faults += self.heartbeat.check(t_s)
+        faults += self.bus.check(t_s)
         faults += self.limits.evaluate(t_s, limit_values, self.params)
         return self._handle(faults)
 

@@ -27,6 +27,9 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FD_CM_TOUT", 0.3, "s", 0.01, 10.0, "A common outage of every sensor longer than this is a fault"),
     ParamDef("FD_SNS_LAT", 0.05, "s", 0.0, 10.0,
              "A sample older than this on arrival (its time of validity; GPS fixes excepted) is late"),
+    ParamDef("FD_BUS_ERR", 5, "-", 1, 10000, "Frames dropped by the bus node within FD_BUS_WIN that make a bus fault",
+             integer=True),
+    ParamDef("FD_BUS_WIN", 1.0, "s", 0.01, 60.0, "The window the bus node's dropped frames are counted over"),
     ParamDef("COM_DL_LOSS_T", 10.0, "s", 1.0, 300.0, "GCS heartbeat silence after which the data link is lost"),
     ParamDef("NAV_DLL_ACT", 2, "-", 0, 3, "Action on GCS link loss: 0 none, 2 return (RTL), 3 land", integer=True,
              values=(0, 2, 3)),   # PX4's 1 (hold), 5 (terminate) and 6 (lockdown) have no flight phase here

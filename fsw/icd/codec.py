@@ -35,6 +35,17 @@ part opens a sample (abandoning an unfinished one, which can no longer complete)
 part must carry the open sample's counter and come next in order, or it is rejected as a mix of
 two samples; the last part completes it.
 
+End-to-end protection (AUTOSAR E2E style, in the spirit of DroneCAN's transfer CRC). CAN's own CRC-15
+destroys a frame with a bit error on the wire, but not a payload corrupted before it (a node's memory or
+controller, a gateway): every sensor sample carries a CRC-8 (:func:`crc8`, SAE J1850, AUTOSAR E2E Profile
+1's polynomial 0x1D) over its data id (its first part's CAN id, 2 bytes little-endian) and the payload of
+each of its parts with the CRC byte zero, in part order, next to its alive counter. The CRC is a byte of
+its own: in a spare byte of the sample (BARO1, GPSi_POS_U, ESCk_STATUS: one more data byte) or, when
+its data frames use all 64 bits (IMU, MAG1, BAT1), in an ``_E2E`` part of two bytes (the CRC and the
+counter) that completes the sample. The decoder checks it when the sample completes and drops a sample
+that does not match (IcdError, counted by the receiver). The actuator command (ACT_CMD) has no CRC: its
+four 14-bit motor commands use every bit, and the simulator's ESCs are its receivers.
+
 Time of validity. Sensor frames carry their validity tick modulo 4096 (12 bits, 40.96 s); the
 decoder restores the full tick as the one nearest its reference tick, the latest SYNC it decoded
 (or :meth:`Decoder.set_reference_tick`). A GPS fix's validity tick travels with it, so its
@@ -61,9 +72,14 @@ from fsw.icd import load_database
 from fsw.interface import ActuatorCmd, BaroSample, BatterySample, EscSample, GpsFix, ImuSample, MagSample
 
 HEARTBEAT_BASE_ID = 0x700          # NODE_STATUS_<node> is sent on 0x700 + node id (as CANopen)
-IMU_PARTS = ("ACCEL", "GYRO")
+IMU_PARTS = ("ACCEL", "GYRO", "E2E")
 GPS_PARTS = ("POS_EN", "POS_U", "VEL", "STATUS")
+# The parts of each multi-frame sample, in sending (ascending id) order; "" is the message named by its
+# prefix and instance alone (MAG1, BAT1). E2E: the sample's CRC frame, for samples whose data frames are full.
+SAMPLE_PARTS = {"imu": IMU_PARTS, "gps": GPS_PARTS, "mag": ("", "E2E"), "battery": ("", "E2E")}
+NAME_PREFIX = {"imu": "IMU", "gps": "GPS", "mag": "MAG", "battery": "BAT"}
 COUNTER = "counter"
+CRC = "crc"
 ENU = "enu"                        # axis suffixes of world-frame vectors; body-frame ones are x, y, z
 
 
@@ -133,10 +149,34 @@ class DecodedFrame:
 class IcdError(ValueError):
     """A frame or record the ICD cannot carry; ``frame_id`` and ``name`` are None when unknown."""
 
-    def __init__(self, frame_id: int | None, name: str | None, reason: str) -> None:
+    def __init__(self, frame_id: int | None, name: str | None, reason: str, orphan: bool = False) -> None:
         self.frame_id, self.name, self.reason = frame_id, name, reason
+        # a well-formed part of a sample that cannot complete (an earlier part lost): a loss, not corruption
+        self.orphan = orphan
         where = f"CAN id 0x{frame_id:03X}" if frame_id is not None else "CAN id ?"
         super().__init__(f"{where} ({name or 'unknown message'}): {reason}")
+
+
+def _crc8_table(poly: int = 0x1D) -> bytes:
+    table = bytearray(256)
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ poly) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        table[byte] = crc
+    return bytes(table)
+
+
+_CRC8_TABLE = _crc8_table()
+
+
+def crc8(data: bytes) -> int:
+    """CRC-8/SAE-J1850 of ``data`` (poly 0x1D, init 0xFF, xor-out 0xFF; AUTOSAR's Crc_CalculateCRC8):
+    one table look-up per byte. ``crc8(b"123456789") == 0x4B``."""
+    crc, table = 0xFF, _CRC8_TABLE
+    for byte in data:
+        crc = table[crc ^ byte]
+    return crc ^ 0xFF
 
 
 # -- the ICD as tables ------------------------------------------------------------------------
@@ -210,11 +250,24 @@ class MessageSpec:
     source: str
     signals: Mapping[str, SignalSpec]
     dbc: DbcMessage
+    crc_byte: int | None = None        # the byte of its ``crc`` signal (a whole byte), if it carries one
+
+
+@dataclass(frozen=True, slots=True)
+class E2eSpec:
+    """A sample's end-to-end check: its data id (2 bytes), where its CRC byte sits in the concatenated
+    payloads of its parts (``offset``), and in which part (``part``) and byte of that part (``byte``)."""
+
+    data_id: bytes
+    part: int
+    byte: int
+    offset: int
 
 
 _ROLES: tuple[tuple[str, str], ...] = (
-    (r"IMU(\d+)_(ACCEL|GYRO)", "imu"), (r"GPS(\d+)_(POS_EN|POS_U|VEL|STATUS)", "gps"),
-    (r"BARO(\d+)", "baro"), (r"MAG(\d+)", "mag"), (r"BAT(\d+)", "battery"), (r"ESC(\d+)_STATUS", "esc"),
+    (r"IMU(\d+)_(ACCEL|GYRO|E2E)", "imu"), (r"GPS(\d+)_(POS_EN|POS_U|VEL|STATUS)", "gps"),
+    (r"BARO(\d+)", "baro"), (r"MAG(\d+)(?:_(E2E))?", "mag"), (r"BAT(\d+)(?:_(E2E))?", "battery"),
+    (r"ESC(\d+)_STATUS", "esc"),
     (r"NODE_STATUS_(\w+)", "node"), (r"ACT_CMD", "actuator"), (r"SYNC", "sync"), (r"ACK", "ack"))
 
 
@@ -230,6 +283,7 @@ class Icd:
         self.by_id: Mapping[int, MessageSpec] = {s.frame_id: s for s in specs}
         self.tick_s = self.by_name["SYNC"].signals["tick"].scale
         self._check_part_order()
+        self.e2e: Mapping[str, E2eSpec] = self._e2e_specs()
 
     @classmethod
     def load(cls, path: str | None = None) -> Icd:
@@ -260,11 +314,11 @@ class Icd:
         else:
             raise ValueError(f"DBC message {m.name}: no role in the codec")
         instance, part, parts, source = 1, 0, 1, kind
-        if kind in ("imu", "gps"):
-            names = IMU_PARTS if kind == "imu" else GPS_PARTS
-            instance, part, parts = int(match.group(1)), names.index(match.group(2)), len(names)
+        if kind in SAMPLE_PARTS:
+            names = SAMPLE_PARTS[kind]
+            instance, part, parts = int(match.group(1)), names.index(match.group(2) or ""), len(names)
             source = f"{kind}{instance}"
-        elif kind in ("baro", "mag", "battery", "esc"):
+        elif kind in ("baro", "esc"):
             instance = int(match.group(1))
             source = f"{kind}{instance}"
         elif kind == "node":
@@ -275,8 +329,31 @@ class Icd:
         signals = {s.name: SignalSpec.of(s) for s in m.signals}
         if COUNTER not in signals:
             raise ValueError(f"DBC message {m.name}: no rolling counter")
+        crc_byte = None
+        if CRC in signals:
+            sig = next(s for s in m.signals if s.name == CRC)
+            if sig.start % 8 or sig.length != 8 or sig.is_signed:
+                raise ValueError(f"DBC message {m.name}: its crc must be one unsigned whole byte")
+            crc_byte = sig.start // 8
         return MessageSpec(m.frame_id, m.name, m.length, m.senders[0], kind, instance, part, parts, source,
-                           signals, m)
+                           signals, m, crc_byte)
+
+    def parts_of(self, source: str) -> tuple[MessageSpec, ...]:
+        """The message specs of a sample source (``imu1``), in part order."""
+        return tuple(sorted((s for s in self.by_name.values() if s.source == source), key=lambda s: s.part))
+
+    def _e2e_specs(self) -> dict[str, E2eSpec]:
+        """Every sensor sample's end-to-end check: one CRC byte per sample, in one of its parts."""
+        out: dict[str, E2eSpec] = {}
+        for source in sorted({s.source for s in self.by_name.values() if s.kind in _SENSOR_KINDS}):
+            parts = self.parts_of(source)
+            carriers = [p for p in parts if p.crc_byte is not None]
+            if len(carriers) != 1:
+                raise ValueError(f"DBC: the sample {source} must carry exactly one crc byte, has {len(carriers)}")
+            k = carriers[0].part
+            offset = sum(p.length for p in parts[:k]) + carriers[0].crc_byte
+            out[source] = E2eSpec(parts[0].frame_id.to_bytes(2, "little"), k, carriers[0].crc_byte, offset)
+        return out
 
     def _check_part_order(self) -> None:
         """Parts are sent in ascending id order, so a queue that arbitrates by id cannot reorder them."""
@@ -318,46 +395,53 @@ class IcdCodec:
     # -- sensor samples: the sample's own counter, modulo the field ---------------------------
     def encode_imu(self, sample: ImuSample) -> list[can.Message]:
         """An IMU sample as its ACCEL and GYRO frames (specific force m/s², rates rad/s, body FLU)."""
-        accel, gyro = (self.icd.message(f"IMU{sample.instance}_{part}") for part in IMU_PARTS)
+        accel, gyro, e2e = (self.icd.message(f"IMU{sample.instance}_{part}") for part in IMU_PARTS)
         tick = self._tick(accel, sample.t_s)
         counter = sample.counter % accel.signals[COUNTER].modulus
-        return [self._frame(accel, _axes(accel, "accel", sample.accel_mps2), {COUNTER: counter, "t_valid": tick}),
-                self._frame(gyro, _axes(gyro, "gyro", sample.gyro_rps), {COUNTER: counter})]
+        return self._seal(accel.source, [
+            self._frame(accel, _axes(accel, "accel", sample.accel_mps2), {COUNTER: counter, "t_valid": tick}),
+            self._frame(gyro, _axes(gyro, "gyro", sample.gyro_rps), {COUNTER: counter}),
+            self._frame(e2e, {}, {COUNTER: counter})])
 
     def encode_gps(self, fix: GpsFix) -> list[can.Message]:
         """A GPS fix as its four parts, all carrying the fix's sequence counter (ENU m, m/s)."""
         pos_en, pos_u, vel, status = (self.icd.message(f"GPS{fix.instance}_{part}") for part in GPS_PARTS)
         seq = {COUNTER: fix.counter % pos_en.signals[COUNTER].modulus}
         pos = _axes(pos_en, "pos", fix.pos_m, ENU)
-        return [
+        return self._seal(pos_en.source, [
             self._frame(pos_en, {"pos_e": pos["pos_e"], "pos_n": pos["pos_n"]}, seq),
             self._frame(pos_u, {"pos_u": pos["pos_u"]}, {**seq, "t_valid": self._tick(pos_u, fix.t_s)}),
             self._frame(vel, _axes(vel, "vel", fix.vel_mps, ENU), seq),
             self._frame(status, {"h_acc": fix.h_acc_m, "v_acc": fix.v_acc_m, "s_acc": fix.s_acc_mps,
                                  "fix_type": fix.fix_type, "satellites": fix.satellites}, seq),
-        ]
+        ])
 
     def encode_baro(self, sample: BaroSample) -> list[can.Message]:
         """Altitude above home (m)."""
         spec = self.icd.message(f"BARO{sample.instance}")
-        return [self._frame(spec, {"alt": sample.alt_m}, self._sample_raw(spec, sample))]
+        return self._seal(spec.source, [self._frame(spec, {"alt": sample.alt_m}, self._sample_raw(spec, sample))])
 
     def encode_battery(self, sample: BatterySample) -> list[can.Message]:
         """Voltage (V), current (A, discharging positive), remaining (0..1)."""
         spec = self.icd.message(f"BAT{sample.instance}")
+        e2e = self.icd.message(f"BAT{sample.instance}_E2E")
         values = {"voltage": sample.voltage_v, "current": sample.current_a, "remaining": sample.remaining}
-        return [self._frame(spec, values, self._sample_raw(spec, sample))]
+        raw = self._sample_raw(spec, sample)
+        return self._seal(spec.source, [self._frame(spec, values, raw), self._frame(e2e, {}, {COUNTER: raw[COUNTER]})])
 
     def encode_mag(self, sample: MagSample) -> list[can.Message]:
         """The magnetic field (gauss, body FLU) as one MAG frame."""
         spec = self.icd.message(f"MAG{sample.instance}")
-        return [self._frame(spec, _axes(spec, "field", sample.field_gauss), self._sample_raw(spec, sample))]
+        e2e = self.icd.message(f"MAG{sample.instance}_E2E")
+        raw = self._sample_raw(spec, sample)
+        return self._seal(spec.source, [self._frame(spec, _axes(spec, "field", sample.field_gauss), raw),
+                                        self._frame(e2e, {}, {COUNTER: raw[COUNTER]})])
 
     def encode_esc(self, sample: EscSample) -> list[can.Message]:
         """One ESC's rotor speed (rpm) and motor current (A) as its ESCk_STATUS frame."""
         spec = self.icd.message(f"ESC{sample.instance}_STATUS")
         values = {"speed": sample.rpm, "current": sample.current_a}
-        return [self._frame(spec, values, self._sample_raw(spec, sample))]
+        return self._seal(spec.source, [self._frame(spec, values, self._sample_raw(spec, sample))])
 
     # -- records without a counter: the encoder's rolling counter ------------------------------
     def encode_actuator(self, cmd: ActuatorCmd) -> list[can.Message]:
@@ -406,6 +490,13 @@ class IcdCodec:
         return [self._frame(spec, {"node_id": node_id}, {"tick": tick, **self._next(spec)})]
 
     # -- helpers ---------------------------------------------------------------------------------
+    def _seal(self, source: str, frames: list[can.Message]) -> list[can.Message]:
+        """The sample's frames with its CRC byte set (it was encoded as zero): see the module docstring."""
+        e2e = self.icd.e2e[source]
+        payload = b"".join(bytes(m.data) for m in frames)
+        frames[e2e.part].data[e2e.byte] = crc8(e2e.data_id + payload)
+        return frames
+
     def _next(self, spec: MessageSpec) -> dict[str, int]:
         """This message's rolling counter for the frame being built; advanced only when the frame is."""
         return {COUNTER: self._counters.get(spec.name, 0)}
@@ -422,7 +513,7 @@ class IcdCodec:
 
     def _frame(self, spec: MessageSpec, values: Mapping[str, float], raw: Mapping[str, int]) -> can.Message:
         """One frame from physical ``values`` and raw integers (counter, ticks, multiplexer)."""
-        raws: dict[str, int] = {}
+        raws: dict[str, int] = {CRC: 0} if spec.crc_byte is not None else {}
         try:
             for name, value in values.items():
                 raws[name] = spec.signals[name].raw_from_value(float(value))
@@ -435,10 +526,11 @@ class IcdCodec:
         data = spec.dbc.encode(raws, scaling=False, strict=False, padding=False)
         if spec.kind in _COUNTED_KINDS:
             self._counters[spec.name] = (raws[COUNTER] + 1) % spec.signals[COUNTER].modulus
-        return can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False, dlc=spec.length)
+        return can.Message(arbitration_id=spec.frame_id, data=bytearray(data), is_extended_id=False, dlc=spec.length)
 
 
 _COUNTED_KINDS = frozenset({"actuator", "node", "sync", "ack"})   # the encoder owns their counters
+_SENSOR_KINDS = frozenset({"imu", "gps", "baro", "mag", "battery", "esc"})   # samples, end-to-end protected
 MOTOR_SIGNALS = ("motor1", "motor2", "motor3", "motor4")         # ACT_CMD mode 2, quad-X order
 
 
@@ -460,6 +552,7 @@ class _OpenSample:
     counter: int
     next_part: int
     raws: Mapping[str, int]
+    payload: bytes                     # the parts' data so far, for the sample's CRC
 
 
 class Decoder:
@@ -482,10 +575,13 @@ class Decoder:
     def decode(self, msg: can.Message) -> DecodedFrame:
         """One received frame; IcdError (naming the id and the reason) if it is malformed."""
         spec = self._spec_of(msg)
-        raws = self._raws(spec, bytes(msg.data))
+        data = bytes(msg.data)
+        raws = self._raws(spec, data)
         counter = raws[COUNTER]
         if spec.parts > 1:
-            return DecodedFrame(spec.frame_id, spec.name, spec.source, counter, self._reassemble(spec, raws))
+            return DecodedFrame(spec.frame_id, spec.name, spec.source, counter, self._reassemble(spec, raws, data))
+        if spec.crc_byte is not None:
+            self._check_e2e(spec, data)
         value = self._single(spec, raws)
         if isinstance(value, Sync):
             self._reference_tick = value.tick
@@ -524,13 +620,8 @@ class Decoder:
         kind = spec.kind
         if kind == "baro":
             return BaroSample(spec.instance, self._t_valid(raws), raws[COUNTER], v["alt"])
-        if kind == "battery":
-            return BatterySample(spec.instance, self._t_valid(raws), raws[COUNTER], v["voltage"], v["current"],
-                                 v["remaining"])
         if kind == "actuator":
             return _actuator(v, raws["mode"], raws[COUNTER])
-        if kind == "mag":
-            return MagSample(spec.instance, self._t_valid(raws), raws[COUNTER], v.vec("field", "xyz"))
         if kind == "esc":
             return EscSample(spec.instance, self._t_valid(raws), raws[COUNTER], v["speed"], v["current"])
         if kind == "node":
@@ -564,32 +655,43 @@ class Decoder:
         return self.icd.time_of(self._reference_tick + delta)
 
     # -- multi-frame samples -----------------------------------------------------------------------
-    def _reassemble(self, spec: MessageSpec, raws: Mapping[str, int]) -> Record | None:
+    def _check_e2e(self, spec: MessageSpec, payload: bytes) -> None:
+        """The sample's CRC (see the module docstring) against its payload; IcdError if they differ."""
+        e2e = self.icd.e2e[spec.source]
+        sent = payload[e2e.offset]
+        computed = crc8(e2e.data_id + payload[:e2e.offset] + b"\x00" + payload[e2e.offset + 1:])
+        if sent != computed:
+            raise IcdError(spec.frame_id, spec.name, f"E2E: {spec.source} sample CRC 0x{sent:02X} does not match "
+                                                     f"its payload's 0x{computed:02X} (a corrupted sample)")
+
+    def _reassemble(self, spec: MessageSpec, raws: Mapping[str, int], data: bytes) -> Record | None:
         counter = raws[COUNTER]
         parts = self._part_names(spec)
         if spec.part == 0:      # opens a sample; an unfinished one can no longer complete
-            self._open[spec.source] = _OpenSample(counter, 1, dict(raws))
+            self._open[spec.source] = _OpenSample(counter, 1, dict(raws), data)
             return None
         open_ = self._open.get(spec.source)
         if open_ is None:
             raise IcdError(spec.frame_id, spec.name, f"no {spec.source} sample open: its first part "
-                                                     f"{parts[0]} was not received")
+                                                     f"{parts[0]} was not received", orphan=True)
         if open_.counter != counter:
             raise IcdError(spec.frame_id, spec.name, f"sequence {counter} does not match the open {spec.source} "
-                                                     f"sample's {open_.counter}: parts of two samples")
+                                                     f"sample's {open_.counter}: parts of two samples", orphan=True)
         if open_.next_part != spec.part:
-            raise IcdError(spec.frame_id, spec.name, f"out of order: {parts[open_.next_part]} expected next")
+            raise IcdError(spec.frame_id, spec.name, f"out of order: {parts[open_.next_part]} expected next",
+                           orphan=True)
         merged = {**open_.raws, **raws}
+        payload = open_.payload + data
         if spec.part + 1 < spec.parts:
-            self._open[spec.source] = _OpenSample(counter, spec.part + 1, merged)
+            self._open[spec.source] = _OpenSample(counter, spec.part + 1, merged, payload)
             return None
-        value = self._complete(spec, merged)
         del self._open[spec.source]
-        return value
+        self._check_e2e(spec, payload)
+        return self._complete(spec, merged)
 
     def _part_names(self, spec: MessageSpec) -> tuple[str, ...]:
-        names = IMU_PARTS if spec.kind == "imu" else GPS_PARTS
-        return tuple(f"{spec.kind.upper()}{spec.instance}_{n}" for n in names)
+        base = f"{NAME_PREFIX[spec.kind]}{spec.instance}"
+        return tuple(f"{base}_{n}" if n else base for n in SAMPLE_PARTS[spec.kind])
 
     def _complete(self, spec: MessageSpec, raws: Mapping[str, int]) -> Record:
         """The sample from all its parts' raws (each scaled by the part that carried it)."""
@@ -599,6 +701,10 @@ class Decoder:
         t_s, counter = self._t_valid(raws), raws[COUNTER]
         if spec.kind == "imu":
             return ImuSample(spec.instance, t_s, counter, v.vec("accel", "xyz"), v.vec("gyro", "xyz"))
+        if spec.kind == "mag":
+            return MagSample(spec.instance, t_s, counter, v.vec("field", "xyz"))
+        if spec.kind == "battery":
+            return BatterySample(spec.instance, t_s, counter, v["voltage"], v["current"], v["remaining"])
         return GpsFix(spec.instance, t_s, counter, v.vec("pos", ENU), v.vec("vel", ENU), raws["fix_type"],
                       raws["satellites"], v["h_acc"], v["v_acc"], v["s_acc"])
 

@@ -11,7 +11,8 @@ radio_period_s)``.
   FORM_NBR_TOUT s) and enters
   the neighbour table; GCS heartbeats beat the GCS link, which is registered on the first one and
   watched only while the motors are armed (PX4: not on the ground, disarmed); the operator's
-  commands are queued for the commander (:class:`~fsw.ports.CommandQueue`).
+  commands are queued for the commander (:class:`~fsw.ports.CommandQueue`); the frames the bus node
+  dropped go to FDIR's bus-error monitor.
 - ``reconfigure(params)``: BAT1_* (the battery monitor) and FORM_NBR_TOUT (the neighbour table's
   timeout, and the jitter allowance of every radio link already heard) take effect at once.
 - ``battery`` (:class:`~fsw.power.battery.BatteryMonitor`), ``neighbors``
@@ -55,6 +56,7 @@ class Ingest:
     def run(self, t_s: float) -> None:
         inputs = self.inputs.latest
         self._sensors(t_s, inputs.sensors)
+        self.fdir.bus.add(t_s, inputs.bus_frames_bad)
         for msg in inputs.radio_rx:
             source = f"radio:v{msg.sender_id}"
             if source not in self.radio_links:

@@ -224,7 +224,8 @@ def expected_detection(spec: FaultSpec, case: Case) -> Detection:
 # -- the CAN bus ---------------------------------------------------------------------------------------
 
 CAN_KINDS = ("imu", "baro", "mag", "esc", "gps", "battery")    # what the flight computer hears on the bus
-CAN_PARTS = {"imu": 2, "gps": 4}                               # frames per sample (the others: 1)
+# frames per sample (fsw.icd.codec.SAMPLE_PARTS: the IMU, magnetometer and battery samples end in an E2E frame)
+CAN_PARTS = {"imu": 3, "gps": 4, "mag": 2, "battery": 2}
 FLIGHT_S = 60.0          # a frame-loss pattern expected to open no outage in this long is expected unseen
 
 
@@ -339,9 +340,28 @@ def _can_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
         return _frame_loss(magnitude, rates) if sensors else UNDETECTED   # 50 ACT_CMD lost in a row: never
     if shows == "bus_delay" and sensors:
         return _bus_delay(magnitude * TICK_S, rates)
-    # corrupt: the decoder's checks and the estimator's gates are meant to absorb single-bit errors; a delayed
-    # ACT_CMD is a lag the ESCs see fresh every tick
+    if shows == "corrupt":
+        return _corruption(spec, magnitude, rates)
+    # a delayed ACT_CMD is a lag the ESCs see fresh every tick
     return UNDETECTED
+
+
+def _corruption(spec: FaultSpec, rate: float, rates: _Rates) -> Detection:
+    """Payloads with a flipped bit. Every sensor sample carries a CRC-8 over its parts (fsw.icd.codec: end-to-end
+    protection), which catches any single-bit error: the flight computer drops the sample and counts the frame,
+    FD_BUS_ERR of them within FD_BUS_WIN raise BUS_FRAME_ERR (logged), and the samples lost are a frame loss
+    at the same rate (their heartbeats, :func:`_frame_loss`). Random: no latency bound. ACT_CMD carries no CRC
+    (its motor commands fill the frame): a corrupted command reaches the simulator's ESCs, with no outcome
+    the policy can promise, so there is no expectation for directions 0 and 2."""
+    from simhost.faults.can import FC_TO_SIM
+    if spec.instance in (0, FC_TO_SIM):
+        raise ValueError(f"{spec.describe()}: ACT_CMD carries no end-to-end check (its four 14-bit motor commands "
+                         f"fill the frame), so a corrupted command reaches the ESCs and no outcome follows from "
+                         f"the policy; corrupt the sensor frames only (instance 1)")
+    if not _can_kinds(rates):
+        return UNDETECTED
+    loss = _frame_loss(rate, rates)
+    return Detection("bus", ("BUS_FRAME_ERR",), ("can",), None, then=loss if loss.detector is not None else None)
 
 
 def _motor_lag_s() -> float:
