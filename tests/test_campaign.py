@@ -214,3 +214,36 @@ def test_the_shipped_campaigns_load():
     nominal = load_campaign(ROOT / "campaigns" / "nominal.toml").cases
     assert len(nominal) == 200 and all(c.expect.nominal and not c.case.extra_faults for c in nominal)
     assert len({c.case.seed for c in nominal}) == 100
+
+
+def test_others_complete_fails_on_a_collision_or_a_crash_of_another_vehicle():
+    """others_complete, the swarm's acceptance ("the others complete the mission with no collision"): a vehicle
+    other than the broken one that collided or crashed fails it, one sentence each; the broken vehicle's own
+    collisions are its expectation's business, not this one's."""
+    other = {"id": 2, "faults": [], "final_state": "RETURN_TO_HOME", "states": ["CRUISE", "RETURN_TO_HOME"],
+             "waypoints_reached": 3, "waypoints_total": 3, "collisions": 2, "crashes": [{"t_s": 31.0}]}
+    summary = _summary(others=[other])
+    summary["vehicles"][0].update(collisions=5)          # the broken vehicle's own
+    assert Expectation.from_dict({"others_complete": True}).failures(summary) == [
+        "others complete: expected no collision of vehicle 2, got 2",
+        "others complete: expected no crash of vehicle 2, got 1"]
+    clean = {**other, "collisions": 0, "crashes": []}
+    assert Expectation.from_dict({"others_complete": True}).failures(_summary(others=[clean])) == []
+
+
+def test_the_swarm_and_can_campaigns_load():
+    """campaigns/swarm.toml: vehicle 1 of debris3d, the mission cut to 3 waypoints and ended once every vehicle is
+    decided, each run expecting the catalogue's outcome with others_complete; campaigns/can.toml: the bus faults
+    over the virtual bus, three seeds each, every expectation derived (the catalogue gave one for each)."""
+    swarm = load_campaign(ROOT / "campaigns" / "swarm.toml").cases
+    assert len(swarm) >= 40 and all(c.expect is not None and c.expect.others_complete for c in swarm)
+    assert {c.case.extra_faults[0].vehicle for c in swarm} == {1}
+    assert {c.case.extra_faults[0].unit for c in swarm} == {"accel", "baro", "gps", "gyro", "battery", "gcs",
+                                                            "radio", "task", "wind"}
+    assert all(len(c.case.scenario.waypoints_m) == 3 and c.case.scenario.end_when_decided for c in swarm)
+    assert all(c.row["waypoints"] == 3 and c.row["end_when_decided"] for c in swarm)
+    radio = [c for c in swarm if c.case.extra_faults[0].unit == "radio"]
+    assert {c.expect.final_state for c in radio} == {"RETURN_TO_HOME"}     # the mission's end: it returns home
+    can = load_campaign(ROOT / "campaigns" / "can.toml")
+    assert can.bus == "virtual" and all(c.expect is not None for c in can.cases)
+    assert {c.case.seed for c in can.cases} == {1, 2, 3}

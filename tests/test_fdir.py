@@ -433,3 +433,92 @@ def test_reconfigure_takes_new_thresholds_at_once_and_keeps_history():
     assert fdir.kalman.window_samples("gps1:pos") == (1.0,)
     assert fdir.heartbeat.jitter_s("gps1") == pytest.approx(fdir.config.heartbeat.sensor_jitter_s(0.1))
     assert fdir.heartbeat.jitter_s("gps1") >= 0.4
+
+
+# -- common outage, latency, bus errors, thrust loss ------------------------------------------------
+
+def _two_sensors(**overrides) -> HeartbeatMonitor:
+    hb = HeartbeatMonitor(HeartbeatConfig(grace_s=0.0, **overrides))
+    hb.register("imu1", 0.01, 0.05, 0.0)      # times out after 0.06 s
+    hb.register("baro1", 0.02, 0.05, 0.0)     # after 0.07 s
+    return hb
+
+
+def test_a_silence_common_to_every_sensor_is_held_and_then_forgiven():
+    """Both sensors silent for 0.10 s from 1.00 (a stalled bus): no timeout during it, and once frames return
+    each sensor's silence is counted without the outage, so neither times out afterwards either."""
+    hb = _two_sensors()
+    hb.beat("imu1", 1.0, 1), hb.beat("baro1", 1.0, 1)
+    assert [hb.check(round(1.0 + 0.01 * k, 2)) for k in range(1, 11)] == [[]] * 10
+    hb.beat("imu1", 1.11, 2)
+    assert hb.check(1.11) == [] and hb.check(1.13) == []     # baro1 last heard 1.00, moved on to 1.10
+    hb.beat("imu1", 1.14, 3)
+    hb.beat("baro1", 1.14, 2)
+    assert hb.check(1.15) == []
+
+
+def test_a_common_outage_past_its_timeout_is_one_fault_then_the_sensors_time_out():
+    """Silent from 1.00: HB_ALL_SILENT (source "sensors") once the outage exceeds FD_CM_TOUT (0.3 s), and on the
+    next check every sensor's own HB_TIMEOUT; one sensor silent alone times out at its own limit."""
+    hb = _two_sensors(common_timeout_s=0.3)
+    hb.beat("imu1", 1.0, 1), hb.beat("baro1", 1.0, 1)
+    faults = [f for k in range(1, 40) for f in hb.check(round(1.0 + 0.01 * k, 2))]
+    assert [(f.fault_id, f.source) for f in faults] == [("HB_ALL_SILENT", "sensors"), ("HB_TIMEOUT", "imu1"),
+                                                        ("HB_TIMEOUT", "baro1")]
+    assert faults[0].t_s == pytest.approx(1.30, abs=0.011)
+    alone = _two_sensors()
+    alone.beat("imu1", 1.0, 1)
+    faults = []
+    for k in range(1, 9):
+        t = round(1.0 + 0.01 * k, 2)
+        alone.beat("baro1", t, k)
+        faults += alone.check(t)
+    assert [(f.fault_id, f.source) for f in faults] == [("HB_TIMEOUT", "imu1")]
+    assert faults[0].t_s == pytest.approx(1.065, abs=0.006)       # 0.06 s + the tick it is seen on
+
+
+def test_a_late_sample_raises_one_latency_fault_per_late_spell():
+    """A sample 0.1 s old on arrival (past FD_SNS_LAT, 0.05 s) raises HB_LATENCY once; a timely one re-arms it."""
+    hb = _two_sensors()
+    hb.beat("baro1", 1.0, 1, t_valid_s=1.0)
+    hb.beat("imu1", 1.0, 1, t_valid_s=0.9)
+    hb.beat("imu1", 1.01, 2, t_valid_s=0.91)
+    [fault] = hb.check(1.01)
+    assert (fault.fault_id, fault.source) == ("HB_LATENCY", "imu1") and "0.100 s old" in fault.reason
+    hb.beat("imu1", 1.02, 3, t_valid_s=1.02)
+    hb.beat("imu1", 1.03, 4, t_valid_s=0.93)
+    assert [f.fault_id for f in hb.check(1.03)] == ["HB_LATENCY"]
+
+
+def test_bus_errors_raise_one_fault_at_their_sustained_rate():
+    """Four dropped frames in a second are nothing, the fifth within FD_BUS_WIN is BUS_FRAME_ERR (bus, can), once;
+    frames spread wider than the window never add up."""
+    from fsw.fdir.bus import BusErrorConfig, BusErrorMonitor
+    mon = BusErrorMonitor(BusErrorConfig(window_s=1.0, limit=5))
+    for t in (0.0, 0.5, 1.2, 1.9):
+        mon.add(t, 1)
+        assert mon.check(t) == []
+    mon.add(2.0, 3)                        # with 1.2 and 1.9: five within (1.0, 2.0]
+    [fault] = mon.check(2.0)
+    assert (fault.fault_id, fault.detector, fault.source) == ("BUS_FRAME_ERR", "bus", "can")
+    mon.add(2.1, 9)
+    assert mon.check(2.1) == []
+    fm = manager()
+    fm.bus.add(1.0, 5)
+    assert [(a.kind, a.target) for a in fm.check(1.0, {}).actions] == [(ActionKind.NONE, None)]
+
+
+def test_thrust_loss_when_the_accelerometer_says_free_fall_under_a_hover_command():
+    """Point mass, 1.2 kg commanded 11.8 N up: the IMU reading 0.3 m/s² (motors cut) for FD_THR_TTRI (0.1 s) is a
+    THRUST_LOSS (motor, thrust), once; reading 9.8 is not, nor is a ground idle command (below FD_THR_MIN)."""
+    from fsw.fdir.thrust import ThrustCheckConfig, ThrustLossCheck
+    from fsw.interface import ImuSample
+    check = ThrustLossCheck(ThrustCheckConfig(frac=0.3, persistence_s=0.1, accel_min_mps2=4.9, mass_kg=1.2))
+    hover = np.array([0.0, 0.0, 11.77])
+
+    def imu(t, up):
+        return (ImuSample(1, t, 0, (0.0, 0.0, up), (0.0, 0.0, 0.0)),)
+    assert check.update(0.0, hover, True, imu(0.0, 9.8)) == []
+    assert check.update(0.01, np.array([0.0, 0.0, 1.0]), True, imu(0.01, 0.3)) == []     # idle: not judged
+    faults = [f for k in range(2, 14) for f in check.update(k * 0.01, hover, True, imu(k * 0.01, 0.3))]
+    assert [(f.fault_id, f.detector, f.source, f.t_s) for f in faults] == [("THRUST_LOSS", "motor", "thrust", 0.12)]
