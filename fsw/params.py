@@ -69,6 +69,8 @@ _CORE: tuple[ParamDef, ...] = (
     ParamDef("FORM_VERT_COS", 0.95, "-", 0.5, 0.999, "cos of the angle to vertical past which k_ref switches to +x"),
     ParamDef("FORM_V_MIN", 0.3, "m/s", 0.0, 5.0, "Filtered speed below which the formation frame is held"),
     ParamDef("FORM_NBR_TOUT", 0.5, "s", 0.02, 10.0, "A neighbour not heard for this long leaves the graph"),
+    ParamDef("FORM_LDR_TOUT", 2.0, "s", 0.1, 60.0,
+             "A follower that has not heard its leader for this long has lost its formation (returns home)"),
     ParamDef("FORM_SEP_DIST", 0.0, "m", 0.0, 10.0,
              "Centre distance inside which a follower is repelled from a formation member (APF_ETA, APF_CLIP); 0: off"),
     ParamDef("FORM_SEP_LEAD", 0.0, "s", 0.0, 5.0,

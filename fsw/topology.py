@@ -118,7 +118,8 @@ class FlightSoftware:
         self.recovery = RecoveryDispatch(self.events, self.navigator, self.commander, tuple(self.sensor_periods_s))
         # -- the members, in the order they run (rg_100hz, rg_50hz, rg_10hz); mode is the commander --
         self.ingest = Ingest(p, self.inputs, self.fdir, self.battery, self.neighbors, self.phase, self.land,
-                             self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ)
+                             self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ,
+                             leader_id=None if self.mission_flight.flies_own_mission else config.leader_id)
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
                                  self.recovery)
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,

@@ -9,7 +9,8 @@ radio_period_s)``.
   (:class:`~fsw.ports.GpsFixPort`, for telemetry); every radio message is a heartbeat of its
   link (``"radio:v3"``, registered when first heard: period ``radio_period_s``, jitter allowance
   FORM_NBR_TOUT s) and enters
-  the neighbour table; GCS heartbeats beat the GCS link, which is registered on the first one and
+  the neighbour table; a follower's leader heard at all beats its ``formation`` link (FORM_LDR_TOUT, watched while
+  it flies the formation: lost, the policy returns it home); GCS heartbeats beat the GCS link, which is registered on the first one and
   watched only while the motors are armed (PX4: not on the ground, disarmed); the operator's
   commands are queued for the commander (:class:`~fsw.ports.CommandQueue`); the frames the bus node
   dropped go to FDIR's bus-error monitor.
@@ -22,18 +23,23 @@ from __future__ import annotations
 
 from fsw.fdir.manager import FdirManager
 from fsw.formation.neighbors import NeighborTable
-from fsw.fsm import motors_armed
+from fsw.fsm import State, motors_armed
 from fsw.interface import SensorFrames
 from fsw.params import ParamStore
 from fsw.power.battery import BatteryMonitor, BatteryMonitorConfig
 from fsw.ports import CommandQueue, GpsFixPort, InputPort, LandPort, PhasePort
+
+# The phases a follower flies its formation in (fsw.guidance.mission_flight.FORMATION_STATES; not imported from
+# guidance, which sits above ingest): its link to the formation is watched only then.
+FORMATION_STATES = frozenset({State.TAKEOFF, State.CRUISE, State.WAYPOINT_TRACK})
+
 
 class Ingest:
     """Sensor, radio, GCS and command intake of one vehicle; see the module docstring."""
 
     def __init__(self, params: ParamStore, inputs: InputPort, fdir: FdirManager, battery: BatteryMonitor,
                  neighbors: NeighborTable, phase: PhasePort, land: LandPort, commands: CommandQueue,
-                 gps_fixes: GpsFixPort, radio_period_s: float) -> None:
+                 gps_fixes: GpsFixPort, radio_period_s: float, leader_id: int | None = None) -> None:
         self.params = params
         self.inputs = inputs
         self.fdir = fdir
@@ -46,6 +52,8 @@ class Ingest:
         self.radio_period_s = radio_period_s      # neighbours transmit once per control cycle (s)
         self.radio_links: set[str] = set()
         self.gcs_registered = False
+        self.leader_id = leader_id                # a formation follower's leader (None: flies its own mission)
+        self.formation_registered = False
 
     def reconfigure(self, p: ParamStore) -> None:
         self.battery.config = BatteryMonitorConfig.from_params(p)
@@ -63,6 +71,7 @@ class Ingest:
                 self.fdir.register_link(source, self.radio_period_s, self.params["FORM_NBR_TOUT"], t_s)
                 self.radio_links.add(source)
             self.fdir.beat(source, t_s)
+        self._formation_link(t_s, inputs.radio_rx)
         self.neighbors.ingest(inputs.radio_rx)
         if inputs.gcs_heartbeats > 0:
             if not self.gcs_registered:
@@ -72,6 +81,22 @@ class Ingest:
         if self.gcs_registered:   # link loss matters only while armed (PX4): not on the ground, disarmed
             self.fdir.heartbeat.set_active("gcs", motors_armed(self.phase.state, self.land.landed), t_s)
         self.commands.pending.extend(inputs.commands)
+
+    def _formation_link(self, t_s: float, radio_rx) -> None:
+        """A follower's link to its formation: its leader heard at all (in formation or not), watched while it
+        flies the formation; silent for FORM_LDR_TOUT it is lost (HB_TIMEOUT ``formation``; the policy
+        returns home). Without it a follower whose radio died held where it was for the rest of the flight
+        (it flies its slot only from a leader heard); a single neighbour's silence (FORM_NBR_TOUT, 0.5 s,
+        ``radio:vN``) stays logged only, and bursts of silence shorter than FORM_LDR_TOUT are flown through."""
+        if self.leader_id is None:
+            return
+        if any(msg.sender_id == self.leader_id for msg in radio_rx):
+            if not self.formation_registered:
+                self.fdir.register_link("formation", self.radio_period_s, self.params["FORM_LDR_TOUT"], t_s)
+                self.formation_registered = True
+            self.fdir.beat("formation", t_s)
+        if self.formation_registered:
+            self.fdir.heartbeat.set_active("formation", self.phase.state in FORMATION_STATES, t_s)
 
     def _sensors(self, t_s: float, frames: SensorFrames) -> None:
         # Every sample but a GPS fix is sent at its time of validity, so its age on arrival is its path's

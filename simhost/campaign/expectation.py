@@ -16,7 +16,8 @@ What is compared with what:
 - ``nominal``: no fault injected, and no vehicle's flight software raised any fault; ``final_state``, if
   given, is then every vehicle's final phase;
 - ``others_complete``: every vehicle but the faulted one reached all its waypoints, had no collision
-  and no crash, and never entered SAFE_MODE.
+  and no crash while flying its mission (until its last waypoint: the summary's events date them; after it
+  each vehicle returns home on its own, which is not the mission), and never entered SAFE_MODE.
 """
 from __future__ import annotations
 
@@ -141,20 +142,37 @@ class Expectation:
 
 def _others_failures(summary: Mapping[str, Any], faulted: int) -> list[str]:
     out: list[str] = []
+    events = summary.get("events")
     for v in summary.get("vehicles", []):
         if v["id"] == faulted:
             continue
         if v["waypoints_reached"] != v["waypoints_total"]:
             out.append(f"others complete: expected vehicle {v['id']} to reach all {v['waypoints_total']} "
                        f"waypoints, got {v['waypoints_reached']}")
-        if v.get("collisions"):
-            out.append(f"others complete: expected no collision of vehicle {v['id']}, got {v['collisions']}")
-        if v.get("crashes"):
-            out.append(f"others complete: expected no crash of vehicle {v['id']}, got {len(v['crashes'])}")
+        collisions, crashes = _during_mission(v, events)
+        if collisions:
+            out.append(f"others complete: expected no collision of vehicle {v['id']}, got {collisions}")
+        if crashes:
+            out.append(f"others complete: expected no crash of vehicle {v['id']}, got {crashes}")
         if "SAFE_MODE" in (v.get("states") or []):
             out.append(f"others complete: expected vehicle {v['id']} never in SAFE_MODE, got it "
                        f"(final {v.get('final_state')})")
     return out
+
+
+def _during_mission(v: Mapping[str, Any], events: list | None) -> tuple[int, int]:
+    """The vehicle's collisions and crashes until it completed its mission (its last waypoint; the whole run
+    if it did not): "the others complete the mission with no collision". After it, each returns home on its
+    own (the scenarios' missions end in a return), which is not the mission; a summary without events counts
+    the whole run."""
+    if events is None:
+        return int(v.get("collisions") or 0), len(v.get("crashes") or [])
+    last = str(v["waypoints_total"] - 1)
+    done = next((e["t_s"] for e in events if e["vehicle"] == v["id"] and e["kind"] == "waypoint_reached"
+                 and e["detail"] == last), float("inf"))
+    collisions = sum(1 for e in events if e["vehicle"] == v["id"] and e["kind"] == "collision" and e["t_s"] <= done)
+    crashes = sum(1 for c in v.get("crashes") or [] if c.get("t_s", 0.0) <= done)
+    return collisions, crashes
 
 
 def _opt_str(data: Mapping[str, Any], key: str) -> str | None:

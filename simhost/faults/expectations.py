@@ -13,7 +13,7 @@ Three sources, none restated here:
   (:mod:`fsw.params`, with the case's overrides) and simhost's own sensor rates and lags: a heartbeat
   times out after period + max(FD_SNS_JIT_K·period, FD_SNS_JIT_MIN); the GCS link after
   COM_DL_LOSS_T; a radio neighbour after FORM_NBR_TOUT; a limit after FD_LIM_TTRI; the watchdog after
-  FD_WDG_MISSES periods (or its 10 Hz check); the motor check after the rotor's spin-down below
+  FD_WDG_MISSES periods (or its 10 Hz check); a follower's formation link after FORM_LDR_TOUT; the motor check after the rotor's spin-down below
   FD_ESC_RPM_FRAC plus FD_ESC_TTRI; a gross innovation within FD_NIS_WIN samples;
 - **the recovery policy**: the published rows (:func:`fsw.recovery_policy.default_rule_specs`, or the
   scenario's ``[[recovery]]`` rows) evaluated with the flight software's own :func:`first_rule` and
@@ -81,6 +81,8 @@ class _Rates:
         self.config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
         self.rigid = scenario.plant == "rigid_body"
         self.n_vehicles = scenario.n_vehicles
+        self.leader_id = scenario.leader_id
+        self.guidance = scenario.guidance
         self.seed = case.seed
 
     def period_s(self, kind: str) -> float:
@@ -378,6 +380,10 @@ def _link_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
         return UNDETECTED                 # no neighbour to lose
     tout = rates.params["FORM_NBR_TOUT"]
     others = tuple(f"radio:v{v}" for v in range(rates.n_vehicles) if v != spec.vehicle)
+    # a follower that hears no leader for FORM_LDR_TOUT has lost its formation (fsw.ingest: HB_TIMEOUT formation)
+    follower = spec.vehicle != rates.leader_id and rates.guidance != "apf2d"
+    lost = Detection("heartbeat", ("HB_TIMEOUT",), ("formation",), None) if follower else None
+    ldr_tout = rates.params["FORM_LDR_TOUT"]
     if shows == "link_bursts":
         config = InjectorConfig()
         if config.burst_max_s <= tout:
@@ -389,8 +395,10 @@ def _link_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
                      None)
         if first is None:
             return UNDETECTED
-        return Detection("heartbeat", ("HB_TIMEOUT",), others, first - spec.t_start_s + tout + RADIO_PERIOD_S + SLACK_S)
-    return Detection("heartbeat", ("HB_TIMEOUT",), others, tout + RADIO_PERIOD_S + SLACK_S)
+        longest = max(edges[k + 1] - edges[k] for k in range(0, len(edges) - 1, 2))
+        return Detection("heartbeat", ("HB_TIMEOUT",), others, first - spec.t_start_s + tout + RADIO_PERIOD_S + SLACK_S,
+                         then=lost if longest > ldr_tout + RADIO_PERIOD_S else None)
+    return Detection("heartbeat", ("HB_TIMEOUT",), others, tout + RADIO_PERIOD_S + SLACK_S, then=lost)
 
 
 # -- the recovery the policy promises ----------------------------------------------------------------
@@ -476,15 +484,28 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
         return out
     rules, health = _rules(case, rates), _Health(rates)
     steps: list[str] = []
+    if detection.detector == "kalman" and len(detection.sources) > 1:
+        # a value fault on several instances: which one's innovations fail first is chance (imu2 before imu1:
+        # the standby is isolated, not failed over), so only the steps both orders share are promised first
+        firsts = [[step for step, _ in plan_steps(rule.escalation, src, _Health(rates))]
+                  for src in detection.sources
+                  if (rule := first_rule(rules, detection.detector, detection.fault_ids[0], src)) is not None]
+        shared: list[str] = []
+        for step in zip(*firsts):
+            if any(other != step[0] for other in step):
+                break
+            shared.append(step[0])
+        out["recovery"], out["recovery_any_order"] = shared, True
     stage: Detection | None = detection
     while stage is not None and stage.detector is not None:
         for source in stage.sources:
             rule = first_rule(rules, stage.detector, stage.fault_ids[0], source)
             actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
             health.apply(source, actions)
-            if not steps and not out["recovery"]:
+            if not steps and not out["recovery"] and not out.get("recovery_any_order"):
                 out["recovery"] = [step for step, _ in actions]
             steps += [step for step, _ in actions]
         stage = stage.then
     out["final_state"] = _final_state(steps, nominal_end)
+    out.pop("recovery_any_order", None)
     return out
