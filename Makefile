@@ -33,15 +33,17 @@ clean:
 bench: $(STAMP)
 	$(PY) tools/bench.py
 
-# The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every fault kind on one
-# vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the winds of more seeds,
-# twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three seeds; then fsil campaign's
-# nominal campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise nothing) and the
+# The campaign tier (minutes, so not in make test, which flies a smoke tier of each): fifty nominal flights for
+# false alarms, debris3d in the winds of more seeds, twenty nominal flights of the 6-DOF quad, its frozen-gyro check
+# over three seeds; then fsil campaign's swarm campaign (vehicle 1 of debris3d broken by each fault class, the
+# others must complete with no collision), CAN campaign (the bus faults over the virtual bus, three seeds), nominal
+# campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise nothing) and the
 # catalogue campaign (every supported unit x type on mission_single and mission_6dof, three seeds, each expecting
 # what the catalogue derives from the recovery policy)
 campaign: $(STAMP)
-	$(PY) -m pytest -q hil_tests/test_swarm_faults.py
 	$(PY) -m pytest -q -m campaign hil_tests/test_false_alarms.py hil_tests/test_flagship.py hil_tests/test_mission_6dof.py hil_tests/test_sensor_faults_6dof.py
+	$(VENV)/bin/fsil campaign campaigns/swarm.toml --report runs/campaigns/swarm/report --junit runs/campaigns/swarm/junit.xml
+	$(VENV)/bin/fsil campaign campaigns/can.toml --report runs/campaigns/can/report --junit runs/campaigns/can/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/nominal.toml --report runs/campaigns/nominal/report --junit runs/campaigns/nominal/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/catalog.toml --report runs/campaigns/catalog/report --junit runs/campaigns/catalog/junit.xml
 
