@@ -67,6 +67,7 @@ class Detection:
     sources: tuple[str, ...] = ()
     latency_max_s: float | None = None
     then: "Detection | None" = None       # the faults expected after these (their recovery planned next)
+    any_order: bool = False                # which source comes first is chance (random loss, a value fault on several)
 
 
 UNDETECTED = Detection(None)
@@ -307,7 +308,7 @@ def _frame_loss(rate: float, rates: _Rates) -> Detection:
     if not ranked or ranked[0][0] * FLIGHT_S < 0.5:
         return UNDETECTED
     return Detection("heartbeat", ("HB_TIMEOUT",), _can_sources([k for r, k in ranked if r * FLIGHT_S >= 0.5], rates),
-                     None)
+                     None, any_order=True)
 
 
 def _babble_load_bits(rates: _Rates) -> float:
@@ -484,9 +485,9 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
         return out
     rules, health = _rules(case, rates), _Health(rates)
     steps: list[str] = []
-    if detection.detector == "kalman" and len(detection.sources) > 1:
-        # a value fault on several instances: which one's innovations fail first is chance (imu2 before imu1:
-        # the standby is isolated, not failed over), so only the steps both orders share are promised first
+    if (detection.any_order or detection.detector == "kalman") and len(detection.sources) > 1:
+        # a random loss, or a value fault on several instances: which source fails first is chance (imu2 before
+        # imu1: the standby is isolated, not failed over), so only the steps every order shares are promised first
         firsts = [[step for step, _ in plan_steps(rule.escalation, src, _Health(rates))]
                   for src in detection.sources
                   if (rule := first_rule(rules, detection.detector, detection.fault_ids[0], src)) is not None]
