@@ -242,8 +242,9 @@ def test_the_swarm_and_can_campaigns_load():
                                                             "radio", "task", "wind"}
     assert all(len(c.case.scenario.waypoints_m) == 3 and c.case.scenario.end_when_decided for c in swarm)
     assert all(c.row["waypoints"] == 3 and c.row["end_when_decided"] for c in swarm)
-    radio = [c for c in swarm if c.case.extra_faults[0].unit == "radio"]
-    assert {c.expect.final_state for c in radio} == {"RETURN_TO_HOME"}     # the mission's end: it returns home
+    radio = {c.case.extra_faults[0].type: c.expect.final_state for c in swarm if c.case.extra_faults[0].unit == "radio"}
+    # bursts: the mission's end, returning home like the others; the radio lost: v1's formation link, home and landed
+    assert radio == {"intermittent": "RETURN_TO_HOME", "off": "IDLE"}
     can = load_campaign(ROOT / "campaigns" / "can.toml")
     assert can.bus == "virtual" and all(c.expect is not None for c in can.cases)
     assert {c.case.seed for c in can.cases} == {1, 2, 3}

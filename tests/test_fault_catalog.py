@@ -108,15 +108,20 @@ class _OneOf:
 
 
 def test_every_registration_has_an_expectation():
-    """expected_outcome answers every (unit, type) of the catalogue on both missions (motors on the 6-DOF only)."""
+    """expected_outcome answers every (unit, type) of the catalogue on both missions (motors on the 6-DOF only), and
+    refuses, with its reason, garbage on the actuator command (no CRC there)."""
     for case in (Case.of(SINGLE), Case.of(SIXDOF)):
         for r in CATALOG.registrations():
             if CATALOG.unit(r.unit).plant_refusal(case.scenario.plant) is not None:
                 continue
-            spec = parse_fault(f"{r.unit}:{r.type}{':50' if r.unit == 'task' else ''}@30")
+            instance = {"task": ":50", "can": ":1" if r.type == "garbage" else ""}.get(r.unit, "")
+            spec = parse_fault(f"{r.unit}:{r.type}{instance}@30")
             out = expected_outcome(spec, case)
             assert out["final_state"] in ("IDLE", "SAFE_MODE", "FLIGHT_TERMINATION")
             assert (out["detector"] is None) == (out["fault_ids"] == [] and out["recovery"] == [])
+        for direction in (0, 2):       # ACT_CMD carries no CRC: a corrupted command has no derivable outcome
+            with pytest.raises(ValueError, match="ACT_CMD carries no end-to-end check"):
+                expected_outcome(parse_fault(f"can:garbage:{direction}@30"), case)
 
 
 @pytest.mark.parametrize("fault", ["battery:sag@20", "gcs:off@20"])
