@@ -131,3 +131,19 @@ def test_for_serve_flies_what_serve_flies_today(autostart):
     for f in dataclasses.fields(today):
         a, b = getattr(served, f.name), getattr(today, f.name)
         assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+
+
+def test_a_case_may_shorten_the_mission_and_end_once_decided():
+    """waypoints=3 flies the first three of debris3d's five waypoints and end_when_decided reaches the scenario;
+    both appear in the row only when given (other campaigns' case ids stay as they were); a count outside
+    1..5 is refused naming the scenario."""
+    base = load_scenario("scenarios/debris3d.toml")
+    short = Case(base, 1, waypoints=3, end_when_decided=True)
+    assert len(short.scenario.waypoints_m) == 3 and short.scenario.end_when_decided
+    assert (short.scenario.waypoints_m == base.waypoints_m[:3]).all()
+    assert short.to_dict()["waypoints"] == 3 and short.to_dict()["end_when_decided"] is True
+    plain = Case(base, 1).to_dict()
+    assert "waypoints" not in plain and "end_when_decided" not in plain and not base.end_when_decided
+    for bad in (0, 6):
+        with pytest.raises(CaseError, match="debris3d.toml has 5"):
+            Case(base, 1, waypoints=bad)
