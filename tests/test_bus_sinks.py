@@ -259,7 +259,7 @@ def test_candump_merges_vehicles_in_time_order_ties_by_vehicle_then_crossing(rec
 
 
 def test_candump_frames_from_the_icd_decode_to_the_same_values(record, tmp_path):
-    """Real ICD frames (SYNC and an IMU sample's two frames) survive the log: cantools decodes the
+    """Real ICD frames (SYNC and an IMU sample's three frames, its CRC's included) survive the log: cantools decodes the
     read-back data to the values fsw encoded (within each signal's resolution)."""
     codec, db = IcdCodec(), load_database()
     imu = ImuSample(instance=1, t_s=1.23, counter=7, accel_mps2=(0.5, -1.25, 9.80665), gyro_rps=(0.01, -0.02, 0.3))
@@ -269,7 +269,8 @@ def test_candump_frames_from_the_icd_decode_to_the_same_values(record, tmp_path)
     path = tmp_path / "bus.log"
     write_candump(record, path)
     back = list(can.LogReader(path))
-    assert [db.get_message_by_frame_id(f.arbitration_id).name for f in back] == ["SYNC", "IMU1_ACCEL", "IMU1_GYRO"]
+    assert [db.get_message_by_frame_id(f.arbitration_id).name for f in back] == ["SYNC", "IMU1_ACCEL", "IMU1_GYRO",
+                                                                                     "IMU1_E2E"]
     decoded = [db.decode_message(f.arbitration_id, bytes(f.data), decode_choices=False) for f in back]
     assert decoded == [db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False) for m in sent]
     tick_s = db.get_message_by_name("SYNC").get_signal_by_name("tick").scale   # the tick signal is in seconds
@@ -291,7 +292,7 @@ def test_candump_frames_reassemble_in_fsws_own_decoder(record, tmp_path):
     path = tmp_path / "bus.log"
     write_candump(record, path)
     decoder = codec.decoder()
-    sync, _accel, sample = (decoder.decode(f).value for f in can.LogReader(path))
+    sync, _accel, _gyro, sample = (decoder.decode(f).value for f in can.LogReader(path))
     assert sync.tick == 50
     assert (sample.instance, sample.counter, sample.t_s) == (1, 3, pytest.approx(0.5))
     assert sample.accel_mps2 == pytest.approx(imu.accel_mps2, abs=0.01)
