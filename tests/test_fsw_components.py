@@ -29,10 +29,11 @@ def _tree(module: str) -> ast.Module:
 
 
 def test_the_rate_groups_run_the_members_in_the_documented_order():
-    """rg_100hz ingest, navigate, fdir, mode, actuate; rg_50hz guidance, radio_out; rg_10hz watchdog;
-    rg_1hz none (its cycles still stroke the watchdog), as the topology's docstring lists them."""
+    """rg_100hz ingest, navigate, thrust_check (the point mass's), fdir, mode, actuate; rg_50hz guidance,
+    radio_out; rg_10hz watchdog; rg_1hz none (its cycles still stroke the watchdog), as the topology's docstring
+    lists them."""
     members = {g.name: [name for name, _ in g.members] for g in software().driver.groups}
-    assert members == {"rg_100hz": ["ingest", "navigate", "fdir", "mode", "actuate"],
+    assert members == {"rg_100hz": ["ingest", "navigate", "thrust_check", "fdir", "mode", "actuate"],
                        "rg_50hz": ["guidance", "radio_out"], "rg_10hz": ["watchdog"], "rg_1hz": []}
 
 
