@@ -211,8 +211,8 @@ def test_rig_ticks_are_taken_as_they_arrive():
 
 # ---- the simulator's CAN side ------------------------------------------------------------------------
 def test_publish_sends_the_samples_and_no_sync():
-    """publish() puts each sensor sample on the bus (an IMU sample is two frames, a baro one) and no
-    SYNC: the receiver decodes the same samples, with their validity time and counter."""
+    """publish() puts each sensor sample on the bus (an IMU sample is three frames, its E2E one included, a baro
+    one) and no SYNC: the receiver decodes the same samples, with their validity time and counter."""
     sim, fc = _bus_pair("publish")
     try:
         freerun = CanFreeRun([sim])
@@ -226,7 +226,7 @@ def test_publish_sends_the_samples_and_no_sync():
         assert [type(s) for s in samples] == [ImuSample, BaroSample]
         assert samples[0].t_s == pytest.approx(0.5) and samples[0].counter == 3
         assert samples[1].alt_m == pytest.approx(12.25, abs=0.01)
-        assert freerun.stats.frames_sent == 3
+        assert freerun.stats.frames_sent == 4
     finally:
         sim.shutdown()
         fc.shutdown()

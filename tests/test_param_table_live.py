@@ -90,6 +90,17 @@ LIVE = {
     "FD_RATE_WIN": (lambda sw: sw.fdir.heartbeat.config.rate_window_s, lambda sw, v: v),
     "FD_RATE_MIN": (lambda sw: sw.fdir.heartbeat.config.rate_min_frac, lambda sw, v: v),
     "FD_RATE_FRAMES": (lambda sw: sw.fdir.heartbeat.config.rate_min_frames, lambda sw, v: v),
+    "FD_CM_SIL": (lambda sw: sw.fdir.heartbeat.config.common_silence_s, lambda sw, v: v),
+    "FD_CM_TOUT": (lambda sw: sw.fdir.heartbeat.config.common_timeout_s, lambda sw, v: v),
+    "FD_SNS_LAT": (lambda sw: sw.fdir.heartbeat.config.latency_s, lambda sw, v: v),
+    "FD_BUS_ERR": (lambda sw: sw.fdir.bus.config.limit, lambda sw, v: int(v)),
+    "FD_BUS_WIN": (lambda sw: sw.fdir.bus.config.window_s, lambda sw, v: v),
+    # the point mass's thrust-loss check (fsw.fdir.thrust)
+    "FD_THR_FRAC": (lambda sw: sw.thrust_check.check.config.frac, lambda sw, v: v),
+    "FD_THR_TTRI": (lambda sw: sw.thrust_check.check.config.persistence_s, lambda sw, v: v),
+    "FD_THR_MIN": (lambda sw: sw.thrust_check.check.config.accel_min_mps2, lambda sw, v: v),
+    # a follower's formation link (this vehicle leads: ingest reads it when a follower registers the link)
+    "FORM_LDR_TOUT": (lambda sw: sw.ingest.params["FORM_LDR_TOUT"], lambda sw, v: v),
     **{name: (lambda sw: sw.fdir.heartbeat.jitter_s("gps1"),
               lambda sw, v: max(sw.params["FD_SNS_JIT_K"] * 0.1, sw.params["FD_SNS_JIT_MIN"]))
        for name in ("FD_SNS_JIT_K", "FD_SNS_JIT_MIN")},

@@ -14,8 +14,9 @@ radio_period_s)``.
   watched only while the motors are armed (PX4: not on the ground, disarmed); the operator's
   commands are queued for the commander (:class:`~fsw.ports.CommandQueue`); the frames the bus node
   dropped go to FDIR's bus-error monitor.
-- ``reconfigure(params)``: BAT1_* (the battery monitor) and FORM_NBR_TOUT (the neighbour table's
-  timeout, and the jitter allowance of every radio link already heard) take effect at once.
+- ``reconfigure(params)``: BAT1_* (the battery monitor), FORM_NBR_TOUT (the neighbour table's
+  timeout, and the jitter allowance of every radio link already heard) and FORM_LDR_TOUT (the formation
+  link's) take effect at once.
 - ``battery`` (:class:`~fsw.power.battery.BatteryMonitor`), ``neighbors``
   (:class:`~fsw.formation.neighbors.NeighborTable`): what it feeds, read by the others.
 """
@@ -60,6 +61,8 @@ class Ingest:
         self.neighbors.timeout_s = p["FORM_NBR_TOUT"]
         for source in sorted(self.radio_links):
             self.fdir.retime_link(source, p["FORM_NBR_TOUT"])
+        if self.formation_registered:
+            self.fdir.retime_link("formation", p["FORM_LDR_TOUT"])
 
     def run(self, t_s: float) -> None:
         inputs = self.inputs.latest
