@@ -11,8 +11,8 @@ Interface:
   :mod:`fsw.interface` (and the ICD's own SYNC, ACK, motor, ESC and heartbeat records) into
   python-can ``can.Message`` lists; :class:`~fsw.icd.codec.Decoder` takes ``can.Message``
   objects one at a time and returns the decoded records, reassembling multi-frame samples
-  (IMU accel + gyro, the four GPS parts) and rejecting malformed frames with
-  :class:`~fsw.icd.codec.IcdError`.
+  (IMU accel + gyro + E2E, the four GPS parts, MAG1 and BAT1 + E2E), checking each sensor sample's
+  end-to-end CRC-8, and rejecting malformed or corrupted frames with :class:`~fsw.icd.codec.IcdError`.
 - :mod:`fsw.icd.busload`: the bus load per vehicle, computed from the DBC and its cycle
   times with the worst-case (bit-stuffed) classic-CAN frame length.
 
