@@ -37,15 +37,17 @@ bench: $(STAMP)
 	$(PY) tools/bench.py
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every test marked campaign
-# (every fault kind on one vehicle of the debris3d swarm, fifty nominal flights for false alarms, debris3d in the
-# winds of more seeds and its whole flight across seven processes against its golden summary, twenty nominal
-# flights of the 6-DOF quad, its frozen-gyro check over three seeds, the geofence's other GF_ACTIONs, the
-# 6-DOF quad on the sticks); then fsil
-# campaign's nominal campaign (200 flights, wind by seed: its false-alarm rate printed, every run must raise
-# nothing) and the catalogue campaign (every supported unit x type on mission_single and mission_6dof, three
-# seeds, each expecting what the catalogue derives from the recovery policy)
+# (fifty nominal flights for false alarms, debris3d in the winds of more seeds and its whole flight across seven
+# processes against its golden summary, twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three
+# seeds, the geofence's other GF_ACTIONs, the 6-DOF quad on the sticks); then fsil campaign's swarm campaign
+# (vehicle 1 of debris3d broken by each fault class, the others must complete with no collision), CAN campaign
+# (the bus faults over the virtual bus, three seeds), nominal campaign (200 flights, wind by seed: its false-alarm
+# rate printed, every run must raise nothing) and the catalogue campaign (every supported unit x type on
+# mission_single and mission_6dof, three seeds, each expecting what the catalogue derives from the recovery policy)
 campaign: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile -m campaign hil_tests tests
+	$(VENV)/bin/fsil campaign campaigns/swarm.toml --report runs/campaigns/swarm/report --junit runs/campaigns/swarm/junit.xml
+	$(VENV)/bin/fsil campaign campaigns/can.toml --report runs/campaigns/can/report --junit runs/campaigns/can/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/nominal.toml --report runs/campaigns/nominal/report --junit runs/campaigns/nominal/junit.xml
 	$(VENV)/bin/fsil campaign campaigns/catalog.toml --report runs/campaigns/catalog/report --junit runs/campaigns/catalog/junit.xml
 

@@ -58,30 +58,38 @@ def default_rule_specs(nav_dll_act: int = 2, gf_action: int = 3) -> tuple[Recove
         R("limit", "LIMIT_BAT_CRIT", None, ("land",)),
         R("limit", "LIMIT_BAT_LOW", None, ("rtl",)),
         R("motor", "MOTOR_FAILURE", None, ("terminate",)),
+        R("motor", "THRUST_LOSS", None, ("terminate",)),
+        R("heartbeat", "HB_LATENCY", None, ("none",)),
+        R("heartbeat", "HB_ALL_SILENT", None, ("emergency",)),
         R("heartbeat", None, "esc", ("emergency",)),
         R("limit", "LIMIT_TILT", None, ("emergency",)),
         *(R("limit", fault_id, None, (GF_ACTIONS[gf_action],)) for fault_id in GEOFENCE_FAULT_IDS),
         R("limit", None, None, ("rtl",)),
         R("watchdog", None, None, ("emergency",)),
         R("heartbeat", None, "gcs", (DLL_ACTIONS[nav_dll_act],)),
+        R("heartbeat", None, "formation", ("rtl",)),
         R("heartbeat", None, "radio", ("none",)),
         R(None, None, "gps", _FAILOVER_CHAIN),
         R(None, None, "imu", _FAILOVER_CHAIN),
         R(None, None, "baro", ("failover", "isolate")),
         R(None, None, "mag", ("failover", "isolate")),
         R(None, None, "battery", ("failover", "rtl")),
+        R("bus", None, None, ("none",)),
         R(None, None, None, ("emergency",)),
     )
 
 
 DEFAULT_RULE_NOTES: tuple[str, ...] = (
     "battery critical: land", "battery low: return", "motor lost: flight termination",
-    "ESC telemetry lost: the motor may still run", "loss of attitude control",
+    "thrust lost (point mass): flight termination", "a late sample: fused at its time of validity, fly on",
+    "every sensor silent at once: their bus is lost", "ESC telemetry lost: the motor may still run",
+    "loss of attitude control",
     "geofence zone breach: GF_ACTION", "GF_MAX_HOR_DIST breach: GF_ACTION", "GF_MAX_VER_DIST breach: GF_ACTION",
-    "envelope breach (floor, speed): return",
-    "software hang", "GCS link lost: NAV_DLL_ACT", "neighbour silent: formation drops it", "GPS lost",
-    "IMU lost: coast on GPS and baro", "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on",
-    "battery monitor lost", "unforeseen fault",
+    "envelope breach (floor, speed): return", "software hang", "GCS link lost: NAV_DLL_ACT",
+    "a follower's leader silent for FORM_LDR_TOUT: formation lost, return home",
+    "neighbour silent: formation drops it", "GPS lost", "IMU lost: coast on GPS and baro",
+    "baro lost: GPS altitude", "mag lost: heading on the gyro, fly on", "battery monitor lost",
+    "frames dropped on the bus: logged, the lost samples are the sensors' heartbeats' to judge", "unforeseen fault",
 )
 
 

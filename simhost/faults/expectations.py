@@ -13,7 +13,7 @@ Three sources, none restated here:
   (:mod:`fsw.params`, with the case's overrides) and simhost's own sensor rates and lags: a heartbeat
   times out after period + max(FD_SNS_JIT_K·period, FD_SNS_JIT_MIN); the GCS link after
   COM_DL_LOSS_T; a radio neighbour after FORM_NBR_TOUT; a limit after FD_LIM_TTRI; the watchdog after
-  FD_WDG_MISSES periods (or its 10 Hz check); the motor check after the rotor's spin-down below
+  FD_WDG_MISSES periods (or its 10 Hz check); a follower's formation link after FORM_LDR_TOUT; the motor check after the rotor's spin-down below
   FD_ESC_RPM_FRAC plus FD_ESC_TTRI; a gross innovation within FD_NIS_WIN samples;
 - **the recovery policy**: the published rows (:func:`fsw.recovery_policy.default_rule_specs`, or the
   scenario's ``[[recovery]]`` rows) evaluated with the flight software's own :func:`first_rule` and
@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from fsw.interface import RecoveryRuleSpec
+from fsw.interface import Command, RecoveryRuleSpec
 from fsw.params import ParamStore
 from fsw.recovery_policy import default_rule_specs, first_rule, plan_steps, source_kind
 from simhost.faults.catalog import CATALOG
@@ -59,12 +59,15 @@ SOURCE_KIND = {"gps": "gps", "accel": "imu", "gyro": "imu", "baro": "baro", "mag
 @dataclass(frozen=True, slots=True)
 class Detection:
     """The first fault expected: ``detector`` (None: undetected), acceptable ``fault_ids``, the
-    ``sources`` it is raised on in order (one per instance the fault hits), ``latency_max_s``."""
+    ``sources`` it is raised on in order (one per instance the fault hits), ``latency_max_s``; ``then``
+    the faults expected after them (e.g. each sensor's timeout after the common outage)."""
 
     detector: str | None
     fault_ids: tuple[str, ...] = ()
     sources: tuple[str, ...] = ()
     latency_max_s: float | None = None
+    then: "Detection | None" = None       # the faults expected after these (their recovery planned next)
+    any_order: bool = False                # which source comes first is chance (random loss, a value fault on several)
 
 
 UNDETECTED = Detection(None)
@@ -79,6 +82,8 @@ class _Rates:
         self.config = SensorSuiteConfig.with_overrides(scenario.sensor_params)
         self.rigid = scenario.plant == "rigid_body"
         self.n_vehicles = scenario.n_vehicles
+        self.leader_id = scenario.leader_id
+        self.guidance = scenario.guidance
         self.seed = case.seed
 
     def period_s(self, kind: str) -> float:
@@ -222,7 +227,8 @@ def expected_detection(spec: FaultSpec, case: Case) -> Detection:
 # -- the CAN bus ---------------------------------------------------------------------------------------
 
 CAN_KINDS = ("imu", "baro", "mag", "esc", "gps", "battery")    # what the flight computer hears on the bus
-CAN_PARTS = {"imu": 2, "gps": 4}                               # frames per sample (the others: 1)
+# frames per sample (fsw.icd.codec.SAMPLE_PARTS: the IMU, magnetometer and battery samples end in an E2E frame)
+CAN_PARTS = {"imu": 3, "gps": 4, "mag": 2, "battery": 2}
 FLIGHT_S = 60.0          # a frame-loss pattern expected to open no outage in this long is expected unseen
 
 
@@ -243,23 +249,45 @@ def _can_sources(kinds: list[str], rates: _Rates) -> tuple[str, ...]:
     return tuple(f"{k}{n}" for k in kinds for n in range(1, counts.get(k, rates.count(k)) + 1))
 
 
-def _can_silence(rates: _Rates, kinds: list[tuple[float, str, float]] | None = None) -> Detection:
-    """Every sensor frame lost from the start: the first heartbeat to time out (its period + timeout)."""
-    kinds = _can_kinds(rates) if kinds is None else kinds
+def _can_silence(rates: _Rates) -> Detection:
+    """Every sensor frame lost from the start: a silence common to every sensor, which the heartbeat monitor
+    holds the sensors' timeouts through (fsw.fdir.heartbeat, FD_CM_SIL) until it has lasted FD_CM_TOUT
+    from the last frame (one tick before the fault): HB_ALL_SILENT (emergency), then every sensor's own
+    HB_TIMEOUT, in the order they time out."""
+    kinds = _can_kinds(rates)
     if not kinds:
         return UNDETECTED
-    timeout, _, p = kinds[0]
-    return _heartbeat(_can_sources([k for _, k, _ in kinds], rates), p + timeout + SLACK_S)
+    bound = rates.params["FD_CM_TOUT"] + SLACK_S
+    return Detection("heartbeat", ("HB_ALL_SILENT",), ("sensors",), bound,
+                     then=_heartbeat(_can_sources([k for _, k, _ in kinds], rates), None))
+
+
+def _bus_delay(hold_s: float, rates: _Rates) -> Detection:
+    """Every sensor frame held ``hold_s``: the bus is silent for that long, then delivers every frame late,
+    in order. Longer than FD_CM_TOUT it is a lost bus (HB_ALL_SILENT); otherwise the heartbeat monitor
+    holds the sensors' timeouts through it and the first late sample (the IMU's: sent at its time of
+    validity every tick) is older than FD_SNS_LAT on arrival: HB_LATENCY on every sensor but the GPS,
+    logged only; no later than FD_SNS_LAT, nothing is seen."""
+    p = rates.params
+    kinds = _can_kinds(rates)
+    if not kinds:
+        return UNDETECTED
+    if hold_s > p["FD_CM_TOUT"]:
+        return _can_silence(rates)
+    if hold_s <= p["FD_SNS_LAT"] + 1e-9:
+        return UNDETECTED
+    late = [k for _, k, _ in sorted(kinds, key=lambda r: r[2]) if k != "gps"]
+    return Detection("heartbeat", ("HB_LATENCY",), _can_sources(late, rates), hold_s + SLACK_S)
 
 
 def _actuator_loss(rates: _Rates) -> Detection:
     """No ACT_CMD reaches the plant: the ESCs hold the last command, then cut the motors after ESC_TIMEOUT_S
-    (simhost.dynamics.esc). The quad's motor check sees its rotors spin down; the point mass's flight
-    software has nothing that sees it (its vehicle falls)."""
-    if not rates.rigid:
-        return UNDETECTED
+    (simhost.dynamics.esc). The quad's motor check sees its rotors spin down (MOTOR_FAILURE); the point
+    mass's thrust check sees its specific force vanish (THRUST_LOSS, FD_THR_TTRI after the cut)."""
     from simhost.dynamics.esc import ESC_TIMEOUT_S
     params = rates.params
+    if not rates.rigid:
+        return Detection("motor", ("THRUST_LOSS",), ("thrust",), ESC_TIMEOUT_S + params["FD_THR_TTRI"] + SLACK_S)
     spin_down = _motor_lag_s() * math.log(1.0 / params["FD_ESC_RPM_FRAC"])
     return Detection("motor", ("MOTOR_FAILURE",), _can_sources(["motor"], rates) or ("motor1", "motor2", "motor3",
                                                                                         "motor4"),
@@ -280,7 +308,7 @@ def _frame_loss(rate: float, rates: _Rates) -> Detection:
     if not ranked or ranked[0][0] * FLIGHT_S < 0.5:
         return UNDETECTED
     return Detection("heartbeat", ("HB_TIMEOUT",), _can_sources([k for r, k in ranked if r * FLIGHT_S >= 0.5], rates),
-                     None)
+                     None, any_order=True)
 
 
 def _babble_load_bits(rates: _Rates) -> float:
@@ -314,12 +342,29 @@ def _can_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
     if shows == "frame_loss":
         return _frame_loss(magnitude, rates) if sensors else UNDETECTED   # 50 ACT_CMD lost in a row: never
     if shows == "bus_delay" and sensors:
-        hold = magnitude * TICK_S
-        late = [(t, k, p) for t, k, p in _can_kinds(rates) if hold + p > t]
-        return _can_silence(rates, late) if late else UNDETECTED
-    # corrupt: the decoder's checks and the estimator's gates are meant to absorb single-bit errors; a delayed
-    # ACT_CMD is a lag the ESCs see fresh every tick
+        return _bus_delay(magnitude * TICK_S, rates)
+    if shows == "corrupt":
+        return _corruption(spec, magnitude, rates)
+    # a delayed ACT_CMD is a lag the ESCs see fresh every tick
     return UNDETECTED
+
+
+def _corruption(spec: FaultSpec, rate: float, rates: _Rates) -> Detection:
+    """Payloads with a flipped bit. Every sensor sample carries a CRC-8 over its parts (fsw.icd.codec: end-to-end
+    protection), which catches any single-bit error: the flight computer drops the sample and counts the frame,
+    FD_BUS_ERR of them within FD_BUS_WIN raise BUS_FRAME_ERR (logged), and the samples lost are a frame loss
+    at the same rate (their heartbeats, :func:`_frame_loss`). Random: no latency bound. ACT_CMD carries no CRC
+    (its motor commands fill the frame): a corrupted command reaches the simulator's ESCs, with no outcome
+    the policy can promise, so there is no expectation for directions 0 and 2."""
+    from simhost.faults.can import FC_TO_SIM
+    if spec.instance in (0, FC_TO_SIM):
+        raise ValueError(f"{spec.describe()}: ACT_CMD carries no end-to-end check (its four 14-bit motor commands "
+                         f"fill the frame), so a corrupted command reaches the ESCs and no outcome follows from "
+                         f"the policy; corrupt the sensor frames only (instance 1)")
+    if not _can_kinds(rates):
+        return UNDETECTED
+    loss = _frame_loss(rate, rates)
+    return Detection("bus", ("BUS_FRAME_ERR",), ("can",), None, then=loss if loss.detector is not None else None)
 
 
 def _motor_lag_s() -> float:
@@ -336,6 +381,10 @@ def _link_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
         return UNDETECTED                 # no neighbour to lose
     tout = rates.params["FORM_NBR_TOUT"]
     others = tuple(f"radio:v{v}" for v in range(rates.n_vehicles) if v != spec.vehicle)
+    # a follower that hears no leader for FORM_LDR_TOUT has lost its formation (fsw.ingest: HB_TIMEOUT formation)
+    follower = spec.vehicle != rates.leader_id and rates.guidance != "apf2d"
+    lost = Detection("heartbeat", ("HB_TIMEOUT",), ("formation",), None) if follower else None
+    ldr_tout = rates.params["FORM_LDR_TOUT"]
     if shows == "link_bursts":
         config = InjectorConfig()
         if config.burst_max_s <= tout:
@@ -347,8 +396,10 @@ def _link_detection(spec: FaultSpec, shows: str, rates: _Rates) -> Detection:
                      None)
         if first is None:
             return UNDETECTED
-        return Detection("heartbeat", ("HB_TIMEOUT",), others, first - spec.t_start_s + tout + RADIO_PERIOD_S + SLACK_S)
-    return Detection("heartbeat", ("HB_TIMEOUT",), others, tout + RADIO_PERIOD_S + SLACK_S)
+        longest = max(edges[k + 1] - edges[k] for k in range(0, len(edges) - 1, 2))
+        return Detection("heartbeat", ("HB_TIMEOUT",), others, first - spec.t_start_s + tout + RADIO_PERIOD_S + SLACK_S,
+                         then=lost if longest > ldr_tout + RADIO_PERIOD_S else None)
+    return Detection("heartbeat", ("HB_TIMEOUT",), others, tout + RADIO_PERIOD_S + SLACK_S, then=lost)
 
 
 # -- the recovery the policy promises ----------------------------------------------------------------
@@ -395,17 +446,31 @@ def _rules(case: Case, rates: _Rates) -> tuple[RecoveryRuleSpec, ...]:
 
 
 def _final_state(steps: list[str], nominal_end: str) -> str:
+    """The phase the planned steps end the faulted vehicle in. A return or a landing ends landed and disarmed
+    (IDLE): on a scenario that ends on landing as every run does; on one that ends when the mission is
+    complete the vehicle that left it never completes, so the run flies on (to its duration, or with
+    end_when_decided until that vehicle has landed)."""
     if "terminate" in steps:
         return "FLIGHT_TERMINATION"
     if "emergency" in steps:
         return "SAFE_MODE"
+    if "rtl" in steps or "land" in steps:
+        return "IDLE"
     return nominal_end
 
 
+# The phase a scenario's mission enters at its last waypoint: the scenarios' missions end in a return
+# (fsw.interface.Command.end_action's default "rtl"; WAYPOINT_TRACK + MISSION_COMPLETE -> RETURN_TO_HOME).
+MISSION_END_PHASE = {"rtl": "RETURN_TO_HOME", "land": "LAND", "hold": "WAYPOINT_TRACK"}
+
+
 def _nominal_end(case: Case) -> str:
-    """How the scenario ends unfaulted: landed and disarmed (IDLE) when it ends on landing, else still
-    flying its mission's end (WAYPOINT_TRACK: the phase the mission completes in)."""
-    return "IDLE" if case.scenario.end_when_landed else "WAYPOINT_TRACK"
+    """How the scenario ends unfaulted: landed and disarmed (IDLE) when it ends on landing; else it ends
+    settle_s after the last vehicle passed the last waypoint, every vehicle in the phase its mission's end
+    action entered there (RETURN_TO_HOME for the scenarios' missions)."""
+    if case.scenario.end_when_landed:
+        return "IDLE"
+    return MISSION_END_PHASE[Command("set_mission").end_action]
 
 
 def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
@@ -420,12 +485,28 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
         return out
     rules, health = _rules(case, rates), _Health(rates)
     steps: list[str] = []
-    for k, source in enumerate(detection.sources):
-        rule = first_rule(rules, detection.detector, detection.fault_ids[0], source)
-        actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
-        health.apply(source, actions)
-        if k == 0:
-            out["recovery"] = [step for step, _ in actions]
-        steps += [step for step, _ in actions]
+    if (detection.any_order or detection.detector == "kalman") and len(detection.sources) > 1:
+        # a random loss, or a value fault on several instances: which source fails first is chance (imu2 before
+        # imu1: the standby is isolated, not failed over), so only the steps every order shares are promised first
+        firsts = [[step for step, _ in plan_steps(rule.escalation, src, _Health(rates))]
+                  for src in detection.sources
+                  if (rule := first_rule(rules, detection.detector, detection.fault_ids[0], src)) is not None]
+        shared: list[str] = []
+        for step in zip(*firsts):
+            if any(other != step[0] for other in step):
+                break
+            shared.append(step[0])
+        out["recovery"], out["recovery_any_order"] = shared, True
+    stage: Detection | None = detection
+    while stage is not None and stage.detector is not None:
+        for source in stage.sources:
+            rule = first_rule(rules, stage.detector, stage.fault_ids[0], source)
+            actions = plan_steps(rule.escalation, source, health) if rule is not None else (("none", None),)
+            health.apply(source, actions)
+            if not steps and not out["recovery"] and not out.get("recovery_any_order"):
+                out["recovery"] = [step for step, _ in actions]
+            steps += [step for step, _ in actions]
+        stage = stage.then
     out["final_state"] = _final_state(steps, nominal_end)
+    out.pop("recovery_any_order", None)
     return out
