@@ -9,10 +9,10 @@ from fsw.bus.can_node import CanNode
 from fsw.interface import VehicleConfig
 from fsw.mavlink.bridge import MavlinkBridge
 from fsw.params import ParamStore
-from fsw.topology import BASE_RATE_HZ, CONTROL_RATE_HZ, FlightSoftware
+from fsw.topology import BASE_RATE_HZ, CONTROL_RATE_HZ, MODE_RATE_HZ, FlightSoftware
 
-__all__ = ["launch", "serve_on_bus", "BASE_RATE_HZ", "CONTROL_RATE_HZ", "CanNode", "FlightSoftware",
-           "MavlinkBridge", "mavlink_link"]
+__all__ = ["launch", "serve_on_bus", "BASE_RATE_HZ", "CONTROL_RATE_HZ", "MODE_RATE_HZ", "CanNode",
+           "FlightSoftware",           "MavlinkBridge", "mavlink_link"]
 
 
 def launch(config: VehicleConfig, param_overrides: Mapping[str, float] | None = None) -> FlightSoftware:

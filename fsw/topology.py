@@ -69,6 +69,10 @@ from fsw.telemetry.component import TelemetryAssembly
 
 BASE_RATE_HZ = 100.0
 CONTROL_RATE_HZ = 50.0
+# The rate group that runs `mode` (the commander, the flight-phase machine's one caller) and `actuate`: while it
+# hangs the machine takes no step, so a fault latched then (the 10 Hz watchdog's EMERGENCY) stays EMERGENCY and
+# SAFE_MODE comes only when the group runs again. Published (fsw.launch) for harnesses that predict outcomes.
+MODE_RATE_HZ = BASE_RATE_HZ
 SENSOR_PERIODS_S = {"imu1": 0.01, "imu2": 0.01, "gps1": 0.1, "gps2": 0.1, "baro1": 0.02, "battery1": 0.1}
 MAG_PERIODS_S = {"mag1": 0.02}    # the 6-DOF quad's magnetometer (50 Hz); the point mass has none
 SENSORS_BY_KIND = {kind: tuple(n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind)

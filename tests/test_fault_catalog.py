@@ -91,6 +91,18 @@ def test_expected_recovery_is_the_published_policy_evaluated():
     assert plan_steps(("failover", "rtl"), "battery1", _OneOf("battery1")) == (("rtl", None),)
 
 
+def test_a_hung_mode_group_is_expected_to_stay_in_emergency():
+    """The machine's own group hung for good (task:hang:100): WDG_MISSED, EMERGENCY, and the machine — stepped
+    only by `mode`, hung in that group — cannot pass on to SAFE_MODE; a 50 Hz hang, or a 100 Hz hang that ends,
+    reaches SAFE_MODE (the machine's next step)."""
+    case = Case.of(SINGLE)
+    hung = expected_outcome(parse_fault("task:hang:100@30"), case)
+    assert hung["detector"] == "watchdog" and hung["recovery"] == ["emergency"]
+    assert hung["final_state"] == "EMERGENCY"
+    assert expected_outcome(parse_fault("task:hang:100@30+2"), case)["final_state"] == "SAFE_MODE"
+    assert expected_outcome(parse_fault("task:hang:50@30"), case)["final_state"] == "SAFE_MODE"
+
+
 class _OneOf:
     """A health view with one healthy instance in use and no alternate."""
 
@@ -115,7 +127,7 @@ def test_every_registration_has_an_expectation():
                 continue
             spec = parse_fault(f"{r.unit}:{r.type}{':50' if r.unit == 'task' else ''}@30")
             out = expected_outcome(spec, case)
-            assert out["final_state"] in ("IDLE", "SAFE_MODE", "FLIGHT_TERMINATION")
+            assert out["final_state"] in ("IDLE", "SAFE_MODE", "FLIGHT_TERMINATION", "EMERGENCY")
             assert (out["detector"] is None) == (out["fault_ids"] == [] and out["recovery"] == [])
 
 

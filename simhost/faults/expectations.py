@@ -19,7 +19,16 @@ Three sources, none restated here:
   scenario's ``[[recovery]]`` rows) evaluated with the flight software's own :func:`first_rule` and
   :func:`plan_steps` against the vehicle's sensor instances, every instance the fault hits failing in
   turn; the last step decides the final phase (terminate: FLIGHT_TERMINATION, emergency: SAFE_MODE,
-  otherwise the scenario's nominal end, IDLE after landing).
+  otherwise the scenario's nominal end, IDLE after landing) — except while the rate group that steps the
+  flight-phase machine hangs (:data:`fsw.launch.MODE_RATE_HZ`, below).
+
+A hang of the machine's own group (``task:hang:100``): the 10 Hz watchdog check latches WDG_MISSED and
+hands the machine EMERGENCY at once (``Commander.recover``), but the machine leaves EMERGENCY for SAFE_MODE
+only on its next step, which ``mode`` — hung in that group — never takes; ``actuate`` is hung with it, so
+no SAFE_MODE descent is flown either, the last motor command is held, and the ESCs' signal-loss failsafe
+(simhost.dynamics.esc, ESC_TIMEOUT_S) cuts the motors: the vehicle falls in EMERGENCY. That is the final
+phase of a hang with no end (measured: mission_single ``task:hang:100@30``, WDG_MISSED at 30.1 s, outcome
+EMERGENCY). A hang with a duration ends in SAFE_MODE: the machine's first step after it passes on.
 
 Latency bounds are in simulated seconds from the injection; each adds two base ticks (0.02 s) for
 the frame hand-over and the 100 Hz check. A bound of None: the latency is not bounded by design (a
@@ -32,6 +41,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from fsw.interface import RecoveryRuleSpec
+from fsw.launch import MODE_RATE_HZ
 from fsw.params import ParamStore
 from fsw.recovery_policy import default_rule_specs, first_rule, plan_steps, source_kind
 from simhost.faults.catalog import CATALOG
@@ -428,4 +438,12 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
             out["recovery"] = [step for step, _ in actions]
         steps += [step for step, _ in actions]
     out["final_state"] = _final_state(steps, nominal_end)
+    if out["final_state"] == "SAFE_MODE" and _machine_hung(spec):
+        out["final_state"] = "EMERGENCY"
     return out
+
+
+def _machine_hung(spec: FaultSpec) -> bool:
+    """A hang with no end of the rate group that steps the flight-phase machine (module docstring)."""
+    shows = CATALOG.lookup(spec.unit, spec.type).effect.shows_as    # type: ignore[union-attr]
+    return shows == "hang" and spec.instance == int(MODE_RATE_HZ) and spec.duration_s is None
