@@ -27,6 +27,8 @@ from typing import Mapping
 from fsw.control.params import PARAMS as _CONTROL
 from fsw.estimation.attitude import PARAMS as _ATTITUDE
 from fsw.estimation.attitude_component import PARAMS as _ATTITUDE_COMP
+from fsw.estimation.baro_check import PARAMS as _BARO_CHECK
+from fsw.estimation.imu_check import PARAMS as _IMU_CHECK
 from fsw.estimation.mag_check import PARAMS as _MAG_CHECK
 from fsw.estimation.params import PARAMS as _ESTIMATION
 from fsw.fdir.motor import PARAMS as _FDIR_MOTOR
@@ -88,7 +90,7 @@ _CORE: tuple[ParamDef, ...] = (
              integer=True),
 )
 
-_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _OFFBOARD + _POWER
+_TABLE: tuple[ParamDef, ...] = _CORE + _ESTIMATION + _ATTITUDE + _ATTITUDE_COMP + _MAG_CHECK + _IMU_CHECK + _BARO_CHECK + _CONTROL + _FDIR + _FDIR_MOTOR + _FSM + _OFFBOARD + _POWER
 
 PARAM_TABLE: Mapping[str, ParamDef] = MappingProxyType({p.name: p for p in _TABLE})
 if len(PARAM_TABLE) != len(_TABLE):

@@ -39,7 +39,9 @@ from __future__ import annotations
 from fsw.control.component import Actuate
 from fsw.control.quad_actuate import QuadActuate
 from fsw.estimation.attitude_component import EstimateAttitude
+from fsw.estimation.baro_check import BaroCheckConfig, BaroRateCheck
 from fsw.estimation.component import Navigate
+from fsw.estimation.imu_check import AccelConsistencyCheck, ImuCheckConfig
 from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
 from fsw.fdir.limit_values import LimitValues
@@ -121,7 +123,10 @@ class FlightSoftware:
         self.ingest = Ingest(p, self.inputs, self.fdir, self.battery, self.neighbors, self.phase, self.land,
                              self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ)
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
-                                 self.recovery)
+                                 self.recovery,
+                                 AccelConsistencyCheck(ImuCheckConfig.from_params(p), 1, 2, p["EKF_IMU_ACC_MAX"]),
+                                 self.attitude.specific_force_enu if self.quad else None,
+                                 BaroRateCheck(BaroCheckConfig.from_params(p), 1))
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
                                         self.actuator, self.attitude)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)

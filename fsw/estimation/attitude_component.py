@@ -52,8 +52,9 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Protocol
 
-from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig, HeadingInnovation
+from fsw.estimation.attitude import AttitudeEstimate, AttitudeEstimator, AttitudeEstimatorConfig, HeadingInnovation
 from fsw.estimation.gyro_check import GyroFreezeCheck
+from fsw.estimation.imu_check import GyroConsistencyCheck, ImuCheckConfig
 from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
 from fsw.fdir.manager import FdirManager, FdirReport
 from fsw.interface import ImuSample, MagSample
@@ -102,7 +103,10 @@ class EstimateAttitude:
     def __init__(self, params: Mapping[str, float], inputs: InputPort, nav: NavPort, out: AttitudePort,
                  fdir: FdirManager | None = None, recovery: ReportSink | None = None,
                  dt_s: float = 0.01) -> None:
-        self.estimator = AttitudeEstimator(AttitudeEstimatorConfig.from_params(params, dt_s))
+        self._config = AttitudeEstimatorConfig.from_params(params, dt_s)
+        self.lanes: dict[int, AttitudeEstimator] = {}               # one attitude filter per IMU instance
+        self._lane_estimates: dict[int, AttitudeEstimate] = {}      # each lane's latest estimate
+        self._output: int | None = None                             # the lane of the primary IMU
         self.compensation = AccelCompensation.from_params(params)
         self._last_vel: tuple[float, tuple[float, float, float]] | None = None   # (t, ENU m/s)
         self.accel_enu_mps2: tuple[float, float, float] | None = None            # the compensation
@@ -118,6 +122,16 @@ class EstimateAttitude:
         self._mag_check_counter: dict[int, int] = {}
         self._heading_tests: dict[int, int] = {}     # per magnetometer instance: heading tests so far
         self._disabled_mag: set[int] = set()
+        self.gyro_pair = GyroConsistencyCheck(ImuCheckConfig.from_params(params), 1, 2)
+        self._pair_names = ("imu1", "imu2")
+
+    @property
+    def estimator(self) -> AttitudeEstimator:
+        """The output lane's filter (the primary IMU's; imu1's lane before the first frame)."""
+        instance = 1 if self._output is None else self._output
+        if instance not in self.lanes:
+            self.lanes[instance] = AttitudeEstimator(self._config)
+        return self.lanes[instance]
 
     def enable(self, source: str, enabled: bool) -> None:
         """Fuse (True) or stop fusing (False) magnetometer ``source`` (``"mag1"``)."""
@@ -132,18 +146,58 @@ class EstimateAttitude:
     def run(self, t_s: float) -> None:
         self._update_acceleration(t_s)
         frames = self.inputs.latest.sensors
-        if self.fdir is not None and self.recovery is not None:
+        checking = self.fdir is not None and self.recovery is not None
+        if checking:
             self._check_gyros(t_s, frames.imu)
-        imu = self._primary_imu(frames.imu)
-        if imu is None:
+        primary = self._primary_instance(frames.imu)
+        if primary is None:
             return
         mag = self._fresh_mag(frames.mag)
-        self.out.estimate = self.estimator.step(imu.gyro_rps, imu.accel_mps2,
-                                                None if mag is None else mag.field_gauss, self.accel_enu_mps2)
-        if self.fdir is not None and self.recovery is not None:
+        field = None if mag is None else mag.field_gauss
+        stepped = self._step_lanes(frames.imu, field)
+        self._output = primary
+        if primary not in stepped:
+            return
+        self.out.estimate = stepped[primary]
+        if checking:
+            self._cross_check_gyros(t_s, frames.imu)
+            if self.gyro_pair.pending:
+                return          # two gyros disagree: a heading or field failure is not the magnetometer's yet
             self._check_mags(t_s, frames.mag)
             if mag is not None and self.out.estimate.heading_test is not None:
                 self._test_heading(t_s, mag.instance, self.out.estimate.heading_test)
+
+    def _step_lanes(self, samples: tuple[ImuSample, ...], field) -> dict[int, AttitudeEstimate]:
+        """Step each IMU's lane with its latest fresh, finite frame of the tick; the estimates stepped."""
+        latest: dict[int, ImuSample] = {}
+        for s in samples:
+            latest[s.instance] = s
+        stepped: dict[int, AttitudeEstimate] = {}
+        for instance, s in latest.items():
+            fresh = False
+            for f in samples:       # book every frame of the instance, so a repeated one is not taken later
+                if f.instance == instance:
+                    fresh = self._fresh("imu", f)
+            if not fresh or not (_finite(s.accel_mps2) and _finite(s.gyro_rps)):
+                continue
+            lane = self.lanes.get(instance)
+            if lane is None:
+                lane = self.lanes[instance] = AttitudeEstimator(self._config)
+            stepped[instance] = self._lane_estimates[instance] = lane.step(s.gyro_rps, s.accel_mps2, field,
+                                                                           self.accel_enu_mps2)
+        return stepped
+
+    def _cross_check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
+        """The gyro cross-check (imu_check.GyroConsistencyCheck) while FDIR holds both IMUs healthy."""
+        check = self.gyro_pair
+        if check.reported:
+            return
+        health = self.fdir.health
+        if not (health.is_healthy(self._pair_names[0]) and health.is_healthy(self._pair_names[1])):
+            return
+        fault = check.book(t_s, samples, self._lane_estimates.get(check.a), self._lane_estimates.get(check.b))
+        if fault is not None:
+            self.recovery.handle(t_s, self.fdir.report(fault))
 
     def _update_acceleration(self, t_s: float) -> None:
         """The low-passed difference of the (last tick's) navigation velocity, while GPS-aided."""
@@ -169,19 +223,13 @@ class EstimateAttitude:
         self._last_counter[key] = sample.counter
         return True
 
-    def _primary_imu(self, samples: tuple[ImuSample, ...]) -> ImuSample | None:
+    def _primary_instance(self, samples: tuple[ImuSample, ...]) -> int | None:
+        """The navigator's primary IMU of the last tick when it has a frame here, else the lowest instance."""
         if not samples:
             return None
         sol = self.nav.solution
         primary = sol.primary_imu if sol is not None and sol.primary_imu is not None else None
-        instance = primary if any(s.instance == primary for s in samples) else min(s.instance for s in samples)
-        chosen = [s for s in samples if s.instance == instance]
-        latest = chosen[-1]
-        for s in chosen:    # book every frame of the instance, so a repeated one is not taken later
-            fresh = self._fresh("imu", s)
-        if not fresh or not (_finite(latest.accel_mps2) and _finite(latest.gyro_rps)):
-            return None
-        return latest
+        return primary if any(s.instance == primary for s in samples) else min(s.instance for s in samples)
 
     def _check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
         """Book every fresh frame of every IMU with the frozen-gyro check; its faults to FDIR."""

@@ -185,13 +185,24 @@ def _value_detection(spec: FaultSpec, shows: str, kind: str, sources: tuple[str,
            "accel": ("NIS_IMU_ACC", "NIS_GPS_POS", "NIS_GPS_VEL", "NIS_BARO"),
            "gyro": ("NIS_MAG_HDG", "IMU_GYRO_FROZEN"),
            "mag": ("NIS_MAG_HDG", "MAG_STRENGTH", "MAG_INCLINATION")}[spec.unit]
+    if spec.unit == "gyro" and _cross_checked(spec, rates):
+        ids = ("IMU_GYR_INCONS",)         # the gyro cross-check, the two attitude lanes attributing (imu_check.py)
     if shows == "gross":
         if spec.unit == "accel":
             ids = ("NIS_IMU_ACC",)        # the range check: 5 of 10 samples beyond EKF_IMU_ACC_MAX
         return Detection("kalman", ids, sources, window_s)
     if shows == "bias":
+        if spec.unit == "accel" and _cross_checked(spec, rates):
+            ids = ("IMU_ACC_INCONS",)     # the IMU cross-check (fsw/estimation/imu_check.py), GPS attributing
+        elif spec.unit == "baro":
+            ids = ("BARO_RATE", "NIS_BARO")   # the baro rate check against the GPS velocity (baro_check.py)
         return Detection("kalman", ids, sources, None)
     return UNDETECTED
+
+
+def _cross_checked(spec: FaultSpec, rates: _Rates) -> bool:
+    """Whether a value fault on one IMU meets a healthy one to be compared with (two or more IMUs, one hit)."""
+    return spec.instance != 0 and rates.count("imu") >= 2
 
 
 def _battery_detection(spec: FaultSpec, shows: str, sources: tuple[str, ...], rates: _Rates) -> Detection:
