@@ -22,6 +22,8 @@ from fsw.control.params import PARAMS as CONTROL_PARAMS
 from fsw.control.quad_actuate import RateLoopDesign
 from fsw.estimation.attitude import AttitudeEstimatorConfig
 from fsw.estimation.attitude_component import AccelCompensation
+from fsw.estimation.baro_check import BaroCheckConfig
+from fsw.estimation.imu_check import ImuCheckConfig
 from fsw.estimation.mag_check import MagCheckConfig
 from fsw.estimation.navigator import NavigatorConfig
 from fsw.fdir.fault import Fault
@@ -194,8 +196,9 @@ def test_the_walk_covers_the_whole_table():
 def test_the_estimator_parameters_are_the_launch_only_ones():
     """The EKF*_ noise, gates, horizon and timeouts (the magnetometer checks' EKF2_MAG_CHK_* among them) and
     the attitude filter's ATT_* are launch-only (the navigator, the attitude estimator and its field check
-    take them when built)."""
-    assert LAUNCH_ONLY == {name for name in PARAM_TABLE if name.startswith(("EKF", "ATT_"))}
+    take them when built), and so are the checks of the estimator's inputs built beside them: the IMU
+    cross-check's FD_IMU_* and the baro rate check's FD_BARO_*."""
+    assert LAUNCH_ONLY == {name for name in PARAM_TABLE if name.startswith(("EKF", "ATT_", "FD_IMU_", "FD_BARO_"))}
 
 
 def test_every_control_parameter_is_checked_on_the_quad():
@@ -229,6 +232,14 @@ def test_a_launch_only_parameter_is_stored_but_not_applied(name):
         sw = launched("quad_x")
         config, rebuild = sw.estimate_attitude.mag_check.config, MagCheckConfig.from_params
         current = lambda: sw.estimate_attitude.mag_check.config
+    elif name.startswith("FD_IMU_"):  # the IMU cross-check's (the navigate member's accelerometer pair)
+        sw = launched()
+        config, rebuild = sw.navigate.imu_check.config, ImuCheckConfig.from_params
+        current = lambda: sw.navigate.imu_check.config
+    elif name.startswith("FD_BARO_"):  # the baro rate check's
+        sw = launched()
+        config, rebuild = sw.navigate.baro_check.config, BaroCheckConfig.from_params
+        current = lambda: sw.navigate.baro_check.config
     elif name.startswith("ATT_"):     # the attitude estimator's, on the quad that has one
         sw = launched("quad_x")
         config, rebuild = sw.estimate_attitude.estimator.config, AttitudeEstimatorConfig.from_params

@@ -48,7 +48,7 @@ from typing import Callable, Mapping
 from fsw.fdir.fault import Fault
 from fsw.interface import GRAVITY_MPS2, GpsFix, ImuSample
 from fsw.paramdef import ParamDef
-from fsw.quaternion import Vec3
+from fsw.quaternion import Vec3, angle_between
 
 ACC_INCONS_FAULT_ID = "IMU_ACC_INCONS"
 GYR_INCONS_FAULT_ID = "IMU_GYR_INCONS"
@@ -327,7 +327,7 @@ class GyroConsistencyCheck:
             return None
         self._ja += _squared_innovations(lane_a)
         self._jb += _squared_innovations(lane_b)
-        angle = _angle_between(lane_a.q, lane_b.q)
+        angle = angle_between(lane_a.q, lane_b.q)
         if angle < self.config.attribution_angle_rad:
             return None
         self.reported = True
@@ -350,9 +350,3 @@ def _squared_innovations(estimate) -> float:
     if test is not None:
         total += test.residual_rad * test.residual_rad
     return total
-
-
-def _angle_between(qa, qb) -> float:
-    """The rotation angle (rad) between two unit quaternions (w, x, y, z)."""
-    dot = abs(qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3])
-    return 2.0 * math.acos(min(1.0, dot))
