@@ -4,9 +4,11 @@ Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out, fdir=None, rec
 ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
 
 - ``run(t_s)``: one step of the complementary filter (:class:`~fsw.estimation.attitude.AttitudeEstimator`)
-  with the tick's fresh frame of the primary IMU — the navigator's primary instance of the last
-  tick, or the lowest instance in the tick's frames before there is one, so after FDIR's failover
-  to imu2 the filter runs on imu2 from the next tick — gyro (rad/s, FLU) and
+  per IMU instance (its *lane*, ``lanes``; PX4's EKF2 runs one instance per IMU), each with the tick's
+  fresh frame of its own IMU; the output is the lane of the primary IMU — the navigator's primary
+  instance of the last tick, or the lowest instance in the tick's frames before there is one, so after
+  FDIR's failover to imu2 the output is imu2's lane from the next tick, a filter that has flown on imu2
+  all along (no transient from the failed gyro's attitude). Each lane takes gyro (rad/s, FLU) and
   specific force (m/s², FLU), and the tick's latest fresh magnetometer frame of an enabled
   instance when there is one (gauss, FLU; the filter uses its direction only). The estimate (attitude body FLU → ENU,
   bias-corrected body rates, innovations) goes to the :class:`~fsw.ports.AttitudePort`. A tick
@@ -33,6 +35,11 @@ ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
   every IMU instance (not only the primary, so a standby that froze is isolated before it is needed)
   is booked; a fault goes through ``fdir.report`` to the recovery dispatch (given ``fdir`` and
   ``recovery``; without them the check does not run).
+
+- The gyro cross-check (:class:`~fsw.estimation.imu_check.GyroConsistencyCheck`): imu1's and imu2's gyros
+  against each other, the culprit named by the two lanes' innovations (IMU_GYR_INCONS to FDIR as the frozen
+  check's faults go) while FDIR holds both IMUs healthy; while it has tripped and not decided, the field check
+  and the heading test wait (a heading error of a gyro's is not the magnetometer's).
 
 - The magnetometer field check (:class:`~fsw.estimation.mag_check.MagFieldCheck`, PX4's EKF2_MAG_CHECK
   strength and inclination tests): every fresh frame of every enabled magnetometer is booked against
