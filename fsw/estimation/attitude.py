@@ -66,7 +66,9 @@ the heading: the simulated σ_b 0.005 gauss over the 0.2155 gauss horizontal fie
     S_test = σ_mag²·|m|²/|m_h|² + P_heading + P_tilt·(|m|²/|m_h|² − 1) + ATT_HDG_INN_SD²
 
 with the covariances of the prediction (before this tick's corrections). The test pauses while the
-body turns faster than ``HEADING_TEST_MAX_RATE_RPS`` (1 rad/s), where that model does not hold. Measured on mission_6dof at
+body turns faster than ``HEADING_TEST_MAX_RATE_RPS`` (1 rad/s), where that model does not hold, and for
+``HEADING_TEST_HOLD_S`` (2.5 s, the tilt's time constant 1/ATT_W_ACC) after, while the tilt error such a rotation
+leaves decays. Measured on mission_6dof at
 10 Hz (one test in five magnetometer frames), the mean NIS before touchdown is 1.0–1.1 with a 0.015 rad
 floor and 0.5–0.6 with the default 0.025 rad; over seeds 1–20 the largest windowed sum is 0.68 of the
 detector's threshold (seed 16, in the take-off's first seconds), beside 0.52–0.66 on the navigation
@@ -98,6 +100,13 @@ from fsw.quaternion import Quat, Vec3
 # strapdown integration's own error (the rate is held over each tick: ½·|ω̇|·dt² a tick; measured on a quad
 # wobbling at 250°/s on a half-thrust propeller, a 6° heading prediction error with a healthy magnetometer).
 HEADING_TEST_MAX_RATE_RPS = 1.0
+# ... and for this long after (s): a fast rotation leaves a tilt error the linear model does not know of (the
+# accelerometer's direction during it is neither gravity nor the compensated thrust), which the accelerometer
+# correction removes with its time constant 1/ATT_W_ACC (2.5 s); meanwhile the field's vertical part turns it
+# into heading, twice over at this inclination. Measured: mission_6dof with a half-thrust propeller
+# (motor:wrong:1@30, seed 3) wobbling in yaw at up to 1 rad/s: heading residuals of 4-6 degrees in the 0.1 s after
+# each pause, NIS_MAG_HDG raised 36.6 s after the damage with a healthy magnetometer.
+HEADING_TEST_HOLD_S = 2.5
 
 _PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_W_ACC", 0.4, "1/s", 0.0, 1.0, "Complementary filter accelerometer weight (PX4)"),
@@ -269,6 +278,7 @@ class AttitudeEstimator:
         self.config = c
         self._q = q0
         self._bias = [0.0, 0.0, 0.0]
+        self._spun_s = HEADING_TEST_HOLD_S       # time since the body last turned faster than the test allows
         dt = c.dt_s
         self._acc_var = c.acc_noise_density * c.acc_noise_density / dt     # per-sample σ_f²
         gyro_var = c.gyro_noise_density * c.gyro_noise_density / dt
@@ -294,8 +304,12 @@ class AttitudeEstimator:
             q = self._q
         else:
             q = quat.mul(self._q, quat.from_rotation_vector(rate[0] * dt, rate[1] * dt, rate[2] * dt))
-        spinning = rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2] > HEADING_TEST_MAX_RATE_RPS ** 2
-        test = None if mag is None or spinning else self._heading_test(q, mag)   # before the covariances move on
+        if rate[0] * rate[0] + rate[1] * rate[1] + rate[2] * rate[2] > HEADING_TEST_MAX_RATE_RPS ** 2:
+            self._spun_s = 0.0
+        else:
+            self._spun_s += dt
+        settled = self._spun_s >= HEADING_TEST_HOLD_S
+        test = self._heading_test(q, mag) if mag is not None and settled else None   # before the covariances move on
         acc = self._accel_innovation(q, accel_mps2, accel_enu_mps2)
         hdg = None
         if mag is None:
