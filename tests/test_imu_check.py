@@ -217,3 +217,22 @@ def test_a_broken_receiver_is_not_taken_for_the_reference():
                    GpsFix(2, t, k, (0.0, 0.0, 0.0), (0.0, 0.0, rng.uniform(-100, 100)), 3, 12, 0.8, 1.3, 0.07))
         assert check.book(t, baro, gps) is None
     assert check.max_rate_mps == 0.0
+
+
+def test_the_heading_test_holds_for_the_tilt_time_constant_after_a_fast_turn():
+    """A 1.5 rad/s yaw for 0.5 s: no heading test while turning nor for HEADING_TEST_HOLD_S (2.5 s) after,
+    then tests again (a half-thrust propeller's wobble had left 4-6 deg residuals just after each pause)."""
+    from fsw.estimation.attitude import HEADING_TEST_HOLD_S
+    est = AttitudeEstimator(AttitudeEstimatorConfig.from_params(params()))
+    q = (1.0, 0.0, 0.0, 0.0)
+    tested = []
+    for k in range(600):
+        t = k * DT
+        yaw_rate = 1.5 if 1.0 <= t < 1.5 else 0.0
+        q = quat.normalize(quat.mul(q, quat.from_rotation_vector(0.0, 0.0, yaw_rate * DT)))
+        f = quat.rotate(quat.conj(q), (0.0, 0.0, GRAVITY_MPS2))
+        m = quat.rotate(quat.conj(q), FIELD_ENU)
+        tested.append((t, est.step((0.0, 0.0, yaw_rate), f, m, (0.0, 0.0, 0.0)).heading_test is not None))
+    assert all(ok for t, ok in tested if t < 1.0)
+    assert not any(ok for t, ok in tested if 1.0 <= t < 1.5 + HEADING_TEST_HOLD_S - DT)
+    assert all(ok for t, ok in tested if t >= 1.5 + HEADING_TEST_HOLD_S + DT)
