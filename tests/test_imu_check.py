@@ -236,3 +236,24 @@ def test_the_heading_test_holds_for_the_tilt_time_constant_after_a_fast_turn():
     assert all(ok for t, ok in tested if t < 1.0)
     assert not any(ok for t, ok in tested if 1.0 <= t < 1.5 + HEADING_TEST_HOLD_S - DT)
     assert all(ok for t, ok in tested if t >= 1.5 + HEADING_TEST_HOLD_S + DT)
+
+
+def test_an_undecided_gyro_pair_decides_by_its_deadline():
+    """A bias just above the trip (0.016 rad/s per axis, 0.028 norm) holds the lanes near FD_IMU_ATT_DA apart:
+    the check decides by GYRO_DECIDE_BY_S after the trip at the latest, so the heading test never waits longer,
+    and still names the biased gyro."""
+    from fsw.estimation.imu_check import GYRO_DECIDE_BY_S
+    config = AttitudeEstimatorConfig.from_params(params())
+    lanes = {1: AttitudeEstimator(config), 2: AttitudeEstimator(config)}
+    check = GyroConsistencyCheck(ImuCheckConfig.from_params(params()), 1, 2)
+    fault = None
+    for t, imu, mag in gyro_flight(5, None, duration_s=20.0):
+        if t >= 10.0:
+            imu = (ImuSample(1, t, imu[0].counter, imu[0].accel_mps2, tuple(g + 0.016 for g in imu[0].gyro_rps)),
+                   imu[1])
+        est = {s.instance: lanes[s.instance].step(s.gyro_rps, s.accel_mps2, mag, (0.0, 0.0, 0.0)) for s in imu}
+        fault = check.book(t, imu, est[1], est[2])
+        if fault is not None:
+            break
+    assert fault is not None and fault.source == "imu1"
+    assert fault.t_s <= check.pair.tripped_s + GYRO_DECIDE_BY_S + DT

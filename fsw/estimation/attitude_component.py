@@ -201,6 +201,7 @@ class EstimateAttitude:
             return
         health = self.fdir.health
         if not (health.is_healthy(self._pair_names[0]) and health.is_healthy(self._pair_names[1])):
+            check.stand_down()      # an IMU already failed: nothing left to compare, the heading test resumes
             return
         fault = check.book(t_s, samples, self._lane_estimates.get(check.a), self._lane_estimates.get(check.b))
         if fault is not None:

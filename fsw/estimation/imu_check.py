@@ -53,6 +53,10 @@ from fsw.quaternion import Vec3, angle_between
 ACC_INCONS_FAULT_ID = "IMU_ACC_INCONS"
 GYR_INCONS_FAULT_ID = "IMU_GYR_INCONS"
 RING = 64                  # IMU samples of history (0.64 s at 100 Hz; the GPS latency is 0.15 s)
+# A gyro pair tripped this long (s) decides on the evidence it has even if its lanes have not parted by
+# FD_IMU_ATT_DA (a bias just above FD_IMU_GYR_DIF holds them ≈ bias/ATT_W_ACC apart, near that angle), so the
+# heading test never waits longer: 3 s is the attitude filter's time constant (1/ATT_W_ACC = 2.5 s) and a margin.
+GYRO_DECIDE_BY_S = 3.0
 _TIME_TOL_S = 1e-6
 _GPS_3D_FIX = 3
 
@@ -295,7 +299,9 @@ class GyroConsistencyCheck:
     Why the heading test waits: with one magnetometer it cannot tell a heading error of the gyro's from
     the magnetometer's, and blamed the magnetometer for ``gyro:wrong`` (isolated 0.94 s after the onset;
     the heading then drifted on the biased gyro until the quad crashed). While two gyros disagree, the
-    disagreement explains a heading innovation first.
+    disagreement explains a heading innovation first. It waits at most ``GYRO_DECIDE_BY_S``: then the sums
+    decide as they stand. ``stand_down()``: an IMU failed by another detector leaves nothing to compare; the
+    check stops (and ``pending`` is False).
     """
 
     def __init__(self, config: ImuCheckConfig, a: int = 1, b: int = 2) -> None:
@@ -310,6 +316,9 @@ class GyroConsistencyCheck:
     @property
     def pending(self) -> bool:
         return self.pair.tripped_s is not None and not self.reported
+
+    def stand_down(self) -> None:
+        self.reported = True
 
     def book(self, t_s: float, samples: tuple[ImuSample, ...], lane_a, lane_b) -> Fault | None:
         if self.reported:
@@ -328,7 +337,7 @@ class GyroConsistencyCheck:
         self._ja += _squared_innovations(lane_a)
         self._jb += _squared_innovations(lane_b)
         angle = angle_between(lane_a.q, lane_b.q)
-        if angle < self.config.attribution_angle_rad:
+        if angle < self.config.attribution_angle_rad and t_s - self._since_s < GYRO_DECIDE_BY_S:
             return None
         self.reported = True
         good, bad = (self.a, self.b) if self._ja < self._jb else (self.b, self.a)
