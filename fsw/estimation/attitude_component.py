@@ -74,6 +74,10 @@ from fsw.quaternion import world_z_in_body
 # prediction's slowly varying error (the filter's time constant is 2.5 s), so the 50 Hz series is far
 # from independent; at 10 Hz the detector's 20-sample window spans 2 s, as the GPS channels' does.
 HEADING_TEST_EVERY = 5
+# How long (s) a lane steps on its IMU's last fresh frame when no newer one came: the navigator's IMU timeout
+# (EKF_IMU_TOUT's default, 0.05 s: five 100 Hz ticks, an IMU at a fifth of its rate just kept); a silent IMU's
+# lane stops then, as the navigator stops selecting it.
+IMU_HOLD_S = 0.05 + 1e-9
 
 
 class ReportSink(Protocol):
@@ -114,6 +118,7 @@ class EstimateAttitude:
         self.lanes: dict[int, AttitudeEstimator] = {}               # one attitude filter per IMU instance
         self._lane_estimates: dict[int, AttitudeEstimate] = {}      # each lane's latest estimate
         self._output: int | None = None                             # the lane of the primary IMU
+        self._held: dict[int, tuple[float, ImuSample]] = {}         # per IMU: (tick time, its last fresh frame)
         self.compensation = AccelCompensation.from_params(params)
         self._last_vel: tuple[float, tuple[float, float, float]] | None = None   # (t, ENU m/s)
         self.accel_enu_mps2: tuple[float, float, float] | None = None            # the compensation
@@ -156,15 +161,13 @@ class EstimateAttitude:
         checking = self.fdir is not None and self.recovery is not None
         if checking:
             self._check_gyros(t_s, frames.imu)
-        primary = self._primary_instance(frames.imu)
-        if primary is None:
-            return
+        primary = self._primary_instance()
         mag = self._fresh_mag(frames.mag)
         field = None if mag is None else mag.field_gauss
-        stepped = self._step_lanes(frames.imu, field)
-        self._output = primary
-        if primary not in stepped:
+        stepped = self._step_lanes(t_s, frames.imu, field)
+        if not stepped:
             return
+        self._output = primary = primary if primary in stepped else min(stepped)
         self.out.estimate = stepped[primary]
         if checking:
             self._cross_check_gyros(t_s, frames.imu)
@@ -174,18 +177,24 @@ class EstimateAttitude:
             if mag is not None and self.out.estimate.heading_test is not None:
                 self._test_heading(t_s, mag.instance, self.out.estimate.heading_test)
 
-    def _step_lanes(self, samples: tuple[ImuSample, ...], field) -> dict[int, AttitudeEstimate]:
-        """Step each IMU's lane with its latest fresh, finite frame of the tick; the estimates stepped."""
+    def _step_lanes(self, t_s: float, samples: tuple[ImuSample, ...], field) -> dict[int, AttitudeEstimate]:
+        """Step each IMU's lane with its latest fresh, finite frame of the tick, or, for an IMU without one, its
+        last such frame held for up to ``IMU_HOLD_S`` (the filter steps 10 ms a tick: a lane left unstepped
+        would lose the rotation of the ticks its IMU skipped, as an IMU at a fifth of its rate does); the
+        estimates stepped."""
         latest: dict[int, ImuSample] = {}
         for s in samples:
             latest[s.instance] = s
-        stepped: dict[int, AttitudeEstimate] = {}
         for instance, s in latest.items():
             fresh = False
             for f in samples:       # book every frame of the instance, so a repeated one is not taken later
                 if f.instance == instance:
                     fresh = self._fresh("imu", f)
-            if not fresh or not (_finite(s.accel_mps2) and _finite(s.gyro_rps)):
+            if fresh and _finite(s.accel_mps2) and _finite(s.gyro_rps):
+                self._held[instance] = (t_s, s)
+        stepped: dict[int, AttitudeEstimate] = {}
+        for instance, (t_held, s) in self._held.items():
+            if t_s - t_held > IMU_HOLD_S:
                 continue
             lane = self.lanes.get(instance)
             if lane is None:
@@ -231,13 +240,10 @@ class EstimateAttitude:
         self._last_counter[key] = sample.counter
         return True
 
-    def _primary_instance(self, samples: tuple[ImuSample, ...]) -> int | None:
-        """The navigator's primary IMU of the last tick when it has a frame here, else the lowest instance."""
-        if not samples:
-            return None
+    def _primary_instance(self) -> int | None:
+        """The navigator's primary IMU of the last tick (None before it has one: the lowest lane stepped)."""
         sol = self.nav.solution
-        primary = sol.primary_imu if sol is not None and sol.primary_imu is not None else None
-        return primary if any(s.instance == primary for s in samples) else min(s.instance for s in samples)
+        return sol.primary_imu if sol is not None else None
 
     def _check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
         """Book every fresh frame of every IMU with the frozen-gyro check; its faults to FDIR."""
