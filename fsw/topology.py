@@ -44,7 +44,9 @@ from __future__ import annotations
 from fsw.control.component import Actuate
 from fsw.control.quad_actuate import QuadActuate
 from fsw.estimation.attitude_component import EstimateAttitude
+from fsw.estimation.baro_check import BaroCheckConfig, BaroRateCheck
 from fsw.estimation.component import Navigate
+from fsw.estimation.imu_check import AccelConsistencyCheck, ImuCheckConfig
 from fsw.estimation.navigator import Navigator, NavigatorConfig
 from fsw.fdir.component import FdirCheck, RecoveryDispatch, WatchdogCheck
 from fsw.fdir.geofence import GeofenceStore
@@ -81,6 +83,10 @@ from fsw.telemetry.component import TelemetryAssembly
 
 BASE_RATE_HZ = 100.0
 CONTROL_RATE_HZ = 50.0
+# The rate group that runs `mode` (the commander, the flight-phase machine's one caller) and `actuate`: while it
+# hangs the machine takes no step, so a fault latched then (the 10 Hz watchdog's EMERGENCY) stays EMERGENCY and
+# SAFE_MODE comes only when the group runs again. Published (fsw.launch) for harnesses that predict outcomes.
+MODE_RATE_HZ = BASE_RATE_HZ
 SENSOR_PERIODS_S = {"imu1": 0.01, "imu2": 0.01, "gps1": 0.1, "gps2": 0.1, "baro1": 0.02, "battery1": 0.1}
 MAG_PERIODS_S = {"mag1": 0.02}    # the 6-DOF quad's magnetometer (50 Hz); the point mass has none
 SENSORS_BY_KIND = {kind: tuple(n for n in SENSOR_PERIODS_S if n.rstrip("0123456789") == kind)
@@ -139,7 +145,10 @@ class FlightSoftware:
                              self.commands, self.gps_fixes, radio_period_s=1.0 / CONTROL_RATE_HZ,
                              leader_id=None if self.mission_flight.flies_own_mission else config.leader_id)
         self.navigate = Navigate(self.navigator, self.inputs, self.nav_port, self.phase, self.home, self.fdir,
-                                 self.recovery)
+                                 self.recovery,
+                                 AccelConsistencyCheck(ImuCheckConfig.from_params(p), 1, 2, p["EKF_IMU_ACC_MAX"]),
+                                 self.attitude.specific_force_enu if self.quad else None,
+                                 BaroRateCheck(BaroCheckConfig.from_params(p), 1))
         self.limit_values = LimitValues(self.nav_port, self.battery, self.land, self.phase, self.home,
                                         self.actuator, self.attitude, self.geofence)
         self.fdir_check = FdirCheck(self.fdir, self.limit_values, self.recovery)

@@ -4,9 +4,11 @@ Interface: :class:`EstimateAttitude` ``(params, inputs, nav, out, fdir=None, rec
 ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
 
 - ``run(t_s)``: one step of the complementary filter (:class:`~fsw.estimation.attitude.AttitudeEstimator`)
-  with the tick's fresh frame of the primary IMU — the navigator's primary instance of the last
-  tick, or the lowest instance in the tick's frames before there is one, so after FDIR's failover
-  to imu2 the filter runs on imu2 from the next tick — gyro (rad/s, FLU) and
+  per IMU instance (its *lane*, ``lanes``; PX4's EKF2 runs one instance per IMU), each with the tick's
+  fresh frame of its own IMU; the output is the lane of the primary IMU — the navigator's primary
+  instance of the last tick, or the lowest instance in the tick's frames before there is one, so after
+  FDIR's failover to imu2 the output is imu2's lane from the next tick, a filter that has flown on imu2
+  all along (no transient from the failed gyro's attitude). Each lane takes gyro (rad/s, FLU) and
   specific force (m/s², FLU), and the tick's latest fresh magnetometer frame of an enabled
   instance when there is one (gauss, FLU; the filter uses its direction only). The estimate (attitude body FLU → ENU,
   bias-corrected body rates, innovations) goes to the :class:`~fsw.ports.AttitudePort`. A tick
@@ -34,6 +36,11 @@ ATT_ACC_COMP and ATT_ACC_TAU (launch-only, as the filter's own ATT_*).
   is booked; a fault goes through ``fdir.report`` to the recovery dispatch (given ``fdir`` and
   ``recovery``; without them the check does not run).
 
+- The gyro cross-check (:class:`~fsw.estimation.imu_check.GyroConsistencyCheck`): imu1's and imu2's gyros
+  against each other, the culprit named by the two lanes' innovations (IMU_GYR_INCONS to FDIR as the frozen
+  check's faults go) while FDIR holds both IMUs healthy; while it has tripped and not decided, the field check
+  and the heading test wait (a heading error of a gyro's is not the magnetometer's).
+
 - The magnetometer field check (:class:`~fsw.estimation.mag_check.MagFieldCheck`, PX4's EKF2_MAG_CHECK
   strength and inclination tests): every fresh frame of every enabled magnetometer is booked against
   the tick's estimated world up, after the filter's step; a fault goes to FDIR as the gyro check's does.
@@ -52,8 +59,9 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Protocol
 
-from fsw.estimation.attitude import AttitudeEstimator, AttitudeEstimatorConfig, HeadingInnovation
+from fsw.estimation.attitude import AttitudeEstimate, AttitudeEstimator, AttitudeEstimatorConfig, HeadingInnovation
 from fsw.estimation.gyro_check import GyroFreezeCheck
+from fsw.estimation.imu_check import GyroConsistencyCheck, ImuCheckConfig
 from fsw.estimation.mag_check import MagCheckConfig, MagFieldCheck
 from fsw.fdir.manager import FdirManager, FdirReport
 from fsw.interface import ImuSample, MagSample
@@ -66,6 +74,10 @@ from fsw.quaternion import world_z_in_body
 # prediction's slowly varying error (the filter's time constant is 2.5 s), so the 50 Hz series is far
 # from independent; at 10 Hz the detector's 20-sample window spans 2 s, as the GPS channels' does.
 HEADING_TEST_EVERY = 5
+# How long (s) a lane steps on its IMU's last fresh frame when no newer one came: the navigator's IMU timeout
+# (EKF_IMU_TOUT's default, 0.05 s: five 100 Hz ticks, an IMU at a fifth of its rate just kept); a silent IMU's
+# lane stops then, as the navigator stops selecting it.
+IMU_HOLD_S = 0.05 + 1e-9
 
 
 class ReportSink(Protocol):
@@ -102,7 +114,11 @@ class EstimateAttitude:
     def __init__(self, params: Mapping[str, float], inputs: InputPort, nav: NavPort, out: AttitudePort,
                  fdir: FdirManager | None = None, recovery: ReportSink | None = None,
                  dt_s: float = 0.01) -> None:
-        self.estimator = AttitudeEstimator(AttitudeEstimatorConfig.from_params(params, dt_s))
+        self._config = AttitudeEstimatorConfig.from_params(params, dt_s)
+        self.lanes: dict[int, AttitudeEstimator] = {}               # one attitude filter per IMU instance
+        self._lane_estimates: dict[int, AttitudeEstimate] = {}      # each lane's latest estimate
+        self._output: int | None = None                             # the lane of the primary IMU
+        self._held: dict[int, tuple[float, ImuSample]] = {}         # per IMU: (tick time, its last fresh frame)
         self.compensation = AccelCompensation.from_params(params)
         self._last_vel: tuple[float, tuple[float, float, float]] | None = None   # (t, ENU m/s)
         self.accel_enu_mps2: tuple[float, float, float] | None = None            # the compensation
@@ -118,6 +134,16 @@ class EstimateAttitude:
         self._mag_check_counter: dict[int, int] = {}
         self._heading_tests: dict[int, int] = {}     # per magnetometer instance: heading tests so far
         self._disabled_mag: set[int] = set()
+        self.gyro_pair = GyroConsistencyCheck(ImuCheckConfig.from_params(params), 1, 2)
+        self._pair_names = ("imu1", "imu2")
+
+    @property
+    def estimator(self) -> AttitudeEstimator:
+        """The output lane's filter (the primary IMU's; imu1's lane before the first frame)."""
+        instance = 1 if self._output is None else self._output
+        if instance not in self.lanes:
+            self.lanes[instance] = AttitudeEstimator(self._config)
+        return self.lanes[instance]
 
     def enable(self, source: str, enabled: bool) -> None:
         """Fuse (True) or stop fusing (False) magnetometer ``source`` (``"mag1"``)."""
@@ -132,18 +158,63 @@ class EstimateAttitude:
     def run(self, t_s: float) -> None:
         self._update_acceleration(t_s)
         frames = self.inputs.latest.sensors
-        if self.fdir is not None and self.recovery is not None:
+        checking = self.fdir is not None and self.recovery is not None
+        if checking:
             self._check_gyros(t_s, frames.imu)
-        imu = self._primary_imu(frames.imu)
-        if imu is None:
-            return
+        primary = self._primary_instance()
         mag = self._fresh_mag(frames.mag)
-        self.out.estimate = self.estimator.step(imu.gyro_rps, imu.accel_mps2,
-                                                None if mag is None else mag.field_gauss, self.accel_enu_mps2)
-        if self.fdir is not None and self.recovery is not None:
+        field = None if mag is None else mag.field_gauss
+        stepped = self._step_lanes(t_s, frames.imu, field)
+        if not stepped:
+            return
+        self._output = primary = primary if primary in stepped else min(stepped)
+        self.out.estimate = stepped[primary]
+        if checking:
+            self._cross_check_gyros(t_s, frames.imu)
+            if self.gyro_pair.pending:
+                return          # two gyros disagree: a heading or field failure is not the magnetometer's yet
             self._check_mags(t_s, frames.mag)
             if mag is not None and self.out.estimate.heading_test is not None:
                 self._test_heading(t_s, mag.instance, self.out.estimate.heading_test)
+
+    def _step_lanes(self, t_s: float, samples: tuple[ImuSample, ...], field) -> dict[int, AttitudeEstimate]:
+        """Step each IMU's lane with its latest fresh, finite frame of the tick, or, for an IMU without one, its
+        last such frame held for up to ``IMU_HOLD_S`` (the filter steps 10 ms a tick: a lane left unstepped
+        would lose the rotation of the ticks its IMU skipped, as an IMU at a fifth of its rate does); the
+        estimates stepped."""
+        latest: dict[int, ImuSample] = {}
+        for s in samples:
+            latest[s.instance] = s
+        for instance, s in latest.items():
+            fresh = False
+            for f in samples:       # book every frame of the instance, so a repeated one is not taken later
+                if f.instance == instance:
+                    fresh = self._fresh("imu", f)
+            if fresh and _finite(s.accel_mps2) and _finite(s.gyro_rps):
+                self._held[instance] = (t_s, s)
+        stepped: dict[int, AttitudeEstimate] = {}
+        for instance, (t_held, s) in self._held.items():
+            if t_s - t_held > IMU_HOLD_S:
+                continue
+            lane = self.lanes.get(instance)
+            if lane is None:
+                lane = self.lanes[instance] = AttitudeEstimator(self._config)
+            stepped[instance] = self._lane_estimates[instance] = lane.step(s.gyro_rps, s.accel_mps2, field,
+                                                                           self.accel_enu_mps2)
+        return stepped
+
+    def _cross_check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
+        """The gyro cross-check (imu_check.GyroConsistencyCheck) while FDIR holds both IMUs healthy."""
+        check = self.gyro_pair
+        if check.reported:
+            return
+        health = self.fdir.health
+        if not (health.is_healthy(self._pair_names[0]) and health.is_healthy(self._pair_names[1])):
+            check.stand_down()      # an IMU already failed: nothing left to compare, the heading test resumes
+            return
+        fault = check.book(t_s, samples, self._lane_estimates.get(check.a), self._lane_estimates.get(check.b))
+        if fault is not None:
+            self.recovery.handle(t_s, self.fdir.report(fault))
 
     def _update_acceleration(self, t_s: float) -> None:
         """The low-passed difference of the (last tick's) navigation velocity, while GPS-aided."""
@@ -169,19 +240,10 @@ class EstimateAttitude:
         self._last_counter[key] = sample.counter
         return True
 
-    def _primary_imu(self, samples: tuple[ImuSample, ...]) -> ImuSample | None:
-        if not samples:
-            return None
+    def _primary_instance(self) -> int | None:
+        """The navigator's primary IMU of the last tick (None before it has one: the lowest lane stepped)."""
         sol = self.nav.solution
-        primary = sol.primary_imu if sol is not None and sol.primary_imu is not None else None
-        instance = primary if any(s.instance == primary for s in samples) else min(s.instance for s in samples)
-        chosen = [s for s in samples if s.instance == instance]
-        latest = chosen[-1]
-        for s in chosen:    # book every frame of the instance, so a repeated one is not taken later
-            fresh = self._fresh("imu", s)
-        if not fresh or not (_finite(latest.accel_mps2) and _finite(latest.gyro_rps)):
-            return None
-        return latest
+        return sol.primary_imu if sol is not None else None
 
     def _check_gyros(self, t_s: float, samples: tuple[ImuSample, ...]) -> None:
         """Book every fresh frame of every IMU with the frozen-gyro check; its faults to FDIR."""

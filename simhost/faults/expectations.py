@@ -19,7 +19,16 @@ Three sources, none restated here:
   scenario's ``[[recovery]]`` rows) evaluated with the flight software's own :func:`first_rule` and
   :func:`plan_steps` against the vehicle's sensor instances, every instance the fault hits failing in
   turn; the last step decides the final phase (terminate: FLIGHT_TERMINATION, emergency: SAFE_MODE,
-  otherwise the scenario's nominal end, IDLE after landing).
+  otherwise the scenario's nominal end, IDLE after landing) — except while the rate group that steps the
+  flight-phase machine hangs (:data:`fsw.launch.MODE_RATE_HZ`, below).
+
+A hang of the machine's own group (``task:hang:100``): the 10 Hz watchdog check latches WDG_MISSED and
+hands the machine EMERGENCY at once (``Commander.recover``), but the machine leaves EMERGENCY for SAFE_MODE
+only on its next step, which ``mode`` — hung in that group — never takes; ``actuate`` is hung with it, so
+no SAFE_MODE descent is flown either, the last motor command is held, and the ESCs' signal-loss failsafe
+(simhost.dynamics.esc, ESC_TIMEOUT_S) cuts the motors: the vehicle falls in EMERGENCY. That is the final
+phase of a hang with no end (measured: mission_single ``task:hang:100@30``, WDG_MISSED at 30.1 s, outcome
+EMERGENCY). A hang with a duration ends in SAFE_MODE: the machine's first step after it passes on.
 
 Latency bounds are in simulated seconds from the injection; each adds two base ticks (0.02 s) for
 the frame hand-over and the 100 Hz check. A bound of None: the latency is not bounded by design (a
@@ -32,6 +41,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from fsw.interface import Command, RecoveryRuleSpec
+from fsw.launch import MODE_RATE_HZ
 from fsw.params import ParamStore
 from fsw.recovery_policy import default_rule_specs, first_rule, plan_steps, source_kind
 from simhost.faults.catalog import CATALOG
@@ -180,13 +190,24 @@ def _value_detection(spec: FaultSpec, shows: str, kind: str, sources: tuple[str,
            "accel": ("NIS_IMU_ACC", "NIS_GPS_POS", "NIS_GPS_VEL", "NIS_BARO"),
            "gyro": ("NIS_MAG_HDG", "IMU_GYRO_FROZEN"),
            "mag": ("NIS_MAG_HDG", "MAG_STRENGTH", "MAG_INCLINATION")}[spec.unit]
+    if spec.unit == "gyro" and _cross_checked(spec, rates):
+        ids = ("IMU_GYR_INCONS",)         # the gyro cross-check, the two attitude lanes attributing (imu_check.py)
     if shows == "gross":
         if spec.unit == "accel":
             ids = ("NIS_IMU_ACC",)        # the range check: 5 of 10 samples beyond EKF_IMU_ACC_MAX
         return Detection("kalman", ids, sources, window_s)
     if shows == "bias":
+        if spec.unit == "accel" and _cross_checked(spec, rates):
+            ids = ("IMU_ACC_INCONS",)     # the IMU cross-check (fsw/estimation/imu_check.py), GPS attributing
+        elif spec.unit == "baro":
+            ids = ("BARO_RATE", "NIS_BARO")   # the baro rate check against the GPS velocity (baro_check.py)
         return Detection("kalman", ids, sources, None)
     return UNDETECTED
+
+
+def _cross_checked(spec: FaultSpec, rates: _Rates) -> bool:
+    """Whether a value fault on one IMU meets a healthy one to be compared with (two or more IMUs, one hit)."""
+    return spec.instance != 0 and rates.count("imu") >= 2
 
 
 def _battery_detection(spec: FaultSpec, shows: str, sources: tuple[str, ...], rates: _Rates) -> Detection:
@@ -509,4 +530,12 @@ def expected_outcome(spec: FaultSpec, case: Case) -> dict[str, Any]:
         stage = stage.then
     out["final_state"] = _final_state(steps, nominal_end)
     out.pop("recovery_any_order", None)
+    if out["final_state"] == "SAFE_MODE" and _machine_hung(spec):
+        out["final_state"] = "EMERGENCY"
     return out
+
+
+def _machine_hung(spec: FaultSpec) -> bool:
+    """A hang with no end of the rate group that steps the flight-phase machine (module docstring)."""
+    shows = CATALOG.lookup(spec.unit, spec.type).effect.shows_as    # type: ignore[union-attr]
+    return shows == "hang" and spec.instance == int(MODE_RATE_HZ) and spec.duration_s is None
