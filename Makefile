@@ -18,16 +18,20 @@ run: $(STAMP)
 corridor: $(STAMP)
 	$(VENV)/bin/fsil run scenarios/corridor2d.toml --json runs/corridor2d/summary.json --plot runs/corridor2d/trajectories.png
 
-# Three phases. (1) The CPU-bound tests: two workers, one test file each at a time (a file's tests share its
-# fixed ports and its module-scoped flights). (2) The served tests (-m served: MAVSDK scripts and ground stations
-# against `fsil serve`, paced at a few times real time, so mostly waiting on the wall clock): four files at a time,
-# each on ports of its own. (3) The wall-clock tests, alone, so that no other test's load stalls their real-time
-# loops; they are mostly waiting too (two real-time flights of a minute each, under half a core each), so two run
-# at once: one test per work unit, handed out in collection order (hil_tests first), so the two flights start
-# together, one on each worker.
+# Two stages. (1) The CPU-bound tests on two workers, one test file each at a time (a file's tests share its fixed
+# ports and its module-scoped flights), and beside them the served tests (-m served: MAVSDK scripts and ground
+# stations against `fsil serve`, paced at a few times real time, so mostly waiting on the wall clock), four files
+# at a time, each on ports of its own; their output follows the CPU-bound tests' (SERVED_LOG). (2) The wall-clock
+# tests, alone, so that no other test's load stalls their real-time loops; they are mostly waiting too (two
+# real-time flights of a minute each, under half a core each), so two run at once: one test per work unit, handed
+# out in collection order (hil_tests first), so the two flights start together, one on each worker.
+SERVED_LOG := .pytest-served.log
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign and not served"
-	$(PY) -m pytest -q -n 4 --dist loadfile -m "served and not campaign and not realtime"
+	@$(PY) -m pytest -q -n 4 --dist loadfile -p no:cacheprovider -m "served and not campaign and not realtime" \
+		> $(SERVED_LOG) 2>&1 & served=$$!; \
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not realtime and not campaign and not served"; cpu=$$?; \
+	wait $$served; srv=$$?; echo "-- the served tests, run beside them:"; cat $(SERVED_LOG); \
+	test $$cpu -eq 0 && test $$srv -eq 0
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m realtime hil_tests tests
 
 clean:

@@ -57,10 +57,10 @@ Tolerated lateness (what the flight software does with it; defaults of the param
   the host freezes every process at once (measured on 2-core CI VMs: 30-170 ms, several times in
   a 40 s flight), and each freeze is a stall of both sides that the defaults call a sensor and a
   software fault. :data:`GENERAL_PURPOSE_HOST_PARAMS` widens exactly the timing allowances to
-  0.3 s (IMU and baro timeouts, the sensor heartbeat jitter floor, 30 watchdog misses: a stall of
+  0.3 s (IMU and baro timeouts, the sensor heartbeat jitter floor, the late-sample bound, 30 watchdog misses: a stall of
   up to 29 base ticks, 0.29 s, is ridden out; it stays inside EKF_HORIZON, so every late sample is
   still fused): ``fsil run --clock wall --fsw-process --param EKF_IMU_TOUT=0.3 --param
-  EKF_BARO_TOUT=0.35 --param FD_SNS_JIT_MIN=0.3 --param FD_WDG_MISSES=30``. The price is a real
+  EKF_BARO_TOUT=0.35 --param FD_SNS_JIT_MIN=0.3 --param FD_SNS_LAT=0.3 --param FD_WDG_MISSES=30``. The price is a real
   sensor loss or hang found after 0.3 s instead of 50 ms; the detectors themselves are tested in
   lockstep, at the defaults.
 - The simulator side: an actuator command that has not arrived by the simulator's tick is held
@@ -121,6 +121,8 @@ GENERAL_PURPOSE_HOST_PARAMS: Mapping[str, float] = MappingProxyType({
     "EKF_BARO_TOUT": 0.35,    # s, baro (default 0.2)
     "FD_SNS_JIT_MIN": 0.3,    # s, heartbeat allowance floor: IMU 0.31 s, baro 0.32 s, GPS 0.4 s
     "FD_WDG_MISSES": 30,      # 100 Hz group: 30 missed deadlines (default 3)
+    "FD_SNS_LAT": 0.3,        # s, a sample this late on arrival raises HB_LATENCY (default 0.05): a frozen host's
+                              # frames all arrive late by the freeze
 })
 
 

@@ -21,11 +21,8 @@ def ar1(drive: np.ndarray, a: float) -> np.ndarray:
     multiplies, then adds, as here: tests/test_sensors.py checks the equality). Written out because importing
     scipy.signal (which imports scipy.stats) costs every simulator process about a second of start-up, for a
     recursion that runs once per block of samples."""
-    out = np.empty_like(drive)
-    if drive.ndim == 1:
-        out[:] = list(accumulate(drive.tolist(), lambda y, x: a * y + x))
-        return out
-    y = out[..., 0] = drive[..., 0]
-    for k in range(1, drive.shape[-1]):
-        y = out[..., k] = a * y + drive[..., k]
+    out = np.empty(drive.shape)          # C order, so that the reshape below is a view
+    rows, flat = drive.reshape(-1, drive.shape[-1]), out.reshape(-1, drive.shape[-1])
+    for row, into in zip(rows, flat):     # a few rows (channels, vehicles) of a block's samples each
+        into[:] = list(accumulate(row.tolist(), lambda y, x: a * y + x))
     return out
