@@ -12,6 +12,10 @@ from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
 from simhost.sinks.summary import build_summary
 
+# The seven 6-DOF quads through the debris fly about 60 s simulated (~50 s of a core): the campaign tier's
+# (make campaign), so that make test keeps under 10 minutes on two cores.
+pytestmark = pytest.mark.campaign
+
 SCENARIO = "scenarios/debris3d_6dof.toml"
 
 

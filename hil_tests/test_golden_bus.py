@@ -20,7 +20,7 @@ import golden  # noqa: E402
 ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_6dof_seed1_bus"]
 ACROSS_PROCESSES = [pytest.param("debris3d_seed1_bus", marks=pytest.mark.campaign), "mission_6dof_seed1_bus",
                     "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
-SWARM_CUT_S = 20.0
+SWARM_CUT_S = 10.0
 BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name not in ONLY_ACROSS_PROCESSES]
 
 
@@ -46,7 +46,7 @@ def _swarm_flight(**transport) -> dict:
 
 
 def test_the_swarm_across_processes_flies_its_virtual_bus_flight_to_the_bit():
-    """debris3d at seed 1, its first 20 s (the take-off, the wedge forming on the radio, the climb into the debris),
+    """debris3d at seed 1, its first 10 s (the take-off and the climb, the wedge forming on the radio),
     with seven flight-software processes over the socketcand hub gives the --bus virtual flight's summary: the
     radio between processes, the seven buses and the operator's commands cross in the same order as in one
     process. (The whole flight against its golden summary: the campaign tier.)"""

@@ -11,7 +11,7 @@ flies its cases with :func:`~simhost.campaign.engine.run_campaign` and asserts t
 
 Why both exist: ``make campaign`` flies the whole campaign with ``fsil campaign campaigns/swarm.toml`` (its table,
 report and JUnit file); ``make test`` flies the smoke tier here (:data:`SMOKE`, one class per defect the matrix
-found, four flights), and ``pytest -m campaign hil_tests/test_swarm_faults.py`` any other class, one
+found, two flights), and ``pytest -m campaign hil_tests/test_swarm_faults.py`` any other class, one
 test each, for whoever wants the swarm's classes as pytest cases.
 
 Found (issue 8, fixed): the others collided in the wedge while v1 descended in SAFE_MODE still in their consensus
@@ -35,11 +35,11 @@ SWARM = load_campaign(Path(__file__).resolve().parents[1] / "campaigns" / "swarm
 CLASSES = [c.row["entry"] for c in SWARM.cases]
 NAMES = {c.row["entry"]: c.name for c in SWARM.cases}
 
-# make test flies these (about 160 s simulated, four debris3d flights of 40 s, two at a time: less than the five
-# early-stopped flights of the tier before): a silent vehicle on a 50 Hz tick (defect 1 of issue 8), a SAFE_MODE
-# vehicle still on the radio (formation membership), no healthy IMU (coast on GPS and baro), SAFE_MODE's descent
-# off the debris. The follower that lost its radio (its formation link) flies 60 s, so make campaign only.
-SMOKE = ("task hang 50 Hz", "gps off both", "accel garbage both", "gps garbage both")
+# make test flies these (two debris3d flights of 40 s simulated, at once): a silent vehicle on a 50 Hz tick
+# (defect 1 of issue 8) and a SAFE_MODE vehicle still on the radio (formation membership). No healthy IMU (coast on
+# GPS and baro), SAFE_MODE's descent off the debris and the follower that lost its radio (its formation link): make
+# campaign, with every other class (the suite's 10 minutes).
+SMOKE = ("task hang 50 Hz", "gps off both")
 SMOKE_ENTRIES = {c.row["entry"] for c in SWARM.cases if c.name.split("/")[1].split("@")[0] in SMOKE}
 
 
