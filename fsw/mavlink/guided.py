@@ -28,11 +28,10 @@ from typing import Any
 
 from fsw.interface import FollowTargetFix, OrbitRequest
 from fsw.mavlink.geo import GeoOrigin, enu_to_lla, lla_to_enu, ned_to_enu
-from fsw.mavlink.link import SEV_WARNING, Link, VehicleSnapshot
+from fsw.mavlink.link import Link, SpacedWarnings, VehicleSnapshot
 
 INT32_MAX, INT32_MIN = 2**31 - 1, -(2**31)
 POS_CAPABILITY = 1
-TEXT_SPACING_S = 1.0
 FRAME_GLOBAL = 0
 
 
@@ -83,7 +82,7 @@ class FollowTargetInput:
 
     def __init__(self, link: Link) -> None:
         self.link = link
-        self._texts_s: dict[str, float] = {}
+        self._warnings = SpacedWarnings(link)
         self.accepted = 0
         self.refused = 0
 
@@ -94,7 +93,7 @@ class FollowTargetInput:
         fix = self._decode(msg)
         if isinstance(fix, str):
             self.refused += 1
-            self._refusal(f"FOLLOW_TARGET ignored: {fix}")
+            self._warnings.warn(f"FOLLOW_TARGET ignored: {fix}")
             return
         self.accepted += 1
         self.link.port.follow_target(fix)
@@ -111,9 +110,3 @@ class FollowTargetInput:
         return FollowTargetFix(lla_to_enu(self.link.origin, lat, lon, alt),
                                ned_to_enu(vel) if all(map(math.isfinite, vel)) else None)
 
-    def _refusal(self, text: str) -> None:
-        last = self._texts_s.get(text)
-        if last is not None and self.link.now_s - last < TEXT_SPACING_S:
-            return
-        self._texts_s[text] = self.link.now_s
-        self.link.text(SEV_WARNING, text)

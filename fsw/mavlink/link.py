@@ -39,6 +39,7 @@ Tap = Callable[[str, float, bytes], None]
 RESULT_ACCEPTED, RESULT_TEMP_REJECTED, RESULT_DENIED, RESULT_UNSUPPORTED, RESULT_FAILED = 0, 1, 2, 3, 4
 # MAV_SEVERITY
 SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
+TEXT_SPACING_S = 1.0          # a stream's bad input: one STATUSTEXT per reason per simulated second
 
 MAX_DATAGRAMS_PER_POLL = 10_000
 STATUSTEXT_MAX_BYTES = 200   # longer texts are cut (4 chunks of 50)
@@ -150,6 +151,22 @@ class _UdpWriter:
 
     def write(self, data: bytes) -> None:
         self.link.send_datagram(bytes(data))
+
+
+class SpacedWarnings:
+    """Warnings about a stream's bad input (set-points, sticks, target fixes at tens of Hz) on ``link``: each
+    text said once per TEXT_SPACING_S of simulated time (``link.now_s``), not at the stream's rate."""
+
+    def __init__(self, link: Any) -> None:
+        self.link = link
+        self._said_s: dict[str, float] = {}
+
+    def warn(self, text: str) -> None:
+        last = self._said_s.get(text)
+        if last is not None and self.link.now_s - last < TEXT_SPACING_S:
+            return
+        self._said_s[text] = self.link.now_s
+        self.link.text(SEV_WARNING, text)
 
 
 class Link:

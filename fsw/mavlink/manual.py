@@ -23,11 +23,10 @@ from collections.abc import Callable
 from typing import Any
 
 from fsw.interface import ManualSticks
-from fsw.mavlink.link import SEV_WARNING, Link
+from fsw.mavlink.link import Link, SpacedWarnings
 
 AXIS_INVALID = 32767        # INT16_MAX: "this axis is invalid" (MAVLink)
 AXIS_FULL = 1000.0
-TEXT_SPACING_S = 1.0
 
 
 class Refused(ValueError):
@@ -58,7 +57,7 @@ class ManualInput:
 
     def __init__(self, link: Link) -> None:
         self.link = link
-        self._texts_s: dict[str, float] = {}
+        self._warnings = SpacedWarnings(link)
         self.accepted = 0
         self.refused = 0
 
@@ -72,14 +71,8 @@ class ManualInput:
             sticks = decode(msg)
         except Refused as why:
             self.refused += 1
-            self._refusal(f"MANUAL_CONTROL ignored: {why}")
+            self._warnings.warn(f"MANUAL_CONTROL ignored: {why}")
             return
         self.accepted += 1
         self.link.port.manual_control(sticks)
 
-    def _refusal(self, text: str) -> None:
-        last = self._texts_s.get(text)
-        if last is not None and self.link.now_s - last < TEXT_SPACING_S:
-            return
-        self._texts_s[text] = self.link.now_s
-        self.link.text(SEV_WARNING, text)

@@ -35,7 +35,7 @@ from typing import Any
 from fsw.interface import OffboardSetpoint
 from fsw.mavlink.frames import quat_enu_flu
 from fsw.mavlink.geo import frd_to_flu, lla_to_enu, ned_to_enu, yaw_ned_to_enu
-from fsw.mavlink.link import SEV_WARNING, Link
+from fsw.mavlink.link import Link, SpacedWarnings
 
 IGNORE_X, IGNORE_Y, IGNORE_Z = 1, 2, 4
 IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
@@ -52,7 +52,6 @@ POS_MAX_M = 100_000.0
 VEL_MAX_MPS = 50.0
 ACC_MAX_MPS2 = 50.0
 YAW_RATE_MAX_RPS = 2.0 * math.pi
-TEXT_SPACING_S = 1.0          # one STATUSTEXT per reason per simulated second
 
 
 class Refused(ValueError):
@@ -86,7 +85,7 @@ class OffboardInput:
 
     def __init__(self, link: Link) -> None:
         self.link = link
-        self._texts_s: dict[str, float] = {}
+        self._warnings = SpacedWarnings(link)
         self.accepted = 0
         self.refused = 0
 
@@ -100,17 +99,11 @@ class OffboardInput:
             setpoint = decode(msg)
         except Refused as why:
             self.refused += 1
-            self._refusal(f"{msg.get_type()} ignored: {why}")
+            self._warnings.warn(f"{msg.get_type()} ignored: {why}")
             return
         self.accepted += 1
         self.link.port.offboard_setpoint(setpoint)
 
-    def _refusal(self, text: str) -> None:
-        last = self._texts_s.get(text)
-        if last is not None and self.link.now_s - last < TEXT_SPACING_S:
-            return
-        self._texts_s[text] = self.link.now_s
-        self.link.text(SEV_WARNING, text)
 
     def _vectors(self, msg: Any) -> tuple[tuple | None, tuple | None]:
         mask = msg.type_mask
