@@ -11,13 +11,51 @@ so a test is repeatable in simulated time. The station is system 245, component 
 """
 from __future__ import annotations
 
+import itertools
 import math
 import socket
+from collections import defaultdict
 from typing import Any, Callable
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from harness import Flight
+
+
+class Inbox:
+    """The messages received and not yet taken, by type, each tagged with its arrival order: a wait
+    looks only at the types it waits for (a stream's thousands of samples are not scanned for a
+    COMMAND_ACK), and a wait on several types still takes the earliest match."""
+
+    def __init__(self) -> None:
+        self._by_type: defaultdict[str, list[tuple[int, Any]]] = defaultdict(list)
+        self._order = itertools.count()
+
+    def append(self, msg: Any) -> None:
+        self._by_type[msg.get_type()].append((next(self._order), msg))
+
+    def clear(self, kinds: tuple[str, ...] | None = None) -> None:
+        """Forget every message, or those of ``kinds``."""
+        if kinds is None:
+            self._by_type.clear()
+        for kind in kinds or ():
+            self._by_type.pop(kind, None)
+
+    def take(self, kinds: tuple[str, ...], where: Callable[[Any], bool]) -> Any | None:
+        """The earliest message of one of ``kinds`` that ``where`` accepts, removed; None if none has arrived."""
+        best: tuple[int, list, int] | None = None
+        for kind in kinds:
+            queue = self._by_type.get(kind, ())
+            for i, (order, msg) in enumerate(queue):
+                if best is not None and order > best[0]:
+                    break
+                if where(msg):
+                    best = (order, queue, i)
+                    break
+        if best is None:
+            return None
+        _, queue, i = best
+        return queue.pop(i)[1]
 
 
 class Gcs:
@@ -29,7 +67,7 @@ class Gcs:
         self.vehicle_addr = ("127.0.0.1", vehicle_port)
         self.mav = mavlink2.MAVLink(None, srcSystem=245, srcComponent=190)
         self.mav.robust_parsing = True
-        self.inbox: list[Any] = []
+        self.inbox = Inbox()
         self.heartbeat_period_s = heartbeat_period_s
         self._next_heartbeat_s = 0.0
         flight.on_step.append(self._on_tick)
@@ -98,11 +136,7 @@ class Gcs:
                 self.inbox.append(msg)
 
     def take(self, kind: str | tuple[str, ...], where: Callable[[Any], bool] = lambda m: True) -> Any | None:
-        kinds = (kind,) if isinstance(kind, str) else kind
-        for i, msg in enumerate(self.inbox):
-            if msg.get_type() in kinds and where(msg):
-                return self.inbox.pop(i)
-        return None
+        return self.inbox.take((kind,) if isinstance(kind, str) else kind, where)
 
     def await_message(self, kind: str | tuple[str, ...], within_s: float,
                       where: Callable[[Any], bool] = lambda m: True, fresh: bool = False) -> Any:
@@ -110,8 +144,7 @@ class Gcs:
         received (a stream's old samples), wait for one sent from now on."""
         self._on_tick()
         if fresh:
-            kinds = (kind,) if isinstance(kind, str) else kind
-            self.inbox = [m for m in self.inbox if m.get_type() not in kinds]
+            self.inbox.clear((kind,) if isinstance(kind, str) else kind)
         return self.flight.await_until(f"MAVLink {kind}", lambda: self.take(kind, where), within_s)
 
     def texts(self) -> list[str]:
