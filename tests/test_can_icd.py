@@ -402,6 +402,30 @@ def test_garbage_payloads_are_decoded_or_reported_never_crash(frame_id, payload)
     assert good_imu_pair_decodes(decoder)
 
 
+LAID_OUT = sorted(name for name, spec in ICD.by_name.items() if spec.layout is not None)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(LAID_OUT), st.data())
+def test_the_precompiled_bit_layout_agrees_with_cantools_bit_for_bit(name, data):
+    """Every message's bit layout (built once from the DBC, the codec's hot path) packs any raw integers in
+    their signals' bit ranges to cantools' payload, and unpacks any payload to cantools' raws: the same bits
+    as the generic DBC codec, so moving to it changes no frame on any bus."""
+    spec = ICD.by_name[name]
+    raws = {s.name: data.draw(st.integers(*( (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed
+                                            else (0, (1 << s.length) - 1))), label=s.name)
+            for s in spec.dbc.signals}
+    assert spec.layout.pack(raws) == spec.dbc.encode(raws, scaling=False, strict=False, padding=False)
+    payload = data.draw(st.binary(min_size=spec.length, max_size=spec.length), label="payload")
+    assert spec.layout.unpack(payload) == spec.dbc.decode(payload, decode_choices=False, scaling=False)
+    assert spec.layout.unpack(spec.layout.pack(raws)) == raws
+
+
+def test_only_the_multiplexed_actuator_command_goes_through_cantools():
+    """Every message but ACT_CMD (multiplexed by its mode) has a precompiled layout."""
+    assert sorted(set(ICD.by_name) - set(LAID_OUT)) == ["ACT_CMD"]
+
+
 @pytest.mark.parametrize("record, reason", [
     (ImuSample(1, 0.0, 0, (200.0, 0.0, 0.0), (0.0, 0.0, 0.0)), "accel_x = 200"),
     (ImuSample(1, 0.0, 0, (0.0, 0.0, 0.0), (0.0, math.nan, 0.0)), "gyro_y is nan"),

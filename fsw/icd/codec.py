@@ -251,6 +251,51 @@ class MessageSpec:
     signals: Mapping[str, SignalSpec]
     dbc: DbcMessage
     crc_byte: int | None = None        # the byte of its ``crc`` signal (a whole byte), if it carries one
+    layout: BitLayout | None = None    # its signals' bit fields, built once; None: multiplexed (cantools lays it out)
+
+    def pack(self, raws: Mapping[str, int]) -> bytes:
+        """The payload of raw integers (every signal's, each already in its range)."""
+        if self.layout is None:
+            return self.dbc.encode(raws, scaling=False, strict=False, padding=False)
+        return self.layout.pack(raws)
+
+    def unpack(self, data: bytes) -> dict[str, int]:
+        """Every signal's raw integer in a payload of this message's length."""
+        if self.layout is None:
+            return {name: int(raw) for name, raw in self.dbc.decode(data, decode_choices=False, scaling=False).items()}
+        return self.layout.unpack(data)
+
+
+class BitLayout:
+    """A non-multiplexed message's signals as bit fields of its payload read as one little-endian integer
+    (every signal of the ICD is little-endian, Intel order: a signal's start bit is its least significant
+    bit's index in that integer). Built once from the DBC, so a frame is packed and unpacked with a few
+    integer operations per signal instead of cantools' generic path; the two agree bit for bit
+    (tests/test_can_icd.py checks every message against cantools)."""
+
+    __slots__ = ("length", "fields")
+
+    def __init__(self, m: DbcMessage) -> None:
+        if m.is_multiplexed() or any(s.byte_order != "little_endian" or s.is_float for s in m.signals):
+            raise ValueError(f"DBC message {m.name}: a bit layout needs plain little-endian integer signals")
+        self.length = m.length
+        # (name, start bit, mask, sign bit or 0, two's-complement modulus)
+        self.fields = tuple((s.name, s.start, (1 << s.length) - 1, (1 << (s.length - 1)) if s.is_signed else 0,
+                             1 << s.length) for s in m.signals)
+
+    def pack(self, raws: Mapping[str, int]) -> bytes:
+        word = 0
+        for name, start, mask, _, _ in self.fields:
+            word |= (raws[name] & mask) << start
+        return word.to_bytes(self.length, "little")
+
+    def unpack(self, data: bytes) -> dict[str, int]:
+        word = int.from_bytes(data, "little")
+        raws = {}
+        for name, start, mask, sign, modulus in self.fields:
+            raw = (word >> start) & mask
+            raws[name] = raw - modulus if sign and raw & sign else raw
+        return raws
 
 
 @dataclass(frozen=True, slots=True)
@@ -335,8 +380,9 @@ class Icd:
             if sig.start % 8 or sig.length != 8 or sig.is_signed:
                 raise ValueError(f"DBC message {m.name}: its crc must be one unsigned whole byte")
             crc_byte = sig.start // 8
+        layout = None if m.is_multiplexed() else BitLayout(m)
         return MessageSpec(m.frame_id, m.name, m.length, m.senders[0], kind, instance, part, parts, source,
-                           signals, m, crc_byte)
+                           signals, m, crc_byte, layout)
 
     def parts_of(self, source: str) -> tuple[MessageSpec, ...]:
         """The message specs of a sample source (``imu1``), in part order."""
@@ -523,7 +569,7 @@ class IcdCodec:
                 raws[name] = sig.check_raw(wrapped)
         except ValueError as exc:
             raise IcdError(spec.frame_id, spec.name, str(exc)) from None
-        data = spec.dbc.encode(raws, scaling=False, strict=False, padding=False)
+        data = spec.pack(raws)
         if spec.kind in _COUNTED_KINDS:
             self._counters[spec.name] = (raws[COUNTER] + 1) % spec.signals[COUNTER].modulus
         return can.Message(arbitration_id=spec.frame_id, data=bytearray(data), is_extended_id=False, dlc=spec.length)
@@ -604,15 +650,16 @@ class Decoder:
 
     def _raws(self, spec: MessageSpec, data: bytes) -> dict[str, int]:
         try:
-            raws = spec.dbc.decode(data, decode_choices=False, scaling=False)
+            raws = spec.unpack(data)
         except Exception as exc:   # cantools raises several types on undecodable payloads
             raise IcdError(spec.frame_id, spec.name, f"undecodable payload {data.hex()}: {exc}") from None
+        signals = spec.signals
         try:
             for name, raw in raws.items():
-                spec.signals[name].check_raw(int(raw))
+                signals[name].check_raw(raw)
         except ValueError as exc:
             raise IcdError(spec.frame_id, spec.name, f"out of range: {exc}") from None
-        return {name: int(raw) for name, raw in raws.items()}
+        return raws
 
     # -- single-frame records --------------------------------------------------------------------
     def _single(self, spec: MessageSpec, raws: Mapping[str, int]) -> Record:
