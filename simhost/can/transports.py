@@ -31,9 +31,12 @@ No units: channels are names, ports TCP port numbers.
 """
 from __future__ import annotations
 
+import queue
+import time
 from dataclasses import dataclass
 
 import can
+from can.interfaces.virtual import VirtualBus
 
 from fsw.rig import CanSpec, require_loopback_ipv4
 
@@ -110,10 +113,39 @@ def rig_buses(template: str, vehicle_ids: list[int]) -> list[BusConfig]:
     return buses
 
 
+class CopyingVirtualBus(VirtualBus):
+    """python-can's virtual bus whose ``send`` copies each frame with :class:`can.Message`'s constructor
+    instead of ``copy.deepcopy``: the same fields and the same fresh ``bytearray`` for every receiver, so
+    nothing a receiver does to its frame reaches another, but without deepcopy's generic machinery, which
+    was a tenth of a seven-vehicle flight over the virtual buses (the simulator's end sends a vehicle's
+    dozen sensor frames a tick). Receivers are python-can's own virtual buses, on the same channels."""
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self._check_if_open()
+        timestamp = msg.timestamp if self.preserve_timestamps else time.time()
+        all_sent = True
+        for bus_queue in self.channel:
+            if bus_queue is self.queue and not self.receive_own_messages:
+                continue
+            copy = can.Message(timestamp=timestamp, arbitration_id=msg.arbitration_id,
+                               is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
+                               is_error_frame=msg.is_error_frame, channel=self.channel_id, dlc=msg.dlc,
+                               data=bytearray(msg.data), is_fd=msg.is_fd, is_rx=bus_queue is not self.queue,
+                               bitrate_switch=msg.bitrate_switch, error_state_indicator=msg.error_state_indicator,
+                               check=False)
+            try:
+                bus_queue.put(copy, block=True, timeout=timeout)
+            except queue.Full:
+                all_sent = False
+        if not all_sent:
+            raise can.CanOperationError("Could not send message to one or more recipients")
+
+
 def open_bus(config: BusConfig) -> can.BusABC:
-    """Open the python-can bus ``config`` describes."""
+    """Open the python-can bus ``config`` describes (the simulator's end of a virtual bus:
+    :class:`CopyingVirtualBus`)."""
     if config.interface == "virtual":
-        return can.Bus(interface="virtual", channel=config.channel, receive_own_messages=False)
+        return CopyingVirtualBus(channel=config.channel, receive_own_messages=False)
     if config.interface == "socketcand":
         assert config.host is not None and config.port is not None
         return CanSpec("socketcand", config.channel, require_loopback_ipv4(config.host), config.port).open()
