@@ -44,8 +44,9 @@ def test_debris3d_obstacles_are_close_enough_to_matter(debris3d):
     assert min(v["min_obstacle_clearance_m"] for v in s["vehicles"]) < 1.0
 
 
-# make test flies seed 2 here (and seeds 1 and 7 in the golden summaries, which pass); make campaign the others.
-@pytest.mark.parametrize("seed", [2] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in (3, 4, 5)])
+# make test flies seeds 1 and 7 in the golden summaries, which pass (a third wind was the suite's 10 minutes);
+# make campaign seeds 2 to 5.
+@pytest.mark.parametrize("seed", [pytest.param(seed, marks=pytest.mark.campaign) for seed in (2, 3, 4, 5)])
 def test_debris3d_passes_in_other_winds(seed):
     """The flagship is not tuned to one seed: it passes in the winds of other seeds too."""
     s = build_summary(LockstepRunner(load_scenario("scenarios/debris3d.toml"), seed=seed).run())

@@ -15,13 +15,16 @@ import golden  # noqa: E402
 
 # Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) and the 6-DOF quad
 # are flown only across processes, the swarm at seed 7 only in one process; the short mission_single cases both ways.
-# The whole swarm flight across seven processes is the campaign tier's (over a minute on two cores); make test flies
-# its first SWARM_CUT_S across processes against the same cut flight over the virtual bus, to the bit.
+# The two whole swarm flights (seven buses; across seven processes, over a minute on two cores) are the campaign
+# tier's; make test flies the swarm's first SWARM_CUT_S across processes against the same cut flight over the virtual
+# bus, to the bit, and the in-memory swarm against its golden summary (tests/test_golden_memory.py).
 ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_6dof_seed1_bus"]
 ACROSS_PROCESSES = [pytest.param("debris3d_seed1_bus", marks=pytest.mark.campaign), "mission_6dof_seed1_bus",
                     "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+CAMPAIGN_TIER = {"debris3d_seed7_bus"}
 SWARM_CUT_S = 10.0
-BUS = [name for name, case in golden.CASES.items() if case.transport == "bus" and name not in ONLY_ACROSS_PROCESSES]
+BUS = [pytest.param(name, marks=pytest.mark.campaign) if name in CAMPAIGN_TIER else name
+       for name, case in golden.CASES.items() if case.transport == "bus" and name not in ONLY_ACROSS_PROCESSES]
 
 
 @pytest.mark.parametrize("name", BUS)

@@ -1,6 +1,6 @@
 """Sensor faults on the 6-DOF quad (issue 9): a stuck gyro and a lost magnetometer, each caught by a
-detector and recovered from, over seeds 1, 2 and 3 of mission_6dof (six flights, two processes); a garbage
-and a biased magnetometer, and a frozen gyro with a live counter, at seed 1 (seeds 2 and 3 in the campaign).
+detector and recovered from; a garbage and a biased magnetometer; a frozen gyro with a live counter. Each at
+seed 1 of mission_6dof in make test (six flights, two processes), over seeds 1, 2 and 3 in the campaign tier.
 
 - ``gyro:stuck:1@30``: the simulated stuck gyro repeats its last good frame's gyro values *and*
   its counter (simhost/faults/effects.py ``Stuck``), so the heartbeat monitor sees imu1 fall silent
@@ -48,9 +48,10 @@ FAULT_AT_S = 30.0
 SEEDS = (1, 2, 3)
 CASES = {"gyro": f"gyro:stuck:1@{FAULT_AT_S:g}", "mag": f"mag:off:1@{FAULT_AT_S:g}",
          "mag_garbage": f"mag:garbage:1@{FAULT_AT_S:g}", "mag_wrong": f"mag:wrong:1@{FAULT_AT_S:g}"}
-CATALOGUE_THREE_SEEDS = ("gyro", "mag")       # the issue's catalogue pair: every seed in make test
 FIELD_CASES = {"mag_garbage": "MAG_STRENGTH", "mag_wrong": "MAG_INCLINATION"}
 FROZEN = {"frozen1": (1,), "frozen_both": (1, 2)}      # the live-counter gyro freeze: which IMUs
+# Seed 1 in make test, 2 and 3 in the campaign tier (each 6-DOF flight is seconds of the suite's 10 minutes).
+TIERED_SEEDS = [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]]
 LATENCY_BOUND_S = {"gyro": 0.08, "mag": 0.10, "frozen": 0.10, "field": 0.10}
 
 
@@ -94,18 +95,18 @@ def _fly(job: tuple[str, int]) -> dict:
 
 @pytest.fixture(scope="module")
 def flights(request) -> dict[tuple[str, int], dict]:
-    """The catalogue's faults over every seed; the live-counter freeze at seed 1 (every seed when the campaign
-    tier is selected: `make campaign`)."""
+    """Every case at seed 1, and at every seed when the campaign tier is selected (`make campaign`); both gyros
+    frozen at seed 1 only."""
     campaign = any(item.get_closest_marker("campaign") for item in request.session.items
                    if item.module is request.module)
     tier_seeds = SEEDS if campaign else SEEDS[:1]
-    jobs = ([(case, seed) for case in CASES for seed in (SEEDS if case in CATALOGUE_THREE_SEEDS else tier_seeds)]
-            + [("frozen1", seed) for seed in tier_seeds] + [("frozen_both", 1)])
+    jobs = [(case, seed) for case in CASES for seed in tier_seeds] + [("frozen1", seed) for seed in tier_seeds]
+    jobs.append(("frozen_both", 1))
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         return {(r["case"], r["seed"]): r for r in pool.map(_fly, jobs)}
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_stuck_gyro_is_caught_by_the_imu_heartbeat_within_its_bound(flights, seed):
     """gyro:stuck:1: the one fault is HB_TIMEOUT on imu1 (its counter froze with its values), detected
     after the injection and within the heartbeat's bound (module docstring)."""
@@ -114,7 +115,7 @@ def test_a_stuck_gyro_is_caught_by_the_imu_heartbeat_within_its_bound(flights, s
     assert FAULT_AT_S < r["faults"][0]["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["gyro"] + 1e-9
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_stuck_gyro_fails_over_to_imu2_and_the_mission_is_flown(flights, seed):
     """The imu rule's first step, FAILOVER to imu2, and no other action; then all four waypoints, the
     return and the landing in IDLE, no crash, touchdown under 1.5 m/s within 1.5 m of home."""
@@ -124,7 +125,7 @@ def test_a_stuck_gyro_fails_over_to_imu2_and_the_mission_is_flown(flights, seed)
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_lost_magnetometer_is_caught_by_its_heartbeat_within_its_bound(flights, seed):
     """mag:off:1: the one fault is HB_TIMEOUT on mag1, within 0.10 s of the injection."""
     r = flights[("mag", seed)]
@@ -132,7 +133,7 @@ def test_a_lost_magnetometer_is_caught_by_its_heartbeat_within_its_bound(flights
     assert FAULT_AT_S < r["faults"][0]["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["mag"] + 1e-9
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_lost_magnetometer_is_isolated_and_the_mission_flown_on_gyro_heading(flights, seed):
     """The mag rule: no second magnetometer to fail over to, so ISOLATE mag and nothing else (no RTL, no
     EMERGENCY); the mission is completed and the quad lands softly near home."""
@@ -143,7 +144,7 @@ def test_a_lost_magnetometer_is_isolated_and_the_mission_flown_on_gyro_heading(f
 
 
 @pytest.mark.parametrize("case", sorted(FIELD_CASES))
-@pytest.mark.parametrize("seed", [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]])
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_garbage_or_biased_magnetometer_is_caught_within_its_bound_and_isolated(flights, case, seed):
     """mag:garbage and mag:wrong: one fault, on mag1, from the heading test (NIS_MAG_HDG) or the field check
     (MAG_STRENGTH for garbage, MAG_INCLINATION for the bias), within 0.10 s; the mag rule's ISOLATE and nothing
@@ -159,8 +160,7 @@ def test_a_garbage_or_biased_magnetometer_is_caught_within_its_bound_and_isolate
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
 
 
-# The freeze is the fsw's own check, not the issue's catalogue fault: seed 1 in make test, 2 and 3 in the campaign.
-@pytest.mark.parametrize("seed", [SEEDS[0]] + [pytest.param(seed, marks=pytest.mark.campaign) for seed in SEEDS[1:]])
+@pytest.mark.parametrize("seed", TIERED_SEEDS)
 def test_a_frozen_gyro_with_a_live_counter_is_caught_by_the_frozen_value_check(flights, seed):
     """imu1's gyro frozen, counter live (the heartbeat cannot see it): the one fault is IMU_GYRO_FROZEN on
     imu1 within 0.10 s, answered by FAILOVER to imu2; the mission is flown and the quad lands softly."""
