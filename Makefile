@@ -41,9 +41,9 @@ bench: $(STAMP)
 	$(PY) tools/bench.py
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every test marked campaign
-# (fifty nominal flights for false alarms, debris3d in the winds of more seeds and its whole flight across seven
-# processes against its golden summary, twenty nominal flights of the 6-DOF quad, its frozen-gyro check over three
-# seeds, the geofence's other GF_ACTIONs, the 6-DOF quad on the sticks); then fsil campaign's swarm campaign
+# (fifty nominal flights for false alarms, debris3d in the winds of more seeds and its whole flight over seven
+# virtual buses and across seven processes against its golden summaries, twenty nominal flights of the 6-DOF quad,
+# its sensor faults over seeds 2 and 3, the geofence's other GF_ACTIONs, the 6-DOF quad on the sticks); then fsil campaign's swarm campaign
 # (vehicle 1 of debris3d broken by each fault class, the others must complete with no collision), CAN campaign
 # (the bus faults over the virtual bus, three seeds), nominal campaign (200 flights, wind by seed: its false-alarm
 # rate printed, every run must raise nothing) and the catalogue campaign (every supported unit x type on

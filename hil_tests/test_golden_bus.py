@@ -13,14 +13,17 @@ from simhost.sinks.summary import build_summary, without_wall_clock
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "golden"))
 import golden  # noqa: E402
 
-# Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) and the 6-DOF quad
-# are flown only across processes, the swarm at seed 7 only in one process; the short mission_single cases both ways.
-# The two whole swarm flights (seven buses; across seven processes, over a minute on two cores) are the campaign
-# tier's; make test flies the swarm's first SWARM_CUT_S across processes against the same cut flight over the virtual
-# bus, to the bit, and the in-memory swarm against its golden summary (tests/test_golden_memory.py).
-ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus", "mission_6dof_seed1_bus"]
-ACROSS_PROCESSES = [pytest.param("debris3d_seed1_bus", marks=pytest.mark.campaign), "mission_6dof_seed1_bus",
-                    "mission_single_seed7_bus", "mission_single_seed1_task_hang_bus"]
+# Both transports must give a bus file. The swarm at seed 1 (the longest flight of the suite) is flown only across
+# processes, the swarm at seed 7 only in one process; the 6-DOF quad and mission_single both ways.
+# make test (its 10 minutes) flies one process per vehicle for the hung rate group here, for mission_single at seed 1
+# over a rig's own socketcand server (hil_tests/test_bus_lockstep.py) and for the swarm's first SWARM_CUT_S (against
+# the same cut flight over the virtual bus, to the bit), and every other case over the virtual bus; the campaign
+# tier flies the rest across processes and the two whole swarm flights (seven buses; seven processes, over a minute
+# on two cores). The in-memory swarm flies against its golden summary in tests/test_golden_memory.py.
+ONLY_ACROSS_PROCESSES = ["debris3d_seed1_bus"]
+ACROSS_PROCESSES = [pytest.param(name, marks=pytest.mark.campaign)
+                    for name in ("debris3d_seed1_bus", "mission_6dof_seed1_bus", "mission_single_seed7_bus")]
+ACROSS_PROCESSES.append("mission_single_seed1_task_hang_bus")
 CAMPAIGN_TIER = {"debris3d_seed7_bus"}
 SWARM_CUT_S = 10.0
 BUS = [pytest.param(name, marks=pytest.mark.campaign) if name in CAMPAIGN_TIER else name

@@ -21,6 +21,7 @@ from simhost.can.transports import BusConfig, open_bus
 
 BACKLOG_TIMEOUT_S = 30.0   # s: a hub working through a client's queued backlog
 RECV_TIMEOUT_S = 2.0
+CHILD_START_S = 30.0      # a Python child's start-up, bounded only against a hang
 QUIET_S = 0.2  # how long "nothing arrives" is watched for
 
 
@@ -45,8 +46,8 @@ def connect(hub: SocketcandHub) -> Iterator[Callable[[str], can.BusABC]]:
         bus.shutdown()
 
 
-def _recv(bus: can.BusABC) -> can.Message:
-    msg = bus.recv(timeout=RECV_TIMEOUT_S)
+def _recv(bus: can.BusABC, timeout_s: float = RECV_TIMEOUT_S) -> can.Message:
+    msg = bus.recv(timeout=timeout_s)
     assert msg is not None, "no frame within the timeout"
     return msg
 
@@ -128,7 +129,9 @@ def test_frames_from_another_process_arrive_in_order(hub: SocketcandHub, connect
     )
     child = subprocess.Popen([sys.executable, "-c", child_code, str(hub.port)], stderr=subprocess.PIPE)
     try:
-        received = [_recv(receiver) for _ in range(n_frames)]
+        # The first frame waits for the child's interpreter to start and import python-can (seconds on a loaded
+        # machine: make test runs other tests beside this one); the rest come as fast as it sends them.
+        received = [_recv(receiver, CHILD_START_S)] + [_recv(receiver) for _ in range(n_frames - 1)]
         assert child.wait(timeout=10) == 0, child.stderr.read() if child.stderr else ""
     finally:
         child.kill()
