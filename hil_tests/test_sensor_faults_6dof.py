@@ -154,7 +154,9 @@ def test_a_garbage_or_biased_magnetometer_is_caught_within_its_bound_and_isolate
     (fault,) = r["faults"]
     assert (fault["detector"], fault["source"]) == ("kalman", "mag1")
     assert fault["fault_id"] in ("NIS_MAG_HDG", FIELD_CASES[case])
-    assert FAULT_AT_S < fault["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["field"] + 1e-9
+    # The first bad frame can be caught on arrival, in the injection's own tick (seed 3's bias: the heading
+    # test's one-in-five frame at 30.00 s), so "not before the injection" is the lower bound here.
+    assert FAULT_AT_S <= fault["t_s"] <= FAULT_AT_S + LATENCY_BOUND_S["field"] + 1e-9
     assert r["recoveries"] == [{"action": "isolate", "target": "mag", "fault_id": fault["fault_id"]}]
     assert r["waypoints"] == (4, 4) and r["final"] == "IDLE" and "EMERGENCY" not in r["states"]
     assert r["crashes"] == [] and r["touchdown_mps"] < 1.5 and r["home_m"] < 1.5
