@@ -60,7 +60,7 @@ campaign-smoke: $(STAMP)
 	$(VENV)/bin/fsil campaign campaigns/smoke.toml --report runs/campaigns/smoke/report --junit runs/campaigns/smoke/junit.xml
 	cp runs/campaigns/smoke/report/outcome-matrix.png docs/campaign-report.png
 
-# fsil campaign's pool: 40 runs on 1 worker, then on 2 (the ratio printed, target <= 0.6)
+# fsil campaign's pool: 40 runs on 1 worker, then on 2, three pairs in turn (the median ratio printed, target <= 0.6)
 bench-campaign: $(STAMP)
 	$(PY) tools/bench_campaign.py
 
