@@ -17,6 +17,7 @@ Interfaces
 - ``virtual``: in one process only (python-can keeps its virtual buses in a
   module-level dict); the default for a single-process run. Own frames are not
   received back (``receive_own_messages=False``), as on the other transports.
+  :func:`open_bus` opens a :class:`CopyingVirtualBus` (python-can's, with a cheaper copy).
 - ``socketcand``: python-can's socketcand client, between processes on one
   machine, against :class:`~simhost.can.socketcand_hub.SocketcandHub` or the real
   socketcand daemon. ``host`` (an IPv4 loopback address or ``localhost``) and
@@ -118,7 +119,8 @@ class CopyingVirtualBus(VirtualBus):
     instead of ``copy.deepcopy``: the same fields and the same fresh ``bytearray`` for every receiver, so
     nothing a receiver does to its frame reaches another, but without deepcopy's generic machinery, which
     was a tenth of a seven-vehicle flight over the virtual buses (the simulator's end sends a vehicle's
-    dozen sensor frames a tick). Receivers are python-can's own virtual buses, on the same channels."""
+    dozen sensor frames a tick). It shares python-can's channels: any virtual bus on the channel, this class or
+    python-can's own (a flight computer's, opened by ``fsw.rig``), receives its frames, and it theirs."""
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._check_if_open()
