@@ -2,8 +2,9 @@
 
 50 nominal flights of mission_single, the wind (and every sensor's noise) varied by seed,
 must raise zero faults. The test prints the largest windowed-NIS/threshold ratio any of
-them reached, the margin the Kalman-innovation detector keeps. ``make test`` flies the first
-ten seeds (about 15 CPU-seconds); ``make campaign`` all fifty.
+them reached, the margin the Kalman-innovation detector keeps. ``make test`` flies seeds 2–6 (seeds 1 and 7
+are its golden flights, which raise nothing either; five, for the suite's 10 minutes); ``make campaign`` all
+fifty, and campaigns/nominal.toml a hundred.
 """
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -14,7 +15,7 @@ from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
 from simhost.sinks.summary import build_summary
 
-SEEDS = {"smoke": range(1, 11), "campaign": range(1, 51)}
+SEEDS = {"smoke": range(2, 7), "campaign": range(1, 51)}
 
 
 def fly(seed: int) -> dict:
@@ -26,7 +27,7 @@ def fly(seed: int) -> dict:
 
 @pytest.mark.parametrize("tier", ["smoke", pytest.param("campaign", marks=pytest.mark.campaign)])
 def test_nominal_flights_raise_no_fault(tier):
-    """Seeds 1–10 (1–50 in the campaign): no fault of any detector, every flight back on the ground in IDLE,
+    """Seeds 2–6 (1–50 in the campaign): no fault of any detector, every flight back on the ground in IDLE,
     every windowed NIS under its threshold."""
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         runs = list(pool.map(fly, SEEDS[tier]))

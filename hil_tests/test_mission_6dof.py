@@ -2,8 +2,9 @@
 attitude estimation, attitude and rate loops and mixer) through every flight phase, in lockstep in memory.
 
 Same seed, same summary, bit for bit: its golden summaries (tests/golden/mission_6dof_seed{1,7}_memory.json,
-checked by tests/test_golden_memory.py in a fresh process). ``make test`` flies the nominal mission at five
-seeds for false alarms; ``make campaign`` at twenty (issue 9's figure).
+checked by tests/test_golden_memory.py in a fresh process). ``make test`` flies the nominal mission at seeds 2–4
+for false alarms (seeds 1 and 7 are the golden flights, which raise nothing either; three, for the suite's 10
+minutes); ``make campaign`` at twenty (issue 9's figure), and campaigns/nominal.toml a hundred.
 """
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -17,7 +18,7 @@ from simhost.sinks.summary import build_summary
 
 SCENARIO = "scenarios/mission_6dof.toml"
 PHASES = ["IDLE", "PRE_ARM", "ARMED", "TAKEOFF", "CRUISE", "WAYPOINT_TRACK", "RETURN_TO_HOME", "LAND", "IDLE"]
-SEEDS = {"smoke": range(1, 6), "campaign": range(1, 21)}
+SEEDS = {"smoke": range(2, 5), "campaign": range(1, 21)}
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +75,7 @@ def _fly(seed: int) -> dict:
 
 @pytest.mark.parametrize("tier", ["smoke", pytest.param("campaign", marks=pytest.mark.campaign)])
 def test_nominal_mission_6dof_raises_no_fault(tier):
-    """Seeds 1–5 (1–20 in the campaign): no fault of any detector, every check passing, back in IDLE, and
+    """Seeds 2–4 (1–20 in the campaign): no fault of any detector, every check passing, back in IDLE, and
     every windowed NIS under its threshold."""
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         runs = list(pool.map(_fly, SEEDS[tier]))
