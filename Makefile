@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+BENCH_STAMP := $(VENV)/.installed-bench-stamp
 
 .PHONY: run test corridor bench bench-campaign golden campaign campaign-smoke clean rerun-screenshot
 
@@ -37,8 +38,15 @@ test: $(STAMP)
 clean:
 	rm -rf runs .pytest_cache
 
-bench: $(STAMP)
-	$(PY) tools/bench.py
+# The benchmark extra (RotorPy, the peer flown beside fsil) on top of the test install
+$(BENCH_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
+	@touch $(BENCH_STAMP)
+
+# fsil bench: every target's configuration, median of three rounds, its floor and RotorPy beside it, the memory
+# flight, the campaign pool and the per-component breakdown (about 20 minutes); printed, and kept as JSON
+bench: $(BENCH_STAMP)
+	$(VENV)/bin/fsil bench --json runs/bench/bench.json
 
 # The campaign tier (minutes, so not in make test, which flies a smoke tier of each): every test marked campaign
 # (fifty nominal flights for false alarms, debris3d in the winds of more seeds and its whole flight over seven

@@ -230,8 +230,11 @@ class FlightSoftware:
         group.hang() if hung else group.resume()
 
     def rate_group_report(self) -> list[dict]:
-        """Each rate group's name, cycles, cycle slips and longest cycle (wall s), for the record."""
-        return [{"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s}
+        """Each rate group's name, cycles, cycle slips and longest cycle (wall s), for the record; the
+        cycles' summed execution time (``total_time_s``) and each member's (``members``: name -> s), for a
+        benchmark's breakdown (compute cost, wall s)."""
+        return [{"name": g.name, "cycles": g.cycles, "slips": g.cycle_slips, "max_time_s": g.max_time_s,
+                 "total_time_s": g.total_time_s, "members": dict(g.member_total_time_s)}
                 for g in self.driver.telemetry]
 
     # -- what the host and its tests read -----------------------------------------------------

@@ -31,6 +31,12 @@ each run's summary (and with ``--rerun`` its .rrd) to ``--artifacts`` (default r
 A progress line with pass/fail counts goes to stderr, the outcome matrix to stdout (neither with --quiet).
 Exit status 0 when every run meets its expectation, 1 when one does not (FAIL, ERROR, TIMEOUT), 2 on bad input.
 
+``fsil bench [--json PATH] [--repeat N] [--only NAME]... [--no-campaign] [--no-memory] [--no-peers]`` flies the
+benchmark configurations side by side (simhost.bench): the real-time factor of each against its target, the floor
+and RotorPy beside them, the peak memory of a 10-minute recorded swarm flight, the campaign pool's throughput,
+and where the time goes per component. Run from the repository's root (it flies ``scenarios/``). Printed, never
+asserted: exit status 0 whether or not the targets are met, 2 on bad input.
+
 ``--rerun`` (simhost.sinks.rerun_sink): PATH.rrd saves a recording, ``spawn`` starts a viewer, ``connect``
 streams to one already running (default rerun+http://127.0.0.1:9876/proxy). Without it rerun is not imported.
 
@@ -133,6 +139,15 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument("--resume", action="store_true", help="skip the runs already in the results file")
     cmp.add_argument("--rerun", action="store_true", help="keep a rerun recording (.rrd) of every run")
     cmp.add_argument("--quiet", action="store_true", help="no progress line and no outcome table")
+
+    bench = sub.add_parser("bench", help="measure the real-time factors against their targets, and where the time goes")
+    bench.add_argument("--json", metavar="PATH", help="write the results as JSON here")
+    bench.add_argument("--repeat", type=int, default=3, help="rounds of every flight; each figure their median (default 3)")
+    bench.add_argument("--only", action="append", default=[], metavar="NAME",
+                       help="only this configuration (repeatable; a share's reference is flown too)")
+    bench.add_argument("--no-campaign", action="store_true", help="skip the campaign pool (about 3 minutes)")
+    bench.add_argument("--no-memory", action="store_true", help="skip the 10-minute recorded flight")
+    bench.add_argument("--no-peers", action="store_true", help="skip RotorPy")
 
     ins = sub.add_parser("inspect", help="print what a rerun recording holds: timelines, entities, event log")
     ins.add_argument("recording", help="a .rrd file (fsil run/serve --rerun PATH.rrd)")
@@ -343,8 +358,32 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
+def _cmd_bench(args) -> int:
+    import json
+    from pathlib import Path
+
+    from simhost.bench.report import BenchOptions, print_report, run_bench
+    if args.repeat < 1:
+        raise _UsageError(f"fsil bench: --repeat must be at least 1, got {args.repeat}")
+    if not Path("scenarios").is_dir():
+        raise _UsageError("fsil bench: no scenarios/ here: run it from the repository's root")
+    options = BenchOptions(repeat=args.repeat, only=tuple(args.only), campaign=not args.no_campaign,
+                           memory=not args.no_memory, peers=not args.no_peers)
+    try:
+        result = run_bench(options, say=lambda line: print(line, file=sys.stderr, flush=True))
+    except ValueError as exc:
+        raise _UsageError(str(exc)) from None
+    print_report(result)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=1), encoding="utf-8")
+        print(f"json: {args.json}")
+    return EXIT_PASS
+
+
 COMMANDS = {"run": lambda args: _cmd_run(args), "serve": lambda args: _cmd_serve(args),
-            "campaign": lambda args: _cmd_campaign(args), "inspect": lambda args: _cmd_inspect(args)}
+            "campaign": lambda args: _cmd_campaign(args), "inspect": lambda args: _cmd_inspect(args),
+            "bench": lambda args: _cmd_bench(args)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

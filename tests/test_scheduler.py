@@ -204,6 +204,9 @@ def test_execution_time_telemetry_is_exact_with_a_fake_timer():
     assert tlm.member_max_time_s == (("a", 0.5), ("b", 0.25))
     assert tlm.max_time_s == 0.625
     assert tlm.last_time_s == 0.5
+    # the totals a benchmark's breakdown reads: every cycle's cost summed, per member and whole
+    assert tlm.member_total_time_s == (("a", 0.75), ("b", 0.375))
+    assert tlm.total_time_s == 1.125
 
 
 def test_overrun_is_a_slip_only_under_the_wall_clock():

@@ -1,18 +1,13 @@
-"""Real-time factors of the shipped scenarios and of the three ways to reach the flight software,
-measured side by side in one run.
+"""Two micro-benchmarks beside ``fsil bench`` (which flies the targets' configurations, their floors, RotorPy and
+the breakdown per component: ``make bench``):
 
-    .venv/bin/python tools/bench.py [--repeat N] [--only-rerun]
+    .venv/bin/python tools/bench.py [--repeat N]            # the rerun recording's cost
+    .venv/bin/python tools/bench.py --codec [--repeat N]    # the CAN codec's cost per tick
 
-Prints, per scenario and transport, the simulated seconds flown, the best wall time of N runs,
-the real-time factor, and its ratio to debris3d flown in memory. Transports: ``direct`` (in
-memory), ``virtual`` (the CAN lockstep over python-can virtual buses in one process) and
-``process`` (one ``python -m fsw`` per vehicle over a socketcand hub on 127.0.0.1). Figures
-vary ±15 % between identical runs on shared machines: compare the ratios, not the times.
-
-Then debris3d in memory with its rerun recording off and on, side by side (runs alternated, best of N
-each): the wall time of the run and of the sinks' end (the recording is sent and written there), the
-ratio on/off, and the one-time cost of importing rerun in a process (not in the ratio: the first
-recording of a process pays it once). ``--only-rerun`` measures that alone.
+The first flies debris3d in memory with its rerun recording off and on, side by side (runs alternated, best of N
+each): the wall time of the run and of the sinks' end (the recording is sent and written there), the ratio
+on/off, and the one-time cost of importing rerun in a process (not in the ratio: the first recording of a
+process pays it once).
 
 ``--codec``: the CAN ICD codec alone, the hot path of every bus run: one point-mass second of sensor samples
 (100 IMU samples of each of two IMUs, 50 baro, 10 GPS fixes of each of two receivers, 10 battery) encoded and
@@ -30,28 +25,6 @@ from pathlib import Path
 from simhost.runner import LockstepRunner
 from simhost.scenario import load_scenario
 from simhost.sinks.base import SinkSet
-
-RUNS = (
-    ("scenarios/debris3d.toml", "direct"), ("scenarios/mission_single.toml", "direct"),
-    ("scenarios/corridor2d.toml", "direct"), ("scenarios/mission_6dof.toml", "direct"),
-    ("scenarios/debris3d_6dof.toml", "direct"),
-    ("scenarios/mission_single.toml", "virtual"), ("scenarios/mission_single.toml", "process"),
-    ("scenarios/debris3d.toml", "virtual"), ("scenarios/debris3d.toml", "process"),
-)
-
-
-def best_wall(path: str, transport: str, repeat: int) -> tuple[float, float]:
-    scenario = load_scenario(path)
-    best, sim = float("inf"), 0.0
-    for _ in range(repeat):
-        runner = LockstepRunner(scenario, bus="direct" if transport == "direct" else "virtual",
-                                fsw_process=transport == "process")
-        start = time.perf_counter()        # process start-up (about 1 s) is not flight time
-        record = runner.run()
-        best = min(best, time.perf_counter() - start)
-        sim = record.sim_time_s
-    return sim, best
-
 
 def rerun_overhead(path: str, repeat: int) -> None:
     """Print the wall time of ``path`` flown with its rerun recording off and on, and the ratio."""
@@ -129,22 +102,12 @@ def codec_cost(repeat: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2)
-    parser.add_argument("--only-rerun", action="store_true", help="only debris3d with the recording off and on")
-    parser.add_argument("--codec", action="store_true", help="only the CAN codec's cost per tick, and its CRC's")
+    parser.add_argument("--codec", action="store_true", help="the CAN codec's cost per tick, and its CRC's")
     args = parser.parse_args()
     if args.codec:
         codec_cost(max(args.repeat, 5))
-        return
-    if args.only_rerun:
+    else:
         rerun_overhead("scenarios/debris3d.toml", args.repeat)
-        return
-    rows = [(path, transport, *best_wall(path, transport, args.repeat)) for path, transport in RUNS]
-    reference = rows[0][2] / rows[0][3]
-    print(f"{'scenario':<30}{'transport':>10}{'sim s':>8}{'wall s':>9}{'x real time':>13}{'vs debris3d':>13}")
-    for path, transport, sim, wall in rows:
-        factor = sim / wall
-        print(f"{path:<30}{transport:>10}{sim:>8.1f}{wall:>9.2f}{factor:>13.1f}{factor / reference:>13.2f}")
-    rerun_overhead("scenarios/debris3d.toml", args.repeat)
 
 
 if __name__ == "__main__":

@@ -53,7 +53,9 @@ class RateGroupTelemetry:
     ``max_time_s``: RgMaxTime, the longest cycle execution time (s, cost timer);
     ``last_time_s``: the latest completed cycle's execution time (s);
     ``last_lateness_s``: how late the latest tick started (s; 0 in lockstep);
-    ``member_max_time_s``: ``(member_name, longest execution time s)`` in declared order.
+    ``member_max_time_s``: ``(member_name, longest execution time s)`` in declared order;
+    ``total_time_s``: every completed cycle's execution time summed (s, cost timer: what the group
+    costs over a run, for a benchmark's breakdown); ``member_total_time_s``: the same per member.
     """
 
     name: str
@@ -65,6 +67,8 @@ class RateGroupTelemetry:
     last_time_s: float
     last_lateness_s: float
     member_max_time_s: tuple[tuple[str, float], ...]
+    total_time_s: float = 0.0
+    member_total_time_s: tuple[tuple[str, float], ...] = ()
 
 
 def _ignore(group_name: str, t_s: float) -> None:
@@ -103,6 +107,8 @@ class RateGroup:
         self._last_time_s = 0.0
         self._last_lateness_s = 0.0
         self._member_max_s = [0.0] * len(self.members)
+        self._total_s = 0.0
+        self._member_total_s = [0.0] * len(self.members)
 
     # -- fault injection (the software hang) -------------------------------------------------
     def hang(self) -> None:
@@ -150,11 +156,16 @@ class RateGroup:
     def _run_members(self, t_s: float) -> float:
         """Call every member in order; return the cycle's execution time (s)."""
         cycle_start = mark = self.cost_timer()
+        worst, total = self._member_max_s, self._member_total_s
         for index, (_, member) in enumerate(self.members):
             member(t_s)
             done = self.cost_timer()
-            self._member_max_s[index] = max(self._member_max_s[index], done - mark)
+            took = done - mark
+            if took > worst[index]:
+                worst[index] = took
+            total[index] += took
             mark = done
+        self._total_s += mark - cycle_start
         return mark - cycle_start
 
     def _slip(self, t_s: float) -> None:
@@ -176,6 +187,9 @@ class RateGroup:
                 (member_name, worst_s)
                 for (member_name, _), worst_s in zip(self.members, self._member_max_s)
             ),
+            total_time_s=self._total_s,
+            member_total_time_s=tuple((member_name, total_s) for (member_name, _), total_s
+                                      in zip(self.members, self._member_total_s)),
         )
 
 
