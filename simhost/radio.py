@@ -31,7 +31,7 @@ class RadioLink:
         """What each vehicle (in the order of ``pos``) receives of the frames in ``sent``, which
         may come from any subset of the vehicles (see the module docstring)."""
         by_sender = self._by_sender(sent)
-        if not by_sender:
+        if not by_sender or self.n_vehicles == 1:          # nobody sent, or nobody else to hear it
             return [() for _ in range(len(pos))]
         dist = np.linalg.norm(pos[:, None, :] - pos[None], axis=2)
         links = (dist <= self.range_m) & self._no_self

@@ -60,3 +60,21 @@ def test_plant_is_vectorised_and_independent_per_vehicle():
         alone = PointMassPlant(p0[i:i + 1], v0[i:i + 1], M, B)
         alone.step(0.02, u[i:i + 1], w[i:i + 1])
         np.testing.assert_array_equal(alone.state[0], together.state[i])
+
+
+def test_the_point_mass_row_form_gives_the_array_forms_bits():
+    """Below VECTORISE_FROM vehicles the point mass steps row by row in floats: the same operations in the same
+    order, so 2000 steps of random thrust and wind leave both forms with identical states, bit for bit."""
+    import numpy as np
+
+    from simhost.dynamics.point_mass import PointMassPlant
+    rng = np.random.default_rng(3)
+    for n in (1, 3):
+        p0, v0 = rng.normal(size=(n, 3)) * 10.0, rng.normal(size=(n, 3))
+        rows = PointMassPlant(p0, v0, 1.2, 0.15, vectorise_from=n + 1)
+        array = PointMassPlant(p0, v0, 1.2, 0.15, vectorise_from=1)
+        for _ in range(2000):
+            thrust, wind = rng.normal(size=(n, 3)) * 5.0 + [0.0, 0.0, 11.8], rng.normal(size=(n, 3))
+            rows.step(0.01, thrust, wind)
+            array.step(0.01, thrust, wind)
+        assert np.array_equal(rows.state, array.state)
