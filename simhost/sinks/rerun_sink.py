@@ -9,7 +9,8 @@ Interface:
 - :class:`RerunSink` ``(target, wall_time=False, recording_id=None)``: the sink (simhost.sinks.base).
   ``start`` opens the recording and sends the static world and the default blueprint; each ``batch``
   sends rows ``first_tick .. stop_tick - 1`` of the record as columns (``send_columns``, one call per
-  entity and batch) and the events added since; ``end`` sends the events the run's finish added (the
+  entity and part of at most SEND_TICKS rows; a file is written through after each part, so a long
+  flight's recording never holds more than a part in memory) and the events added since; ``end`` sends the events the run's finish added (the
   injectors' logs) and closes the recording. ``wall_time=True`` (``fsil serve``) adds a ``wall_time``
   timeline: each row stamped with the wall clock when its batch was sent.
 - :func:`save_recording` ``(record, path)``: a finished record to a ``.rrd`` in one call (the campaign's
@@ -47,6 +48,9 @@ DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 TRAIL_EVERY_TICKS = 10        # a trail row every 0.1 s ...
 TRAIL_SPACING_TICKS = 20      # ... through the positions of the last TRAIL_POINTS · 0.2 s
 TRAIL_POINTS = 100
+# A batch is sent SEND_TICKS rows at a time, each part written through before the next: the whole of a 10-minute
+# swarm flight sent at once held about 0.4 GB of arrow columns beside the record (625 MB peak RSS, fsil bench)
+SEND_TICKS = 3000
 CAN_LOAD_BIN_S = 0.1          # the CAN bus load is averaged over bins of this length
 VELOCITY_ARROW_S = 1.0        # an arrow of v m/s is v · 1 s long
 THRUST_ARROW_M_PER_N = 0.2    # a thrust arrow is 0.2 m per newton
@@ -154,6 +158,15 @@ class RerunSink:
     def batch(self, record: FlightRecord, first_tick: int, stop_tick: int) -> None:
         if self._rec is None or stop_tick <= first_tick:
             return
+        for start in range(first_tick, stop_tick, SEND_TICKS):
+            self._send_rows(record, start, min(start + SEND_TICKS, stop_tick))
+            if self.target.kind == "file" and stop_tick - first_tick > SEND_TICKS:
+                self._rec.flush()           # written through before the next part is built
+        self._send_events(record)
+        if self.target.kind != "file":
+            self._rec.flush(timeout_sec=0.0)      # a viewer watching live gets the batch now
+
+    def _send_rows(self, record: FlightRecord, first_tick: int, stop_tick: int) -> None:
         rr, rec = self._rr, self._rec
         ticks = np.arange(first_tick, stop_tick)
         indexes = [rr.TimeColumn("sim_time", duration=record.times[first_tick:stop_tick]),
@@ -166,9 +179,6 @@ class RerunSink:
         _send_plots(rr, rec, record, rows, indexes, self._layout)
         _send_trails(rr, rec, record, rows, self._layout, self.wall_time)
         _send_can_load(rr, rec, record, stop_tick, self._state)
-        self._send_events(record)
-        if self.target.kind != "file":
-            rec.flush(timeout_sec=0.0)      # a viewer watching live gets the batch now
 
     def end(self, record: FlightRecord) -> None:
         if self._rec is None or self._ended:
