@@ -356,3 +356,13 @@ def test_ar1_is_scipys_first_order_filter_to_the_bit(shape):
     for a in (0.0, 0.5, float(np.exp(-0.01 / 300.0)), 0.999999):
         drive = rng.standard_normal(shape) * 3.7
         assert np.array_equal(ar1(drive, a), lfilter([1.0], [1.0, -a], drive, axis=-1))
+
+
+def test_the_cell_voltage_table_is_interpolated_as_numpy_interpolates_it():
+    """cell_ocv_v is np.interp on the OCV table without the call: the same bits at 20,000 random states of
+    charge (inside and beyond the table), at every breakpoint and at its ends."""
+    import numpy as np
+
+    from simhost.sensors.battery import OCV_CELL_V, OCV_SOC, cell_ocv_v
+    socs = list(np.random.default_rng(5).uniform(-0.1, 1.1, 20000)) + list(OCV_SOC) + [0.0, 1.0]
+    assert all(cell_ocv_v(float(s)) == float(np.interp(float(s), OCV_SOC, OCV_CELL_V)) for s in socs)

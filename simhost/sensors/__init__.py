@@ -72,18 +72,31 @@ class GaussMarkov:
 
 
 class BlockSource:
-    """Hands out the rows of blocks made by ``make_block(n) -> n×d array``, one row per sample."""
+    """Hands out the rows of blocks made by ``make_block(n) -> n×d array``, one row per sample: as an array
+    row (:meth:`next`) or as a list of floats (:meth:`next_values`, for a sampler that adds them to a few
+    numbers in plain float arithmetic; the same values either way)."""
 
     def __init__(self, make_block: Callable[[int], np.ndarray], block_len: int = BLOCK_LEN) -> None:
         self._make_block = make_block
         self._block_len = block_len
         self._block = np.empty((0, 0))
+        self._rows: list[list[float]] | None = None     # the block as lists, made on the first next_values
         self._cursor = 0
 
-    def next(self) -> np.ndarray:
+    def _advance(self) -> int:
         if self._cursor == self._block.shape[0]:
             self._block = self._make_block(self._block_len)
+            self._rows = None
             self._cursor = 0
-        row = self._block[self._cursor]
         self._cursor += 1
-        return row
+        return self._cursor - 1
+
+    def next(self) -> np.ndarray:
+        k = self._advance()         # first: it may replace the block
+        return self._block[k]
+
+    def next_values(self) -> list[float]:
+        k = self._advance()
+        if self._rows is None:
+            self._rows = self._block.tolist()
+        return self._rows[k]

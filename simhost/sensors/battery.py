@@ -29,6 +29,7 @@ and 3.27 V empty.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Mapping
@@ -50,8 +51,17 @@ OCV_CELL_V = (3.27, 3.61, 3.69, 3.71, 3.73, 3.75, 3.77, 3.79, 3.80, 3.82, 3.84,
 
 
 def cell_ocv_v(soc: float) -> float:
-    """Open-circuit voltage of one cell (V) at state of charge ``soc`` (0..1, clamped)."""
-    return float(np.interp(soc, OCV_SOC, OCV_CELL_V))
+    """Open-circuit voltage of one cell (V) at state of charge ``soc`` (0..1, clamped): linear between the
+    table's points, as ``np.interp`` computes it (``slope·(x − x_j) + y_j``, the same bits: tests/test_sensors.py
+    checks it) without its call overhead on one number, twice a tick per vehicle."""
+    if not soc > OCV_SOC[0]:            # below the table, or NaN (np.interp gives NaN for NaN)
+        return OCV_CELL_V[0] if soc == soc else soc
+    if soc >= OCV_SOC[-1]:
+        return OCV_CELL_V[-1]
+    j = bisect.bisect_right(OCV_SOC, soc) - 1
+    x0, y0 = OCV_SOC[j], OCV_CELL_V[j]
+    slope = (OCV_CELL_V[j + 1] - y0) / (OCV_SOC[j + 1] - x0)
+    return slope * (soc - x0) + y0
 
 
 @dataclass(frozen=True, slots=True)

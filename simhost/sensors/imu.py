@@ -105,9 +105,19 @@ class Imu:
 
     def sample(self, t_s: float, specific_force_mps2: np.ndarray, body_rate_rps: np.ndarray | None = None) -> ImuSample:
         """The frame valid at ``t_s`` for the true specific force (body, m/s²) and body rate (body, rad/s)."""
-        err = self._errors.next()
-        accel = np.asarray(specific_force_mps2, dtype=float) + err[:3]
-        gyro = err[3:] if body_rate_rps is None else np.asarray(body_rate_rps, dtype=float) + err[3:]
-        frame = ImuSample(self.instance, t_s, self.counter, tuple(accel.tolist()), tuple(gyro.tolist()))
+        e = self._errors.next_values()      # plain floats: the sums are numpy's, element by element
+        f0, f1, f2 = _floats(specific_force_mps2)
+        accel = (f0 + e[0], f1 + e[1], f2 + e[2])
+        if body_rate_rps is None:
+            gyro = (e[3], e[4], e[5])
+        else:
+            w0, w1, w2 = _floats(body_rate_rps)
+            gyro = (w0 + e[3], w1 + e[4], w2 + e[5])
+        frame = ImuSample(self.instance, t_s, self.counter, accel, gyro)
         self.counter += 1
         return frame
+
+
+def _floats(vector) -> list[float]:
+    """A 3-vector (an array row or a sequence) as Python floats."""
+    return vector.tolist() if isinstance(vector, np.ndarray) else [float(x) for x in vector]

@@ -55,10 +55,13 @@ class ContactMonitor:
         else:
             self._separations = np.full((1, 1), np.inf)
             nearest = np.full(n, np.inf)
+        self._nearest = (obstacle, nearest)
         return obstacle, wall, nearest
 
     def events(self, t_s: float, wall: np.ndarray) -> list[WorldEvent]:
         """Collision onsets since the last call, from the distances of the last :meth:`measure`."""
+        if not self._in_contact and self._clear(wall):
+            return []
         touching: set[tuple[int, str]] = set()
         for i, k in zip(*np.nonzero(self._obstacle_clearances <= 0.0)):
             touching.add((int(i), f"obstacle:{int(k)}"))
@@ -70,6 +73,15 @@ class ContactMonitor:
         onsets = sorted(touching - self._in_contact)
         self._in_contact = touching
         return [WorldEvent(t_s, self.ids[i], "collision", what) for i, what in onsets]
+
+
+    def _clear(self, wall: np.ndarray) -> bool:
+        """Every vehicle clear of every obstacle, wall and other vehicle (a NaN is not clear: the full check
+        then decides), from the nearest distances alone: the common tick, with no onset to look for."""
+        obstacle, nearest = self._nearest
+        two_r = 2.0 * self.world.vehicle_radius_m
+        return (all(d > 0.0 for d in obstacle.tolist()) and all(d > 0.0 for d in wall.tolist())
+                and all(d > two_r for d in nearest.tolist()))
 
 
 class WaypointMonitor:
