@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass
 
 import can
-from can.interfaces.virtual import VirtualBus
+from can.interfaces.virtual import VirtualBus, channels_lock
 
 from fsw.rig import CanSpec, require_loopback_ipv4
 
@@ -120,7 +120,19 @@ class CopyingVirtualBus(VirtualBus):
     nothing a receiver does to its frame reaches another, but without deepcopy's generic machinery, which
     was a tenth of a seven-vehicle flight over the virtual buses (the simulator's end sends a vehicle's
     dozen sensor frames a tick). It shares python-can's channels: any virtual bus on the channel, this class or
-    python-can's own (a flight computer's, opened by ``fsw.rig``), receives its frames, and it theirs."""
+    python-can's own (a flight computer's, opened by ``fsw.rig``), receives its frames, and it theirs.
+
+    Its receive queue is a :class:`queue.SimpleQueue` (C, lock-free for one reader) in place of python-can's
+    ``queue.Queue`` (a Python condition variable on every put and get): unbounded as python-can's default
+    (``rx_queue_size=0``), first in first out, and it takes the same ``put(item, block, timeout)`` and
+    ``get(block, timeout)`` calls, raising ``queue.Empty`` on a timeout."""
+
+    def __init__(self, channel: str, receive_own_messages: bool = False) -> None:
+        super().__init__(channel=channel, receive_own_messages=receive_own_messages)
+        fast: queue.SimpleQueue = queue.SimpleQueue()
+        with channels_lock:             # python-can's lock over its channel lists
+            self.channel[self.channel.index(self.queue)] = fast
+            self.queue = fast           # type: ignore[assignment]
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._check_if_open()
