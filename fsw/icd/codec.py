@@ -273,15 +273,19 @@ class BitLayout:
     integer operations per signal instead of cantools' generic path; the two agree bit for bit
     (tests/test_can_icd.py checks every message against cantools)."""
 
-    __slots__ = ("length", "fields")
+    __slots__ = ("length", "fields", "checked")
 
-    def __init__(self, m: DbcMessage) -> None:
+    def __init__(self, m: DbcMessage, ranges: Mapping[str, tuple[int, int]] | None = None) -> None:
+        """``ranges``: each signal's declared raw range (:class:`SignalSpec` ``raw_min``, ``raw_max``), which
+        :meth:`unpack_in_range` checks as it unpacks."""
         if m.is_multiplexed() or any(s.byte_order != "little_endian" or s.is_float for s in m.signals):
             raise ValueError(f"DBC message {m.name}: a bit layout needs plain little-endian integer signals")
         self.length = m.length
         # (name, start bit, mask, sign bit or 0, two's-complement modulus)
         self.fields = tuple((s.name, s.start, (1 << s.length) - 1, (1 << (s.length - 1)) if s.is_signed else 0,
                              1 << s.length) for s in m.signals)
+        bounds = ranges or {}
+        self.checked = tuple((*f, *bounds.get(f[0], (-math.inf, math.inf))) for f in self.fields)
 
     def pack(self, raws: Mapping[str, int]) -> bytes:
         word = 0
@@ -295,6 +299,19 @@ class BitLayout:
         for name, start, mask, sign, modulus in self.fields:
             raw = (word >> start) & mask
             raws[name] = raw - modulus if sign and raw & sign else raw
+        return raws
+
+    def unpack_in_range(self, data: bytes) -> dict[str, int] | None:
+        """:meth:`unpack`, or None if a signal lies outside its declared raw range (the caller says which)."""
+        word = int.from_bytes(data, "little")
+        raws = {}
+        for name, start, mask, sign, modulus, lo, hi in self.checked:
+            raw = (word >> start) & mask
+            if sign and raw & sign:
+                raw -= modulus
+            if not lo <= raw <= hi:
+                return None
+            raws[name] = raw
         return raws
 
 
@@ -380,7 +397,7 @@ class Icd:
             if sig.start % 8 or sig.length != 8 or sig.is_signed:
                 raise ValueError(f"DBC message {m.name}: its crc must be one unsigned whole byte")
             crc_byte = sig.start // 8
-        layout = None if m.is_multiplexed() else BitLayout(m)
+        layout = None if m.is_multiplexed() else BitLayout(m, {n: (g.raw_min, g.raw_max) for n, g in signals.items()})
         return MessageSpec(m.frame_id, m.name, m.length, m.senders[0], kind, instance, part, parts, source,
                            signals, m, crc_byte, layout)
 
@@ -418,6 +435,7 @@ class IcdCodec:
     def __init__(self, icd: Icd | None = None) -> None:
         self.icd = icd if icd is not None else Icd.load()
         self._counters: dict[str, int] = {}
+        self._imu_specs: dict[int, tuple[MessageSpec, ...]] = {}     # per IMU instance: its parts' specs
 
     def decoder(self, reference_tick: int = 0) -> Decoder:
         """A decoder on the same ICD."""
@@ -441,7 +459,11 @@ class IcdCodec:
     # -- sensor samples: the sample's own counter, modulo the field ---------------------------
     def encode_imu(self, sample: ImuSample) -> list[can.Message]:
         """An IMU sample as its ACCEL and GYRO frames (specific force m/s², rates rad/s, body FLU)."""
-        accel, gyro, e2e = (self.icd.message(f"IMU{sample.instance}_{part}") for part in IMU_PARTS)
+        specs = self._imu_specs.get(sample.instance)
+        if specs is None:
+            specs = self._imu_specs[sample.instance] = tuple(self.icd.message(f"IMU{sample.instance}_{part}")
+                                                              for part in IMU_PARTS)
+        accel, gyro, e2e = specs
         tick = self._tick(accel, sample.t_s)
         counter = sample.counter % accel.signals[COUNTER].modulus
         return self._seal(accel.source, [
@@ -585,7 +607,10 @@ def _axes(spec: MessageSpec, prefix: str, vec, axes: str = "xyz") -> dict[str, f
     comps = tuple(vec)
     if len(comps) != 3:
         raise IcdError(spec.frame_id, spec.name, f"{prefix}: {len(comps)} components, not 3")
-    return {f"{prefix}_{axis}": float(c) for axis, c in zip(axes, comps)}
+    names = _VEC_NAMES.get((prefix, axes))
+    if names is None:
+        names = _VEC_NAMES[(prefix, axes)] = tuple(f"{prefix}_{a}" for a in axes)
+    return {name: float(c) for name, c in zip(names, comps)}
 
 
 # -- decoding -----------------------------------------------------------------------------------
@@ -608,6 +633,8 @@ class Decoder:
         self.icd = icd if icd is not None else Icd.load()
         self._reference_tick = reference_tick
         self._open: dict[str, _OpenSample] = {}
+        self._parts: dict[str, tuple[str, ...]] = {}                  # per message: its sample's part names
+        self._sample_signals: dict[str, dict[str, SignalSpec]] = {}   # per last part: every part's signals
 
     @property
     def reference_tick(self) -> int:
@@ -636,6 +663,10 @@ class Decoder:
     # -- frame checks --------------------------------------------------------------------------
     def _spec_of(self, msg: can.Message) -> MessageSpec:
         frame_id = msg.arbitration_id
+        spec = self.icd.by_id.get(frame_id)
+        if (spec is not None and not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or msg.is_fd)
+                and msg.dlc == spec.length and len(msg.data) == spec.length):
+            return spec                 # the common frame; anything else is judged below, in this order
         flags = ((msg.is_error_frame, "an error frame"), (msg.is_remote_frame, "a remote frame"),
                  (msg.is_extended_id, "an extended (29-bit) id"), (msg.is_fd, "a CAN FD frame"))
         for bad, what in flags:
@@ -649,6 +680,10 @@ class Decoder:
         return spec
 
     def _raws(self, spec: MessageSpec, data: bytes) -> dict[str, int]:
+        if spec.layout is not None:
+            raws = spec.layout.unpack_in_range(data)
+            if raws is not None:
+                return raws             # else the checks below name the signal out of range
         try:
             raws = spec.unpack(data)
         except Exception as exc:   # cantools raises several types on undecodable payloads
@@ -737,13 +772,18 @@ class Decoder:
         return self._complete(spec, merged)
 
     def _part_names(self, spec: MessageSpec) -> tuple[str, ...]:
-        base = f"{NAME_PREFIX[spec.kind]}{spec.instance}"
-        return tuple(f"{base}_{n}" if n else base for n in SAMPLE_PARTS[spec.kind])
+        names = self._parts.get(spec.name)
+        if names is None:
+            base = f"{NAME_PREFIX[spec.kind]}{spec.instance}"
+            names = self._parts[spec.name] = tuple(f"{base}_{n}" if n else base for n in SAMPLE_PARTS[spec.kind])
+        return names
 
     def _complete(self, spec: MessageSpec, raws: Mapping[str, int]) -> Record:
         """The sample from all its parts' raws (each scaled by the part that carried it)."""
-        parts = [self.icd.by_name[n] for n in self._part_names(spec)]
-        signals = {name: s for part in parts for name, s in part.signals.items()}
+        signals = self._sample_signals.get(spec.name)
+        if signals is None:
+            parts = [self.icd.by_name[n] for n in self._part_names(spec)]
+            signals = self._sample_signals[spec.name] = {name: s for part in parts for name, s in part.signals.items()}
         v = _Values(signals, raws)
         t_s, counter = self._t_valid(raws), raws[COUNTER]
         if spec.kind == "imu":
@@ -767,8 +807,15 @@ class _Values:
         return self._signals[name].value(self._raws[name])
 
     def vec(self, prefix: str, axes: str) -> tuple[float, float, float]:
-        x, y, z = (self[f"{prefix}_{a}"] for a in axes)
+        names = _VEC_NAMES.get((prefix, axes))
+        if names is None:
+            names = _VEC_NAMES[(prefix, axes)] = tuple(f"{prefix}_{a}" for a in axes)
+        signals, raws = self._signals, self._raws
+        x, y, z = (signals[n].value(raws[n]) for n in names)
         return (x, y, z)
+
+
+_VEC_NAMES: dict[tuple[str, str], tuple[str, ...]] = {}      # (prefix, axes) -> the three signal names
 
 
 def _actuator(v: _Values, mode: int, counter: int) -> ActuatorCmd:
