@@ -118,6 +118,11 @@ class DirectFleet:
         return FleetTick(np.array([o.actuator.value for (o,) in outputs]), outputs, failures, taps,
                          [o.actuator.seq for (o,) in outputs])
 
+    @property
+    def mavlink_links(self) -> _Bridges:
+        """The vehicles' MAVLink endpoints (``bridges`` None: none open), polled around each tick."""
+        return self._links
+
     def finish(self) -> list[list[dict]]:
         return [sw.rate_group_report() for sw in self.vehicles]
 
@@ -163,6 +168,11 @@ class VirtualBusFleet:
         actuators = self.can.collect(k)
         return FleetTick(np.array([a.value for a in actuators]), [(n.last_outputs,) for n in self.nodes],
                          failures, taps, [a.seq for a in actuators])
+
+    @property
+    def mavlink_links(self) -> _Bridges:
+        """The vehicles' MAVLink endpoints (``bridges`` None: none open), polled around each tick."""
+        return self._links
 
     def finish(self) -> list[list[dict]]:
         return [sw.rate_group_report() for sw in self.vehicles]

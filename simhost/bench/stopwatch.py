@@ -92,9 +92,10 @@ def instrument(runner, sinks=None) -> Stopwatch:
     if isinstance(fleet, (DirectFleet, VirtualBusFleet)):
         for sw in fleet.vehicles:
             watch.wrap(sw, "tick", "fsw: tick, outside the rate groups")
-        if fleet._links.bridges is not None:
-            watch.wrap(fleet._links, "before", "MAVLink")
-            watch.wrap(fleet._links, "after", "MAVLink")
+        links = fleet.mavlink_links
+        if links.bridges is not None:
+            watch.wrap(links, "before", "MAVLink")
+            watch.wrap(links, "after", "MAVLink")
     if isinstance(fleet, VirtualBusFleet):
         for node in fleet.nodes:
             watch.wrap(node, "serve_once", "CAN: flight computer's end")
