@@ -44,7 +44,7 @@ $(BENCH_STAMP): $(STAMP) pyproject.toml
 	@touch $(BENCH_STAMP)
 
 # fsil bench: every target's configuration, median of three rounds, its floor and RotorPy beside it, the memory
-# flight, the campaign pool and the per-component breakdown (about 20 minutes); printed, and kept as JSON
+# flight, the campaign pool and the per-component breakdown (about 13 minutes); printed, and kept as JSON
 bench: $(BENCH_STAMP)
 	$(VENV)/bin/fsil bench --json runs/bench/bench.json
 
