@@ -49,10 +49,11 @@ def test_the_floor_flies_the_scenarios_waypoints(scenario):
     assert result.waypoints_reached >= 2 * len(sc.vehicle_ids)
 
 
-def test_one_configuration_end_to_end_its_breakdown_adds_up_to_its_wall_time(tmp_path):
+def test_one_configuration_end_to_end_its_breakdown_counts_nothing_twice(tmp_path):
     """``fsil bench --only mission_single``: the JSON has the configuration's name and real-time factor, its
-    floor's share, and a breakdown whose components (every rate group of the flight software among them)
-    add up to the instrumented flight's wall time."""
+    floor's share, and a breakdown that counts no time twice: every component, the flight software's tick
+    outside its rate groups among them, is non-negative, and so is the rest of the loop (the wall time less
+    every component; negative if a nested call were charged to both its caller and itself)."""
     result = run_bench(BenchOptions(repeat=1, only=("mission_single",), campaign=False, memory=False, peers=False),
                        say=lambda line: None)
     json.dumps(result)                                   # what --json writes
@@ -63,7 +64,8 @@ def test_one_configuration_end_to_end_its_breakdown_adds_up_to_its_wall_time(tmp
     assert floor["configuration"] == "mission_single" and "share" in floor
     b = result["breakdown"]["mission_single"]
     parts = b["components_us_per_tick"]
-    assert sum(parts.values()) == pytest.approx(b["wall_us_per_tick"], rel=1e-9)
+    assert all(us >= 0.0 for us in parts.values()), parts
+    assert parts["loop and the rest"] >= 0.0
     for name in ("plant", "sensors", "wind", "record", "fsw: rg_100hz", "fsw: rg_50hz", "fsw: rg_10hz"):
         assert parts[name] > 0.0, name
     assert {"rg_100hz/navigate", "rg_50hz/guidance"} <= set(b["rate_group_members_us_per_tick"])

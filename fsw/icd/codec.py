@@ -607,10 +607,7 @@ def _axes(spec: MessageSpec, prefix: str, vec, axes: str = "xyz") -> dict[str, f
     comps = tuple(vec)
     if len(comps) != 3:
         raise IcdError(spec.frame_id, spec.name, f"{prefix}: {len(comps)} components, not 3")
-    names = _VEC_NAMES.get((prefix, axes))
-    if names is None:
-        names = _VEC_NAMES[(prefix, axes)] = tuple(f"{prefix}_{a}" for a in axes)
-    return {name: float(c) for name, c in zip(names, comps)}
+    return {name: float(c) for name, c in zip(_vec_names(prefix, axes), comps)}
 
 
 # -- decoding -----------------------------------------------------------------------------------
@@ -807,15 +804,20 @@ class _Values:
         return self._signals[name].value(self._raws[name])
 
     def vec(self, prefix: str, axes: str) -> tuple[float, float, float]:
-        names = _VEC_NAMES.get((prefix, axes))
-        if names is None:
-            names = _VEC_NAMES[(prefix, axes)] = tuple(f"{prefix}_{a}" for a in axes)
         signals, raws = self._signals, self._raws
-        x, y, z = (signals[n].value(raws[n]) for n in names)
+        x, y, z = (signals[n].value(raws[n]) for n in _vec_names(prefix, axes))
         return (x, y, z)
 
 
 _VEC_NAMES: dict[tuple[str, str], tuple[str, ...]] = {}      # (prefix, axes) -> the three signal names
+
+
+def _vec_names(prefix: str, axes: str) -> tuple[str, ...]:
+    """A 3-vector's signal names ``<prefix>_<axis>``, built once per (prefix, axes)."""
+    names = _VEC_NAMES.get((prefix, axes))
+    if names is None:
+        names = _VEC_NAMES[(prefix, axes)] = tuple(f"{prefix}_{a}" for a in axes)
+    return names
 
 
 def _actuator(v: _Values, mode: int, counter: int) -> ActuatorCmd:

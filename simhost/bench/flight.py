@@ -51,7 +51,12 @@ def fly(config: FlightConfig, instrumented: bool) -> dict:
         runner = _runner(config)
         reports: list = []
         finish = runner.fleet.finish
-        runner.fleet.finish = lambda: reports.extend(finish()) or reports     # keep the rate-group reports
+
+        def finish_and_keep() -> list:              # the rate-group reports, kept for the breakdown
+            reports.extend(finish())
+            return reports
+
+        runner.fleet.finish = finish_and_keep
         watch = instrument(runner, sinks) if instrumented else None
         started = time.perf_counter()
         record = runner.run(sinks=sinks)

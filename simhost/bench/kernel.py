@@ -27,9 +27,8 @@ import numpy as np
 from simhost.dynamics.point_mass import GRAVITY_MPS2
 from simhost.dynamics.quadx import mixing_matrix
 from simhost.dynamics.rigid_body import RigidBodyPlant
-from simhost.loop.world import build_plant
+from simhost.loop.world import build_plant, build_wind, plant_schedule
 from simhost.scenario.model import Scenario
-from simhost.wind.gauss_markov import CalmWind, GaussMarkovWind
 
 BASE_DT_S = 0.01
 K_POS_1PS = 0.8            # position error -> velocity set-point (1/s)
@@ -55,21 +54,13 @@ class KernelResult:
         return self.sim_s / self.wall_s
 
 
-def _wind(scenario: Scenario, dt_plant_s: float):
-    ids = scenario.vehicle_ids
-    if scenario.wind.model == "gauss_markov":
-        return GaussMarkovWind(ids, scenario.wind.sigma_mps, scenario.wind.tau_s, dt_plant_s, scenario.seed)
-    return CalmWind(len(ids))
-
-
 def fly_kernel(scenario: Scenario, sim_s: float = 60.0) -> KernelResult:
     """See the module docstring."""
     plant = build_plant(scenario)
     n = len(scenario.vehicle_ids)
-    substeps = max(1, int(round(scenario.physics_hz * BASE_DT_S)))
-    plant_every = max(1, int(round(1.0 / (scenario.physics_hz * BASE_DT_S))))
+    substeps, plant_every = plant_schedule(scenario.physics_hz)
     dt_plant_s = 1.0 / scenario.physics_hz
-    wind = _wind(scenario, dt_plant_s)
+    wind = build_wind(scenario, scenario.seed)
     offsets = plant.pos - plant.pos[0]              # each vehicle flies the leader's waypoints at its slot
     waypoints = np.asarray(scenario.waypoints_m, dtype=float)
     target = np.zeros(n, dtype=int)

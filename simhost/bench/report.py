@@ -108,7 +108,7 @@ def _breakdowns(configs: list[FlightConfig], say: Say) -> dict[str, dict]:
     return out
 
 
-def _comparisons(configs: list[FlightConfig], rows: list[dict], repeat: int, peers: bool, say: Say) -> dict:
+def _comparisons(rows: list[dict], repeat: int, peers: bool, say: Say) -> dict:
     factor = {r["name"]: r["realtime_factor"] for r in rows}
     floors = []
     for name in FLOORS:
@@ -138,7 +138,7 @@ def run_bench(options: BenchOptions, say: Say = print) -> dict:
     runs = _timed(configs, options.repeat, say)
     rows = _configuration_rows(configs, runs)
     result: dict = {"repeat": options.repeat, "configurations": rows}
-    result["comparisons"] = _comparisons(configs, rows, options.repeat, options.peers, say)
+    result["comparisons"] = _comparisons(rows, options.repeat, options.peers, say)
     result["breakdown"] = _breakdowns(configs, say)
     if options.memory:
         m = _flight([MEMORY.name, "timed"])

@@ -2,7 +2,7 @@
 instrumented run (the timed runs carry none of it).
 
 :class:`Stopwatch`: ``wrap(obj, attribute, component)`` replaces a bound method on one instance with a
-timed one; a wrapped call's time is charged to its component less the time of the wrapped calls inside
+timed one (public methods only: the parts meet where their interfaces do); a wrapped call's time is charged to its component less the time of the wrapped calls inside
 it (as a profiler's "own time"), so the components add up to the time wrapped and nothing is counted
 twice. :func:`instrument` wraps a :class:`~simhost.runner.LockstepRunner`'s world, plant, wind, sensors,
 fault injectors, transport (in memory: each vehicle's ``tick``; over the bus: the simulator's and the
@@ -72,19 +72,19 @@ def instrument(runner, sinks=None) -> Stopwatch:
     watch = Stopwatch()
     world, fleet = runner.world, runner.fleet
     watch.wrap(world.plant, "step", "plant")
-    watch.wrap(world.wind, "step", "wind")
-    watch.wrap(world, "_faulted_wind", "wind")
     watch.wrap(world.geometry, "enforce", "plant")                     # the hard constraints after each step
-    for sensors in world.sensors:
-        watch.wrap(sensors, "sample", "sensors")
+    watch.wrap(world.wind, "step", "wind")
     watch.wrap(world.plant, "imu_truth", "sensors")
     watch.wrap(world.plant, "rotor_thrust_n", "sensors")
-    watch.wrap(world, "_apply_faults", "faults")
+    for sensors in world.sensors:
+        watch.wrap(sensors, "sample", "sensors")
+    for injector in world.injectors:                                    # every effect a fault has, each tick
+        for method in ("filter", "plant_faults", "motor_health", "task_faults", "wind", "has_link_fault", "link_up"):
+            watch.wrap(injector, method, "faults")
     for monitor, method in ((world.contacts, "measure"), (world.contacts, "events"), (world.waypoints, "update")):
         watch.wrap(monitor, method, "monitors")
-    watch.wrap(world, "_deliver_radio", "radio")
+    watch.wrap(world.radio, "deliver", "radio")
     watch.wrap(world, "record_row", "record")
-    watch.wrap(world, "_record_fsw", "record")
     watch.wrap(world, "take", "world: take the answers")
     watch.wrap(world, "sense", "world: sense")
     watch.wrap(world, "tick_inputs", "world: sense")

@@ -122,7 +122,7 @@ class CopyingVirtualBus(VirtualBus):
     dozen sensor frames a tick). It shares python-can's channels: any virtual bus on the channel, this class or
     python-can's own (a flight computer's, opened by ``fsw.rig``), receives its frames, and it theirs.
 
-    Its receive queue is a :class:`queue.SimpleQueue` (C, lock-free for one reader) in place of python-can's
+    Its receive queue is a :class:`queue.SimpleQueue` (implemented in C) in place of python-can's
     ``queue.Queue`` (a Python condition variable on every put and get): unbounded as python-can's default
     (``rx_queue_size=0``), first in first out, and it takes the same ``put(item, block, timeout)`` and
     ``get(block, timeout)`` calls, raising ``queue.Empty`` on a timeout."""

@@ -125,6 +125,22 @@ def build_geometry(scenario: Scenario) -> Geometry:
     return Geometry(centers, radii, walls, scenario.ground, scenario.vehicle_radius_m)
 
 
+def plant_schedule(physics_hz: float) -> tuple[int, int]:
+    """(plant steps per plant tick, base ticks per plant tick) at ``physics_hz``: sub-stepped above the
+    100 Hz base tick, every n-th base tick below it."""
+    if physics_hz >= BASE_RATE_HZ:
+        return int(round(physics_hz / BASE_RATE_HZ)), 1
+    return 1, int(round(BASE_RATE_HZ / physics_hz))
+
+
+def build_wind(scenario: Scenario, seed: int) -> GaussMarkovWind | CalmWind:
+    """The scenario's wind, one draw per plant step (N×3, ENU m/s): Gauss-Markov from ``seed``, or calm."""
+    if scenario.wind.model == "gauss_markov":
+        return GaussMarkovWind(scenario.vehicle_ids, scenario.wind.sigma_mps, scenario.wind.tau_s,
+                               1.0 / scenario.physics_hz, seed)
+    return CalmWind(len(scenario.vehicle_ids))
+
+
 def build_plant(scenario: Scenario) -> Plant:
     """The scenario's plant at its start positions, at rest. The rigid body starts level, facing
     east (body x = ENU x), motors stopped, with QuadParams (the scenario's mass and drag are its
@@ -178,18 +194,12 @@ class World:
         self.scenario = scenario
         self.seed = scenario.seed if seed is None else seed
         self.dt_s = 1.0 / BASE_RATE_HZ
-        if scenario.physics_hz >= BASE_RATE_HZ:
-            self.substeps, self.plant_every = int(round(scenario.physics_hz / BASE_RATE_HZ)), 1
-        else:
-            self.substeps, self.plant_every = 1, int(round(BASE_RATE_HZ / scenario.physics_hz))
+        self.substeps, self.plant_every = plant_schedule(scenario.physics_hz)
         self.dt_plant_s = 1.0 / scenario.physics_hz
         ids = scenario.vehicle_ids
         self.vehicle_ids = ids
         self.plant: Plant = plant if plant is not None else build_plant(scenario)
-        if scenario.wind.model == "gauss_markov":
-            self.wind = GaussMarkovWind(ids, scenario.wind.sigma_mps, scenario.wind.tau_s, self.dt_plant_s, self.seed)
-        else:
-            self.wind = CalmWind(len(ids))
+        self.wind = build_wind(scenario, self.seed)
         self.geometry = build_geometry(scenario)
         self.contacts = ContactMonitor(self.geometry, ids)
         self.waypoints = WaypointMonitor(scenario.waypoints_m, self._reach_radii(), ids)

@@ -74,7 +74,6 @@ class ContactMonitor:
         self._in_contact = touching
         return [WorldEvent(t_s, self.ids[i], "collision", what) for i, what in onsets]
 
-
     def _clear(self, wall: np.ndarray) -> bool:
         """Every vehicle clear of every obstacle, wall and other vehicle (a NaN is not clear: the full check
         then decides), from the nearest distances alone: the common tick, with no onset to look for."""
